@@ -1,0 +1,218 @@
+"""Graded particle fill ("particle diffusion distribution model", Shi et al. 2017).
+
+Construction (nested-box layering): the region of interest (ROI) is an axis-aligned box R (a point,
+a segment, a plane, a box surface, the bounding box of a sphere; see ``_roi.py``). Particle layers
+are the level sets of the Chebyshev distance to R, so layer k is always ``B_big \\ B_small`` for
+two nested axis-aligned boxes: outside R the boxes grow from R to the fill box, inside R they
+shrink from the selected faces. On each of the 2d sides (axis, lower/upper) the layer boundaries
+follow the 1D law of ``_layers.py``: ``n_band`` layers of dx_min, then x``growth`` per layer up to
+dx_max = ratio*dx_min, and whole layers are stretched by one factor per side so that the last layer
+ends exactly on the fill-box face (no slivers). A layer splits exactly into at most 2d slabs (one
+per side; slabs normal to axis 0 own the corners); a slab of thickness tau is one cell thick and
+is cut into round(L/tau) equal cells along each other edge L. Particles sit at cell centres and
+their spacing is (cell volume)^(1/d).
+
+Why this construction:
+- exact tiling by construction in 2D and 3D: cells partition the region, so sum(spacing^d) equals
+  the region volume to round-off (a mask drops whole cells by their centre, see ``inside``);
+- bounded growth: adjacent layers differ by exactly ``growth`` (the per-side stretch keeps ratios);
+  across slab corners and from rounding the cell counts, the neighbour ratio exceeds ``growth``
+  by a few per cent at most (measured in the tests);
+- cells stay near square (aspect <= 1.5 from rounding, ~1 + 1/(2n) for n cells along an edge), which
+  a tensor-product stretching (aspect up to ``ratio``) does not give, and there are no 2x jumps as
+  in a quadtree;
+- plain NumPy, a Python loop over layers only (~6 slabs per layer): 1e6 particles in well under a
+  second; deterministic.
+Limits: the layers follow box-shaped level sets (square frames around a point, not circles);
+circles/spheres are covered through their bounding box plus a fine band. On a periodic axis the
+fill is periodic-consistent when the ROI spans that axis (rows of a plane ROI) or is symmetric
+about its middle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import check_box, check_growth, check_positive, check_ratio
+from ._lattice import lattice
+from ._layers import band_layers, fit_layers
+from ._result import GradedSet
+from ._roi import AbstractROI, ShellSpec
+
+#: relative size below which a box extent / slab thickness counts as zero
+_TINY = 1e-12
+
+
+def _slab_cells(slab_lo: np.ndarray, slab_hi: np.ndarray, normal: int):
+    """Cells of one slab: one cell thick along ``normal``, round(L/tau) cells along the others."""
+    ext = slab_hi - slab_lo
+    tau = ext[normal]
+    n = np.maximum(1, np.rint(ext / tau)).astype(np.int64)
+    n[normal] = 1
+    w = ext / n
+    axes = [slab_lo[a] + (np.arange(n[a]) + 0.5) * w[a] for a in range(ext.size)]
+    grid = np.meshgrid(*axes, indexing="ij")
+    x = np.stack([g.ravel() for g in grid], axis=1)
+    return x, np.full(x.shape[0], np.exp(np.mean(np.log(w))))
+
+
+def _shell_cells(big_lo, big_hi, small_lo, small_hi, scale: float, out: list) -> None:
+    """Split ``big \\ small`` (small inside big) into slabs, axis 0 first, and append their cells."""
+    cur_lo, cur_hi = big_lo.copy(), big_hi.copy()
+    tiny = _TINY * scale
+    for a in range(big_lo.size):
+        for s_lo, s_hi in ((cur_lo[a], small_lo[a]), (small_hi[a], cur_hi[a])):
+            if s_hi - s_lo <= tiny:
+                continue
+            lo, hi = cur_lo.copy(), cur_hi.copy()
+            lo[a], hi[a] = s_lo, s_hi
+            if np.all(hi - lo > tiny):
+                out.append(_slab_cells(lo, hi, a))
+        cur_lo[a], cur_hi[a] = small_lo[a], small_hi[a]
+        if cur_hi[a] - cur_lo[a] <= tiny:
+            return
+
+
+def _side_layers(gaps: np.ndarray, law: dict) -> list[list[np.ndarray]]:
+    """fit_layers for each of the [d, 2] side gaps."""
+    return [[fit_layers(float(g), **law) for g in row] for row in gaps]
+
+
+def _at(c: np.ndarray, k: int) -> float:
+    return float(c[min(k, c.size - 1)])
+
+
+def _outside_cells(R_lo, R_hi, lo, hi, law, scale, out) -> None:
+    gaps = np.stack([R_lo - lo, hi - R_hi], axis=1)
+    cs = _side_layers(gaps, law)
+    n_shell = max(c.size - 1 for row in cs for c in row)
+    d = lo.size
+
+    def box(k):
+        blo = np.array([R_lo[a] - _at(cs[a][0], k) for a in range(d)])
+        bhi = np.array([R_hi[a] + _at(cs[a][1], k) for a in range(d)])
+        return blo, bhi
+
+    for k in range(n_shell):
+        _shell_cells(*box(k + 1), *box(k), scale, out)
+
+
+def _inside_cells(R_lo, R_hi, faces, law, scale, out) -> None:
+    ext = R_hi - R_lo
+    both = faces[:, 0] & faces[:, 1]
+    gaps = np.where(faces, np.where(both, 0.5 * ext, ext)[:, None], 0.0)
+    cs = _side_layers(gaps, law)
+    n_shell = max(c.size - 1 for row in cs for c in row)
+    d = R_lo.size
+    tiny = _TINY * scale
+
+    def box(k):
+        blo = np.array([R_lo[a] + _at(cs[a][0], k) for a in range(d)])
+        bhi = np.array([R_hi[a] - _at(cs[a][1], k) for a in range(d)])
+        # the last layers of the two faces of an axis meet in the middle: close the box exactly
+        bhi = np.where(bhi - blo <= tiny, blo, bhi)
+        return blo, bhi
+
+    for k in range(n_shell):
+        (blo, bhi), (slo, shi) = box(k), box(k + 1)
+        _shell_cells(blo, bhi, slo, shi, scale, out)
+        if np.any(shi - slo <= tiny):
+            return
+
+
+def _resolve_roi(roi: AbstractROI, lo, hi, dx_min) -> ShellSpec:
+    """The ROI's spec clipped to the fill box, with faces closer than dx_min/2 to it snapped onto it."""
+    if not isinstance(roi, AbstractROI):
+        raise ValueError(f"graded_fill: roi must be a region of interest instance (Point, Plane, BoxSurface, "
+                         f"Sphere), got {roi!r}")
+    s = roi.spec(lo, hi)
+    if np.any(s.lo > hi + 0.5 * dx_min) or np.any(s.hi < lo - 0.5 * dx_min):
+        raise ValueError(f"graded_fill: roi must touch the fill box [lo, hi] = [{lo.tolist()}, {hi.tolist()}], "
+                         f"its box is [{s.lo.tolist()}, {s.hi.tolist()}]")
+    R_lo, R_hi = np.clip(s.lo, lo, hi), np.clip(s.hi, lo, hi)
+    R_lo = np.where(R_lo - lo < 0.5 * dx_min, lo, R_lo)
+    R_hi = np.where(hi - R_hi < 0.5 * dx_min, hi, R_hi)
+    thin = R_hi - R_lo < 0.5 * dx_min
+    mid = 0.5 * (R_lo + R_hi)
+    R_lo, R_hi = np.where(thin, mid, R_lo), np.where(thin, mid, R_hi)
+    return s._replace(lo=R_lo, hi=R_hi)
+
+
+def _filled(x: np.ndarray, s: ShellSpec) -> np.ndarray:
+    """Which points of a uniform lattice lie in the part of the box the ROI says to fill (ratio = 1)."""
+    in_R = np.all((x > s.lo) & (x < s.hi), axis=1)
+    keep = np.ones(x.shape[0], bool)
+    if not s.inside:
+        keep &= ~in_R
+    if not s.outside:
+        keep &= in_R
+    return keep
+
+
+def graded_fill(lo, hi, *, dx_min, ratio, roi: AbstractROI, growth=1.1, band=0.0, inside=None) -> GradedSet:
+    """Fill the box ``[lo, hi]`` with particles graded from dx_min at ``roi`` to dx_max = ratio*dx_min.
+
+    lo, hi   corners of the fill box (2D or 3D), lo < hi on every axis.
+    dx_min   spacing at the region of interest (> 0).
+    ratio    stretching ratio dx_max/dx_min (>= 1). ratio = 1 returns :func:`lattice` exactly
+             (points of a solid ROI body removed, mask applied).
+    roi      region of interest instance: :class:`Point`, :class:`Plane`, :class:`BoxSurface`,
+             :class:`Sphere` (see ``_roi.py``).
+    growth   spacing factor between neighbouring layers, 1 < growth <= 2 (1.05-1.2 typical).
+    band     width of the region next to the ROI kept at dx_min (>= 0; at least one layer).
+    inside   optional predicate ``inside(position [N, d]) -> bool [N]``: cells whose centre is
+             outside are dropped (the filled volume is then the union of the kept cells, within
+             about one cell layer of the predicate's boundary).
+
+    Returns ``GradedSet(position [N, d], spacing [N])``: cell centres and spacing =
+    (cell volume)^(1/d). sum(spacing**d) equals the filled volume to round-off (without a mask:
+    the box volume minus a solid ROI body); no two particles are closer than half the smaller
+    spacing. Per side the spacing is the nominal law stretched by a factor f near 1 (see
+    ``_layers.py``), so spacings lie in about [dx_min, ratio*dx_min] within that factor.
+
+    Mass and h (done by callers, e.g. ``Particles.create(position, spacing=spacing, density=rho)``):
+    m_i = rho_i * spacing_i**d, the seed's "mass proportional to its own area or volume", and
+    h_i = 1.23 * spacing_i for the cubic spline. Here the cells partition the region, so
+    spacing_i**d *is* particle i's measured volume: a Voronoi volume of the centres would differ
+    only by redistributing volume between neighbours of different size (by up to ~(growth-1)/2 per
+    cent at a layer step), i.e. it smears the same total without adding information, and it costs
+    a tessellation of 1e6 points. The cell volume is exact for the partition and local.
+    """
+    where = "graded_fill"
+    lo, hi = check_box(lo, hi, where=where)
+    dx_min = check_positive(dx_min, "dx_min", where=where)
+    ratio = check_ratio(ratio, where=where)
+    growth = check_growth(growth, where=where)
+    band = float(band)
+    if not (np.isfinite(band) and band >= 0):
+        raise ValueError(f"{where}: band (width kept at dx_min) must be >= 0, got {band!r}")
+    if dx_min > np.min(hi - lo):
+        raise ValueError(f"{where}: dx_min={dx_min} must be <= the smallest box edge {np.min(hi - lo)}")
+    if inside is not None and not callable(inside):
+        raise ValueError(f"{where}: inside must be a predicate inside(position [N, d]) -> bool [N], got {inside!r}")
+    spec = _resolve_roi(roi, lo, hi, dx_min)
+
+    if ratio == 1.0:
+        x = lattice(lo, hi, dx_min)
+        x = x[_filled(x, spec)]
+        spacing = np.full(x.shape[0], dx_min)
+    else:
+        cells: list = []
+        scale = float(np.max(hi - lo))
+        law = dict(dx_min=dx_min, ratio=ratio, growth=growth)
+        if spec.inside:
+            _inside_cells(spec.lo, spec.hi, spec.faces,
+                          dict(law, n_band=band_layers(band + spec.band_inside, dx_min)), scale, cells)
+        if spec.outside:
+            _outside_cells(spec.lo, spec.hi, lo, hi,
+                           dict(law, n_band=band_layers(band + spec.band_outside, dx_min)), scale, cells)
+        if not cells:
+            raise ValueError(f"{where}: the roi {roi!r} leaves nothing to fill in [{lo.tolist()}, {hi.tolist()}]")
+        x = np.concatenate([c[0] for c in cells])
+        spacing = np.concatenate([c[1] for c in cells])
+    if inside is not None:
+        keep = np.asarray(inside(x), bool).reshape(-1)
+        if keep.shape != (x.shape[0],):
+            raise ValueError(f"{where}: inside must return one bool per particle, got shape {keep.shape}")
+        x, spacing = x[keep], spacing[keep]
+    return GradedSet(x, spacing)

@@ -1,0 +1,47 @@
+"""The 1D layer law of the graded fill: how thick each particle layer is, and how whole layers fit a gap.
+
+Nominal law (Shi et al. 2017's "particle diffusion": dense near the region of interest, sparse away):
+``n_band`` layers of thickness dx_min, then each layer ``growth`` times the previous one, capped at
+dx_max = ratio * dx_min,
+
+    t_k = dx_min * min(ratio, growth ** max(0, k - n_band + 1)),    k = 0, 1, 2, ...
+
+so the spacing grows geometrically per layer, i.e. linearly with distance, ds/dd = growth - 1.
+A gap of length G (from the region of interest to the edge of the fill box) gets the K whole layers
+whose nominal total c_K is closest to G, all stretched by the same factor f = G / c_K. Stretching
+keeps every ratio t_{k+1}/t_k, so the growth bound holds exactly; the spacing is off the nominal
+law by f, |f - 1| <~ t_K / (2 c_K) (a few per cent once K >~ 10; up to 1.5 for a gap of one layer).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def nominal_thickness(n: int, *, dx_min: float, ratio: float, growth: float, n_band: int) -> np.ndarray:
+    """The first n nominal layer thicknesses t_k, [n]."""
+    k = np.arange(n)
+    expo = np.maximum(0, k - n_band + 1)
+    # growth ** expo overflows for huge n; the cap keeps it at ratio anyway
+    return dx_min * np.minimum(ratio, np.exp(np.minimum(expo * np.log(growth), np.log(ratio) + 1.0)))
+
+
+def band_layers(band: float, dx_min: float) -> int:
+    """Layers of thickness dx_min that cover a fine band of width ``band`` (at least one)."""
+    return max(1, int(round(band / dx_min)))
+
+
+def fit_layers(gap: float, *, dx_min: float, ratio: float, growth: float, n_band: int) -> np.ndarray:
+    """Cumulative layer boundaries 0 = c_0 < c_1 < ... < c_K = gap for a gap of length ``gap``, [K + 1].
+
+    ``gap`` = 0 gives ``[0.0]`` (no layer). K is the count whose nominal total is closest to ``gap``
+    in log terms (K >= 1), and all K layers are stretched by the same factor.
+    """
+    if gap <= 0.0:
+        return np.zeros(1)
+    n_grow = int(np.ceil(np.log(ratio) / np.log(growth))) + 1 if ratio > 1 else 0
+    n_max = n_band + n_grow + int(np.ceil(gap / (ratio * dx_min))) + 2
+    t = nominal_thickness(n_max, dx_min=dx_min, ratio=ratio, growth=growth, n_band=n_band)
+    c = np.concatenate([[0.0], np.cumsum(t)])
+    k = int(np.argmin(np.abs(np.log(gap / c[1:])))) + 1
+    return c[: k + 1] * (gap / c[k])

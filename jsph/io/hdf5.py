@@ -1,0 +1,108 @@
+"""HDF5 output (layout documented in docs/output.md).
+
+    /time                    [F]            simulated time of each frame
+    /particles/<field>       [F, N, ...]    position, velocity, density, pressure, mass, h, material, kind
+                                            (kind: 0 fluid, 1 wall, 2 body)
+    /diagnostics/<name>      [F]            scene time series (e.g. surge front, kinetic energy, total mass)
+    /validation              attrs          the scene's validation figures (JSON in attr 'json')
+    root attrs: 'config' (scene configuration as JSON), 'jsph_version', 'scene', 'dt'
+Frames are appended (resizable datasets) and the file is flushed after every frame, so an
+interrupted run leaves a readable file with every frame written so far.
+"""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+
+FIELDS = ("position", "velocity", "density", "pressure", "mass", "h", "material", "kind")
+
+
+def _jsonable(v):
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _jsonable(x) for k, x in v.items()}
+    return v
+
+
+class FrameWriter:
+    """Appends frames of a run to ``path`` (host side; never called inside jit)."""
+
+    def __init__(self, path: str, scene):
+        from .. import __version__
+
+        self.path = path
+        self.f = h5py.File(path, "w")
+        self.f.attrs["config"] = json.dumps(_jsonable(scene.options), sort_keys=True)
+        self.f.attrs["jsph_version"] = __version__
+        self.f.attrs["scene"] = scene.name
+        self.f.attrs["dt"] = scene.dt
+        self.f.attrs["n_fluid"] = scene.scheme.n_fluid
+        self.f.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8")
+        self.f.create_group("particles")
+        self.f.create_group("diagnostics")
+        self.n = 0
+
+    def write(self, particles, time: float, diagnostics=None):
+        frame = {k: np.asarray(getattr(particles, k)) for k in FIELDS}
+        g = self.f["particles"]
+        for k, a in frame.items():
+            if k not in g:
+                g.create_dataset(k, shape=(0,) + a.shape, maxshape=(None,) + a.shape, dtype=a.dtype,
+                                 chunks=(1,) + a.shape, compression="gzip", compression_opts=1)
+            ds = g[k]
+            ds.resize(self.n + 1, axis=0)
+            ds[self.n] = a
+        self.f["time"].resize(self.n + 1, axis=0)
+        self.f["time"][self.n] = time
+        diag = {"kinetic_energy": float(0.5 * np.sum(frame["mass"][frame["kind"] == 0]
+                                                    * np.sum(frame["velocity"][frame["kind"] == 0] ** 2, axis=1))),
+                "total_mass": float(np.sum(frame["mass"].astype(np.float64)))}
+        if diagnostics is not None:
+            diag.update(diagnostics({**frame, "time": time}))
+        dg = self.f["diagnostics"]
+        for k, v in diag.items():
+            if k not in dg:
+                dg.create_dataset(k, shape=(self.n,), maxshape=(None,), dtype="f8", fillvalue=np.nan)
+            dg[k].resize(self.n + 1, axis=0)
+            dg[k][self.n] = v
+        self.n += 1
+        self.f.flush()
+
+    def close(self):
+        if self.f:
+            self.f.close()
+            self.f = None
+
+    @staticmethod
+    def write_validation(path: str, validation: dict):
+        with h5py.File(path, "a") as f:
+            g = f.require_group("validation")
+            g.attrs["json"] = json.dumps(_jsonable(validation))
+
+
+def read_frame(path: str, index: int = -1) -> dict:
+    """One frame as a dict of NumPy arrays (plus 'time')."""
+    with h5py.File(path, "r") as f:
+        out = {k: f["particles"][k][index] for k in f["particles"]}
+        out["time"] = float(f["time"][index])
+    return out
+
+
+def read_diagnostics(path: str) -> dict:
+    with h5py.File(path, "r") as f:
+        out = {k: f["diagnostics"][k][:] for k in f["diagnostics"]}
+        out["time"] = f["time"][:]
+    return out
+
+
+def read_config(path: str) -> dict:
+    with h5py.File(path, "r") as f:
+        return json.loads(f.attrs["config"])

@@ -1,0 +1,56 @@
+"""Physical parameters: a pytree of array leaves, so calibration is ``jax.grad(loss)(params)``.
+
+Per-material quantities are arrays of shape [M] indexed by ``Particles.material`` (M = 1 for
+single-phase scenes; water/air scenes set M = 2), so multiphase needs no new fields.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+
+
+class Params(eqx.Module):
+    """Array leaves (all differentiable).
+
+    h_ratio: h / spacing (1.23 for the cubic spline, Shi et al. 2017); scalar.
+    alpha, beta: Monaghan artificial viscosity coefficients (Monaghan 1992); scalars.
+    c0 [M]: reference sound speed. rho0 [M]: reference density. gamma [M]: Tait exponent.
+    viscosity [M]: dynamic viscosity mu (Morris et al. 1997 laminar term; 0 disables it).
+    background_pressure [M]: added to the Tait pressure (0 for free-surface flow).
+    gravity [d]: body acceleration. delta: delta-SPH density diffusion coefficient (0 = off).
+    surface_tension: sigma (reserved for the multiphase scheme).
+    shifting: particle-shifting coefficient C = U_ref dt / h (physics/shifting.py; used if the scheme shifts).
+    """
+
+    h_ratio: jnp.ndarray
+    alpha: jnp.ndarray
+    beta: jnp.ndarray
+    c0: jnp.ndarray
+    rho0: jnp.ndarray
+    gamma: jnp.ndarray
+    viscosity: jnp.ndarray
+    background_pressure: jnp.ndarray
+    gravity: jnp.ndarray
+    delta: jnp.ndarray
+    surface_tension: jnp.ndarray
+    shifting: jnp.ndarray
+
+    @classmethod
+    def create(cls, *, dim: int, h_ratio=1.23, alpha=0.0, beta=0.0, c0=10.0, rho0=1000.0, gamma=7.0,
+               viscosity=0.0, background_pressure=0.0, gravity=None, delta=0.0, surface_tension=0.0, shifting=0.0,
+               dtype=jnp.float32) -> "Params":
+        mat = lambda v: jnp.atleast_1d(jnp.asarray(v, dtype))  # noqa: E731
+        scal = lambda v: jnp.asarray(v, dtype)  # noqa: E731
+        gravity = jnp.zeros(dim, dtype) if gravity is None else jnp.asarray(gravity, dtype)
+        if gravity.shape != (dim,):
+            raise ValueError(f"gravity: expected {dim} components, got shape {gravity.shape}")
+        return cls(h_ratio=scal(h_ratio), alpha=scal(alpha), beta=scal(beta), c0=mat(c0), rho0=mat(rho0),
+                   gamma=mat(gamma), viscosity=mat(viscosity), background_pressure=mat(background_pressure),
+                   gravity=gravity, delta=scal(delta), surface_tension=scal(surface_tension),
+                   shifting=scal(shifting))
+
+    def astype(self, dtype) -> "Params":
+        import jax
+
+        return jax.tree_util.tree_map(lambda x: x.astype(dtype), self)

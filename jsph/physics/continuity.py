@@ -1,0 +1,15 @@
+"""Continuity equation in the seed's form (Shi et al. 2017, variable h):
+
+    d rho_i / dt = sum_j m_j (rho_i / rho_j) v_ij . grad_i W(r_ij, h_ij),   v_ij = v_i - v_j.
+
+Walls enter with their own (prescribed) velocity and extrapolated density.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+
+def continuity(pi, pj, g):
+    """One pair's contribution to d rho_i/dt (scalar). pi, pj: ParticleView of one particle."""
+    return pj.m * pi.rho / pj.rho * jnp.dot(pi.v - pj.v, g.grad_w)

@@ -1,0 +1,26 @@
+"""delta-SPH density diffusion (Molteni & Colagrossi 2009) with the hydrostatic correction of
+Fourtakas et al. (2019), fluid-fluid pairs only:
+
+    D_i = delta h_ij c0 sum_j psi_ij . grad_i W_ij V_j,  V_j = m_j / rho_j,
+    psi_ij = 2 [(rho_j - rho_i) - rho^H_ji] x_ji / (r_ij^2 + 0.01 h_ij^2),
+    rho^H_ji = rho0 [(1 + rho0 g . x_ji / B)^(1/gamma) - 1],  B = rho0 c0^2 / gamma,
+
+x_ji = x_j - x_i. The correction removes the spurious diffusive flux of the hydrostatic density
+gradient (without it a tank at rest drifts). Antisymmetric, so total mass is unchanged.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+
+def density_diffusion(pi, pj, g, delta, gravity, gamma):
+    """One pair's contribution to d rho_i/dt (scalar)."""
+    x_ji = -g.dx
+    c0 = 0.5 * (pi.c + pj.c)
+    rho0 = pi.rho0
+    big_b = rho0 * c0**2 / gamma
+    rho_h = rho0 * (jnp.maximum(1.0 + rho0 * jnp.dot(gravity, x_ji) / big_b, 1e-6) ** (1.0 / gamma) - 1.0)
+    psi = 2.0 * ((pj.rho - pi.rho) - rho_h) * x_ji / (g.r**2 + 0.01 * g.h**2)
+    both_fluid = pi.fluid * pj.fluid
+    return both_fluid * delta * g.h * c0 * jnp.dot(psi, g.grad_w) * pj.m / pj.rho

@@ -1,0 +1,16 @@
+"""Energy equation in the seed's form (Shi et al. 2017), sigma = -p I, no heat flux (H_i = 0):
+
+    de_i/dt = 1/2 sum_j m_j [(p_i + p_j)/(rho_i rho_j) + Pi_ij] v_ij . grad_i W_ij.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from .viscosity import artificial_pi
+
+
+def energy_rate(pi, pj, g, alpha, beta):
+    """One pair's contribution to de_i/dt (scalar)."""
+    coeff = (pi.p + pj.p) / (pi.rho * pj.rho) + artificial_pi(pi, pj, g, alpha, beta)
+    return 0.5 * pj.m * coeff * jnp.dot(pi.v - pj.v, g.grad_w)

@@ -1,0 +1,1 @@
+"""The run loop: jitted scan chunks (``chunk``) driven from the host (``driver``)."""

@@ -1,0 +1,79 @@
+"""Shared scene assembly: resolve the common options, build the scheme, search and dt."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..kernels import KERNELS
+from ..neighbors import METHODS
+from ..scheme import WCSPH
+from ..space import Box
+from ..state import FLUID, WALL, Particles
+from ._scene import COMMON_OPTIONS, Option, make_search_for
+
+
+def resolve_options(name: str, own: dict[str, Option], given: dict) -> dict:
+    """Merge defaults with ``given``; unknown keys and ill-typed values raise ValueError."""
+    spec = {**COMMON_OPTIONS, **own}
+    unknown = sorted(set(given) - set(spec))
+    if unknown:
+        raise ValueError(f"scene {name!r}: unknown option(s) {', '.join(unknown)}; valid: {', '.join(sorted(spec))}")
+    out = {k: o.default for k, o in spec.items()}
+    for k, v in given.items():
+        out[k] = spec[k].parse(k, v)
+    if out["nnps"] not in METHODS:
+        raise ValueError(f"nnps: unknown method {out['nnps']!r}; valid: {', '.join(sorted(METHODS))}")
+    return out
+
+
+def kernel_and_ratio(opts: dict):
+    kernel = KERNELS[opts["kernel"]]()
+    h_ratio = opts["h_ratio"] or kernel.default_h_ratio
+    return kernel, float(h_ratio)
+
+
+def dtype_of(opts: dict):
+    import jax
+    import jax.numpy as jnp
+
+    if opts["dtype"] == "float64":
+        jax.config.update("jax_enable_x64", True)
+        return jnp.float64
+    return jnp.float32
+
+
+def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Box, opts: dict, kernel,
+             h_ratio: float, velocity=None, scheme_kwargs=None, material=None):
+    """Particles ordered [fluid | walls], the scheme and the neighbour search for them."""
+    import jax.numpy as jnp
+
+    dtype = dtype_of(opts)
+    nf, nw = len(fluid_x), len(wall_x)
+    dim = box.dim
+    x = np.concatenate([fluid_x, wall_x.reshape(-1, dim)], axis=0)
+    spacing = np.concatenate([np.broadcast_to(fluid_dx, (nf,)), np.broadcast_to(wall_dx, (nw,))])
+    rho = np.concatenate([np.broadcast_to(rho_fluid, (nf,)), np.broadcast_to(rho_wall, (nw,))])
+    kind = np.concatenate([np.full(nf, FLUID), np.full(nw, WALL)]).astype(np.int32)
+    vel = np.zeros_like(x)
+    if velocity is not None:
+        vel[:nf] = velocity
+    rho0 = np.concatenate([np.broadcast_to(rho_fluid, (nf,)), np.broadcast_to(rho_wall, (nw,))])
+    # mass proportional to the particle's own area/volume (Shi et al. 2017) at the reference density
+    mass = rho0 * spacing**dim if material is None else None
+    p = Particles.create(x, spacing=spacing, density=rho, mass=mass, velocity=vel, h_ratio=h_ratio, kind=kind,
+                         material=material, dtype=dtype)
+    scheme = WCSPH(box=box, n_fluid=nf, n_wall=nw, kernel=kernel, **(scheme_kwargs or {}))
+    search = make_search_for(opts["nnps"], box, kappa=kernel.support, h_min=float(h_ratio * spacing.min()),
+                             skin_fraction=opts["skin"], pair_h=scheme.pair_h)
+    return p, scheme, search, dtype
+
+
+def fluid_rows(frame: dict, n_fluid: int) -> dict:
+    return {k: (v[:n_fluid] if hasattr(v, "shape") and v.ndim >= 1 and v.shape[0] > n_fluid else v)
+            for k, v in frame.items()}
+
+
+def check_resolution(name: str, dx: float, length: float, minimum: int):
+    if length / dx < minimum:
+        raise ValueError(f"dx: {dx} is too coarse for scene {name!r}: need dx <= {length / minimum:.4g} "
+                         f"(at least {minimum} particles across {length:g})")

@@ -1,0 +1,138 @@
+"""A scene: initial particles, scheme, parameters, time step and its own diagnostics.
+
+Scenes are code (one small module each, ``scenes/<name>.py``) with documented options. The
+same option names are used by ``jsph.make_scene(name, **options)`` and ``jsph run NAME --set
+KEY=VALUE``. ``Scene`` itself is a plain host-side container; everything that enters jit is a
+pytree inside it (``particles``, ``params``, ``scheme``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Callable
+
+import numpy as np
+
+from ..neighbors import AbstractNeighborSearch, make_search
+from ..params import Params
+from ..scheme import WCSPH
+from ..state import Particles
+
+
+@dataclasses.dataclass(frozen=True)
+class Option:
+    """One documented scene option: default value, Python type, help line and validity check."""
+
+    default: Any
+    type: type
+    help: str
+    check: Callable[[Any], bool] | None = None
+    valid: str = ""
+
+    def parse(self, name: str, value):
+        if isinstance(value, str) and self.type is not str:
+            try:
+                value = _parse_str(value, self.type)
+            except ValueError:
+                raise ValueError(f"--set {name}: expected {self.type.__name__}, got {value!r}") from None
+        elif self.type is float and isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+            value = float(value)
+        if self.type is float and isinstance(value, (float, np.floating)):
+            value = float(value)
+        if not isinstance(value, self.type) or (self.type is int and isinstance(value, bool)):
+            raise ValueError(f"{name}: expected {self.type.__name__}, got {type(value).__name__} {value!r}")
+        if self.check is not None and not self.check(value):
+            raise ValueError(f"{name}: {value!r} is out of range; valid: {self.valid}")
+        return value
+
+
+def _parse_str(s: str, typ):
+    if typ is bool:
+        if s.lower() in ("1", "true", "yes", "on"):
+            return True
+        if s.lower() in ("0", "false", "no", "off"):
+            return False
+        raise ValueError(s)
+    return typ(s)
+
+
+def positive(v):
+    return v > 0 and math.isfinite(v)
+
+
+#: options every scene has (scene modules add their own)
+COMMON_OPTIONS: dict[str, Option] = {
+    "dx": Option(0.0, float, "particle spacing (0 = the scene's default)", lambda v: v >= 0 and math.isfinite(v),
+                 "dx > 0 (0 selects the default)"),
+    "t_end": Option(0.0, float, "end time (0 = the scene's default)", lambda v: v >= 0 and math.isfinite(v),
+                    "t_end > 0 (0 selects the default)"),
+    "dtype": Option("float32", str, "float32 or float64", lambda v: v in ("float32", "float64"),
+                    "float32 | float64"),
+    "nnps": Option("improved_linked_list", str, "neighbour search method", None, ""),
+    "kernel": Option("cubic", str, "smoothing kernel: cubic | wendland | quintic",
+                     lambda v: v in ("cubic", "wendland", "quintic"), "cubic | wendland | quintic"),
+    "h_ratio": Option(0.0, float, "h / dx (0 = the kernel's default, 1.23 for the cubic spline)",
+                      lambda v: v == 0 or 0.5 <= v <= 3.0, "0 or 0.5 <= h_ratio <= 3"),
+    "skin": Option(0.25, float, "Verlet skin as a fraction of the smallest h (0 = rebuild every step)",
+                   lambda v: 0 <= v <= 2, "0 <= skin <= 2"),
+}
+
+
+@dataclasses.dataclass
+class Scene:
+    """Everything needed to run a simulation (host side).
+
+    name, options (the resolved configuration, JSON-serialisable), particles (initial state,
+    ordered [fluid | walls]), params (array leaves), scheme (static), dt (fixed step), t_end,
+    search (neighbour search instance), diagnostics(frame) -> dict of scalars per output frame
+    (frame: dict of NumPy arrays as in the HDF5 file plus 'time'), validate(h5 path) -> dict
+    (the scene's validation figure, or None), reference_velocity (for the CFL dt).
+    """
+
+    name: str
+    options: dict
+    particles: Particles
+    params: Params
+    scheme: WCSPH
+    dt: float
+    t_end: float
+    search: AbstractNeighborSearch
+    diagnostics: Callable[[dict], dict] = lambda frame: {}
+    validate: Callable[[str], dict | None] = lambda path: None
+    description: str = ""
+
+    @property
+    def n_particles(self) -> int:
+        return self.particles.n
+
+    @property
+    def n_steps(self) -> int:
+        return int(math.ceil(self.t_end / self.dt - 1e-9))
+
+    def with_params(self, **changes) -> "Scene":
+        """A copy with some parameter leaves replaced (e.g. ``alpha=0.05``)."""
+        import equinox as eqx
+        import jax.numpy as jnp
+
+        params = self.params
+        for k, v in changes.items():
+            leaf = getattr(params, k)
+            params = eqx.tree_at(lambda p, k=k: getattr(p, k), params, jnp.asarray(v, leaf.dtype).reshape(leaf.shape))
+        return dataclasses.replace(self, params=params)
+
+
+def stable_dt(*, h_min: float, c0: float, u_ref: float, nu: float = 0.0, g: float = 0.0,
+              cfl: float = 0.25) -> float:
+    """Fixed time step from the CFL, viscous and body-force limits (Monaghan 1992; Morris 1997):
+    dt = min(cfl h/(c0 + u_ref), 0.125 h^2/nu, 0.25 sqrt(h/g))."""
+    limits = [cfl * h_min / (c0 + u_ref)]
+    if nu > 0:
+        limits.append(0.125 * h_min**2 / nu)
+    if g > 0:
+        limits.append(0.25 * math.sqrt(h_min / g))
+    return float(min(limits))
+
+
+def make_search_for(method: str, box, *, kappa: float, h_min: float, skin_fraction: float, pair_h: str):
+    return make_search(method, box, kappa=kappa, skin=skin_fraction * h_min, pair_h=pair_h)

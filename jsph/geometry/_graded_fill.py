@@ -31,6 +31,8 @@ about its middle.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from ._checks import check_box, check_growth, check_positive, check_ratio
@@ -43,11 +45,18 @@ from ._roi import AbstractROI, ShellSpec
 _TINY = 1e-12
 
 
+def _count(length: np.ndarray, tau: float) -> np.ndarray:
+    """Cells along edges of ``length``: floor or ceil of length/tau, whichever width is closer to tau in log."""
+    q = length / tau
+    n_lo = np.maximum(1, np.floor(q))
+    n_hi = np.maximum(1, np.ceil(q))
+    return np.where(np.abs(np.log(q / n_lo)) <= np.abs(np.log(n_hi / q)), n_lo, n_hi).astype(np.int64)
+
+
 def _slab_cells(slab_lo: np.ndarray, slab_hi: np.ndarray, normal: int):
-    """Cells of one slab: one cell thick along ``normal``, round(L/tau) cells along the others."""
+    """Cells of one slab: one cell thick along ``normal``, ~L/tau equal cells along each other edge L."""
     ext = slab_hi - slab_lo
-    tau = ext[normal]
-    n = np.maximum(1, np.rint(ext / tau)).astype(np.int64)
+    n = _count(ext, ext[normal])
     n[normal] = 1
     w = ext / n
     axes = [slab_lo[a] + (np.arange(n[a]) + 0.5) * w[a] for a in range(ext.size)]
@@ -56,21 +65,44 @@ def _slab_cells(slab_lo: np.ndarray, slab_hi: np.ndarray, normal: int):
     return x, np.full(x.shape[0], np.exp(np.mean(np.log(w))))
 
 
-def _shell_cells(big_lo, big_hi, small_lo, small_hi, scale: float, out: list) -> None:
-    """Split ``big \\ small`` (small inside big) into slabs, axis 0 first, and append their cells."""
+def _slabs(big_lo, big_hi, small_lo, small_hi, order, tiny):
+    """Slabs (lo, hi, normal) of ``big \\ small`` (small inside big), peeled axis by axis in ``order``."""
     cur_lo, cur_hi = big_lo.copy(), big_hi.copy()
-    tiny = _TINY * scale
-    for a in range(big_lo.size):
+    slabs = []
+    for a in order:
         for s_lo, s_hi in ((cur_lo[a], small_lo[a]), (small_hi[a], cur_hi[a])):
             if s_hi - s_lo <= tiny:
                 continue
             lo, hi = cur_lo.copy(), cur_hi.copy()
             lo[a], hi[a] = s_lo, s_hi
             if np.all(hi - lo > tiny):
-                out.append(_slab_cells(lo, hi, a))
+                slabs.append((lo, hi, a))
         cur_lo[a], cur_hi[a] = small_lo[a], small_hi[a]
         if cur_hi[a] - cur_lo[a] <= tiny:
-            return
+            break
+    return slabs
+
+
+def _rounding_error(slabs) -> float:
+    """Worst |log(cell width / slab thickness)| over the slabs' edges (0 = all cells square)."""
+    worst = 0.0
+    for lo, hi, a in slabs:
+        ext = hi - lo
+        n = _count(ext, ext[a])
+        worst = max(worst, float(np.max(np.abs(np.log(ext / n / ext[a])))))
+    return worst
+
+
+def _shell_cells(big_lo, big_hi, small_lo, small_hi, scale: float, out: list) -> None:
+    """Split ``big \\ small`` into slabs and append their cells.
+
+    Which slab owns the corners of the layer depends on the order the axes are peeled; of the d!
+    orders the one whose cells are closest to square (least rounding of the counts) is used.
+    """
+    tiny = _TINY * scale
+    best = min((_slabs(big_lo, big_hi, small_lo, small_hi, order, tiny)
+                for order in itertools.permutations(range(big_lo.size))), key=_rounding_error)
+    out.extend(_slab_cells(lo, hi, a) for lo, hi, a in best)
 
 
 def _side_layers(gaps: np.ndarray, law: dict) -> list[list[np.ndarray]]:

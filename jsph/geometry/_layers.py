@@ -31,11 +31,18 @@ def band_layers(band: float, dx_min: float) -> int:
     return max(1, int(round(band / dx_min)))
 
 
+#: largest relative stretch of the dx_max layers for the residual to go there alone
+FAR_STRETCH = 0.05
+
+
 def fit_layers(gap: float, *, dx_min: float, ratio: float, growth: float, n_band: int) -> np.ndarray:
     """Cumulative layer boundaries 0 = c_0 < c_1 < ... < c_K = gap for a gap of length ``gap``, [K + 1].
 
     ``gap`` = 0 gives ``[0.0]`` (no layer). K is the count whose nominal total is closest to ``gap``
-    in log terms (K >= 1), and all K layers are stretched by the same factor.
+    in log terms (K >= 1). The residual gap - c_K goes into the layers already at dx_max when that
+    stretches them by at most ``FAR_STRETCH`` (the band and the graded layers then keep the exact
+    nominal law, which keeps the frames around a point self-similar, see ``graded_fill``);
+    otherwise all K layers are stretched by one factor.
     """
     if gap <= 0.0:
         return np.zeros(1)
@@ -44,4 +51,13 @@ def fit_layers(gap: float, *, dx_min: float, ratio: float, growth: float, n_band
     t = nominal_thickness(n_max, dx_min=dx_min, ratio=ratio, growth=growth, n_band=n_band)
     c = np.concatenate([[0.0], np.cumsum(t)])
     k = int(np.argmin(np.abs(np.log(gap / c[1:])))) + 1
+    t = t[:k]
+    far = t >= ratio * dx_min * (1 - 1e-12)
+    if ratio > 1 and far.sum() > 0:
+        f_far = 1.0 + (gap - c[k]) / t[far].sum()
+        if abs(f_far - 1.0) <= FAR_STRETCH:
+            t = np.where(far, t * f_far, t)
+            c = np.concatenate([[0.0], np.cumsum(t)])
+            c[-1] = gap
+            return c
     return c[: k + 1] * (gap / c[k])

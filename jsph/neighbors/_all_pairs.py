@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from ._base import AbstractNeighborSearch
+from ._base import AbstractCandidateSearch
 from ._improved_linked_list import _check_common
 
 
-class AllPairs(AbstractNeighborSearch):
+class AllPairs(AbstractCandidateSearch):
+    """O(N^2) reference: every particle is a candidate of every particle."""
+
     def __init__(self, box, *, kappa: float = 2.0, skin: float = 0.0, pair_h: str = "mean"):
         _check_common(kappa, skin, pair_h)
         self.box, self.kappa, self.skin, self.pair_h = box, float(kappa), float(skin), pair_h
@@ -20,7 +22,7 @@ class AllPairs(AbstractNeighborSearch):
     def _initial_capacity(self, position, h):
         return ()
 
-    def _grow(self, capacity, overflow, position, h):
+    def _grow(self, capacity, overflow, position, h, info):
         return capacity
 
     def _prepare(self, position, h, capacity):

@@ -7,10 +7,19 @@ The skin makes the list a Verlet list: ``update`` rebuilds only when
 2 max|x - x_ref| + kappa max(h - h_ref, 0) > skin, which guarantees that no pair inside the
 true cut-off is missing in between.
 
-Concrete methods implement ``_prepare`` (sorting / tree build for the whole set, jittable) and
-``_candidates`` (candidate j's for a block of rows, a superset of the true neighbours); the base
-class filters candidates by distance and compacts them into the [N, K] format, in row blocks so
-that memory stays bounded for 10^6 particles.
+A build has two jittable stages, so that the host can size K without recompiling the search:
+
+* ``_pairs(position, h, capacity) -> (data, counts [N], overflow, info)``: the method's work
+  (sorting, tree, candidate tests); ``counts`` are the exact neighbour counts, ``overflow`` the
+  method's capacity bits, ``info`` a tuple of int32 scalars the host uses to size capacities;
+* ``_compact(data, k) -> idx [N, K]``: the padded neighbour matrix.
+
+``allocate`` runs stage 1 (one compilation per capacity), reads the counts and sizes K, then runs
+stage 2 (a small graph). ``build``/``update`` fuse both inside the caller's jit.
+
+``AbstractCandidateSearch`` is the generic implementation for methods that can list a superset
+of candidates per particle (all-pair, cell lists with large cells): candidates are filtered by
+distance block by block so that memory stays bounded.
 """
 
 from __future__ import annotations
@@ -24,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..space import Box
-from ._list import OVERFLOW_NEIGHBORS, NeighborList
+from ._list import OVERFLOW_CELL_SIZE, OVERFLOW_NEIGHBORS, VARIABLE_H, NeighborList, describe_overflow
 
 #: elements (rows x candidates) processed per block when filtering candidates
 _BLOCK_BUDGET = 1 << 21
@@ -42,16 +51,23 @@ class AbstractNeighborSearch(eqx.Module):
         """Host: method-specific capacities (hashable) measured from the data, with slack."""
 
     @abc.abstractmethod
-    def _grow(self, capacity: tuple, overflow: int, position: np.ndarray, h: np.ndarray) -> tuple:
+    def _grow(self, capacity: tuple, overflow: int, position: np.ndarray, h: np.ndarray, info: tuple) -> tuple:
         """Host: larger capacities for the overflow bits set (neighbour capacity K excluded)."""
 
     @abc.abstractmethod
-    def _prepare(self, position, h, capacity):
-        """Jittable: (aux pytree, overflow bits) for the whole particle set."""
+    def _pairs(self, position, h, capacity):
+        """Jittable stage 1: (data pytree, counts [N] int32, overflow int32, info tuple of int32)."""
 
     @abc.abstractmethod
-    def _candidates(self, aux, position, h, rows, capacity):
-        """Jittable: candidate indices [B, M] for ``rows`` [B] (pad >= N); superset of neighbours."""
+    def _compact(self, data, position, h, capacity, k: int):
+        """Jittable stage 2: neighbour matrix idx [N, k] int32 (pad N) from stage 1's data."""
+
+    def _fit(self, capacity: tuple, info: tuple, slack: float) -> tuple:
+        """Host: capacities trimmed to what stage 1 measured (``info``), with ``slack``."""
+        return capacity
+
+    def _check_host(self, position: np.ndarray, h: np.ndarray):
+        """Host: method-specific input checks (raise ValueError)."""
 
     # ---- shared machinery ----------------------------------------------------------------
     def cutoff(self, hi, hj):
@@ -60,43 +76,33 @@ class AbstractNeighborSearch(eqx.Module):
         return self.kappa * hij
 
     def allocate(self, position, h, *, slack: float = 1.25, max_neighbors: int | None = None) -> NeighborList:
-        """Host: size the capacities from the data, build, and grow until nothing overflows."""
-        position = jnp.asarray(position)
-        h = jnp.broadcast_to(jnp.asarray(h, position.dtype), position.shape[:1])
-        pos_np, h_np = np.asarray(position), np.asarray(h)
-        self._check_inputs(pos_np, h_np)
+        """Host: size the capacities from the data, build, and grow until nothing overflows.
+
+        K = ceil(slack * max neighbour count) unless ``max_neighbors`` is given; the method's
+        own capacities are trimmed to the measured need times ``slack``.
+        """
+        position, h, pos_np, h_np = self._host_inputs(position, h)
         capacity = self._initial_capacity(pos_np, h_np)
-        k = max_neighbors or 8
-        while True:
-            nbrs = self._build(position, h, capacity, k)
-            counts = np.asarray(_row_counts(nbrs))
-            code = int(nbrs.overflow)
-            if code == 0:
-                if max_neighbors is None and counts.size:
-                    k_wanted = max(8, int(math.ceil(counts.max() * slack)))
-                    if k_wanted != k:  # resize K to the measured maximum with slack
-                        return self._build(position, h, capacity, k_wanted)
-                return nbrs
-            if code & OVERFLOW_NEIGHBORS:
-                k = max(2 * k, 8)
-            if code & ~OVERFLOW_NEIGHBORS:
-                capacity = self._grow(capacity, code, pos_np, h_np)
+        capacity, data, counts = self._stage1_until_fits(position, h, pos_np, h_np, capacity, slack, fit=True)
+        c_max = int(np.max(counts, initial=0))
+        k = max_neighbors or max(1, int(math.ceil(c_max * slack)))
+        return self._stage2(data, position, h, capacity, k, c_max)
 
     def reallocate(self, position, h, nbrs: NeighborList, *, slack: float = 1.5) -> NeighborList:
         """Host: grow whatever overflowed in ``nbrs`` and rebuild (used by the run loop)."""
+        position, h, pos_np, h_np = self._host_inputs(position, h)
         code = int(nbrs.overflow)
-        pos_np, h_np = np.asarray(position), np.asarray(h)
+        if code & VARIABLE_H:
+            self._check_host(pos_np, h_np)  # raises with the method's explanation
         capacity = nbrs.capacity
+        if code & ~OVERFLOW_NEIGHBORS:
+            capacity = self._grow(capacity, code, pos_np, h_np, ())
+        capacity, data, counts = self._stage1_until_fits(position, h, pos_np, h_np, capacity, slack, fit=False)
+        c_max = int(np.max(counts, initial=0))
         k = nbrs.max_neighbors
-        while True:
-            if code & OVERFLOW_NEIGHBORS:
-                k = int(math.ceil(k * slack)) + 1
-            if code & ~OVERFLOW_NEIGHBORS:
-                capacity = self._grow(capacity, code, pos_np, h_np)
-            new = self._build(jnp.asarray(position), jnp.asarray(h), capacity, k)
-            code = int(new.overflow)
-            if code == 0:
-                return new
+        if code & OVERFLOW_NEIGHBORS or c_max > k:
+            k = max(k + 1, int(math.ceil(max(k, c_max) * slack)))
+        return self._stage2(data, position, h, capacity, k, c_max)
 
     def build(self, position, h, nbrs: NeighborList) -> NeighborList:
         """Jittable full rebuild with the capacities of ``nbrs`` (overflow bits are sticky)."""
@@ -118,6 +124,54 @@ class AbstractNeighborSearch(eqx.Module):
         return jax.lax.cond(self.needs_rebuild(position, h, nbrs),
                             lambda: self.build(position, h, nbrs), lambda: nbrs)
 
+    # ---- internals -------------------------------------------------------------------------
+    def _host_inputs(self, position, h):
+        position = jnp.asarray(position)
+        if not jnp.issubdtype(position.dtype, jnp.floating):
+            position = position.astype(jnp.result_type(float))
+        h = jnp.broadcast_to(jnp.asarray(h, position.dtype), position.shape[:1])
+        pos_np, h_np = np.asarray(position), np.asarray(h)
+        self._check_inputs(pos_np, h_np)
+        self._check_host(pos_np, h_np)
+        return position, h, pos_np, h_np
+
+    def _stage1_until_fits(self, position, h, pos_np, h_np, capacity, slack, fit: bool):
+        for _ in range(64):
+            data, counts, overflow, info = _pairs_jit(self, position, h, capacity)
+            code = int(overflow) & ~OVERFLOW_NEIGHBORS
+            info = tuple(int(v) for v in info)
+            if code == 0:
+                if fit:
+                    fitted = self._fit(capacity, info, slack)
+                    if fitted != capacity:
+                        capacity = fitted
+                        data, counts, overflow, info = _pairs_jit(self, position, h, capacity)
+                        if int(overflow) & ~OVERFLOW_NEIGHBORS:  # cannot happen unless fit is wrong
+                            raise RuntimeError(f"nnps: fitted capacity {capacity} overflowed "
+                                               f"({describe_overflow(int(overflow))})")
+                return capacity, data, np.asarray(counts)
+            if code & VARIABLE_H:
+                self._check_host(pos_np, h_np)
+            if code & OVERFLOW_CELL_SIZE and self.box.any_periodic:
+                self._check_periodic(h_np)
+            capacity = self._grow(capacity, code, pos_np, h_np, info)
+        raise RuntimeError(f"nnps: capacities did not converge (last overflow: {describe_overflow(code)})")
+
+    def _stage2(self, data, position, h, capacity, k, c_max) -> NeighborList:
+        idx = _compact_jit(self, data, position, h, capacity, k)
+        overflow = jnp.int32(OVERFLOW_NEIGHBORS if c_max > k else 0)
+        return NeighborList(idx=idx, reference_position=position, reference_h=h, overflow=overflow,
+                            n_builds=jnp.int32(1), capacity=capacity)
+
+    def _build(self, position, h, capacity, k: int) -> NeighborList:
+        """Jittable: both stages fused."""
+        data, counts, overflow, _ = self._pairs(position, h, capacity)
+        idx = self._compact(data, position, h, capacity, k)
+        overflow = jnp.asarray(overflow, jnp.int32) | jnp.where(
+            jnp.max(counts, initial=0) > k, OVERFLOW_NEIGHBORS, 0)
+        return NeighborList(idx=idx, reference_position=position, reference_h=h,
+                            overflow=overflow.astype(jnp.int32), n_builds=jnp.int32(1), capacity=capacity)
+
     def _check_inputs(self, position: np.ndarray, h: np.ndarray):
         if position.ndim != 2 or position.shape[1] != self.box.dim:
             raise ValueError(f"position: expected shape [N, {self.box.dim}], got {position.shape}")
@@ -125,31 +179,73 @@ class AbstractNeighborSearch(eqx.Module):
             raise ValueError("position: contains NaN or inf")
         if h.size and (not np.all(np.isfinite(h)) or np.any(h <= 0)):
             raise ValueError(f"h: must be finite and > 0, got range [{h.min()}, {h.max()}]")
+        if self.box.any_periodic:
+            self._check_periodic(h)
 
-    def _build(self, position, h, capacity, k: int) -> NeighborList:
-        return _build_jit(self, position, h, capacity, k)
+    def _check_periodic(self, h: np.ndarray):
+        """A pair must have one image within the cut-off: kappa h_max + skin < L/2 on periodic axes."""
+        if not h.size:
+            return
+        reach = self.kappa * float(h.max()) + self.skin
+        for a, (per, length) in enumerate(zip(self.box.periodic, self.box.length)):
+            if per and not reach < 0.5 * length:
+                raise ValueError(f"h: kappa * h_max + skin = {reach:.6g} must be < half the periodic length "
+                                 f"{0.5 * length:.6g} of axis {a} (minimum image)")
+
+    def _max_reach(self, h):
+        """Jittable: the largest cut-off kappa h_max + skin."""
+        return self.kappa * jnp.max(h, initial=0.0) + self.skin
+
+    def _periodic_bits(self, h):
+        """Jittable: OVERFLOW_CELL_SIZE when the cut-off reaches half a periodic length."""
+        if not self.box.any_periodic:
+            return jnp.int32(0)
+        half = min(0.5 * L for per, L in zip(self.box.periodic, self.box.length) if per)
+        return jnp.where(self._max_reach(h) >= half, OVERFLOW_CELL_SIZE, 0).astype(jnp.int32)
+
+
+@eqx.filter_jit
+def _pairs_jit(search: AbstractNeighborSearch, position, h, capacity):
+    return search._pairs(position, h, capacity)
+
+
+@eqx.filter_jit
+def _compact_jit(search: AbstractNeighborSearch, data, position, h, capacity, k):
+    return search._compact(data, position, h, capacity, k)
+
+
+class AbstractCandidateSearch(AbstractNeighborSearch):
+    """Generic two-stage build from per-row candidate supersets (``_prepare`` + ``_candidates``)."""
+
+    @abc.abstractmethod
+    def _prepare(self, position, h, capacity):
+        """Jittable: (aux pytree, overflow bits) for the whole particle set."""
+
+    @abc.abstractmethod
+    def _candidates(self, aux, position, h, rows, capacity):
+        """Jittable: candidate indices [B, M] for ``rows`` [B] (pad >= N); superset of neighbours."""
 
     def _block_rows(self, capacity, n: int, m: int) -> int:
         return int(max(1, min(n, _BLOCK_BUDGET // max(m, 1))))
 
+    def _pairs(self, position, h, capacity):
+        n = position.shape[0]
+        aux, overflow = self._prepare(position, h, capacity)
+        overflow = jnp.asarray(overflow, jnp.int32) | self._periodic_bits(h)
+        if n == 0:
+            return aux, jnp.zeros((0,), jnp.int32), overflow, ()
+        counts = _filter_blocks(self, aux, position, h, capacity, None)
+        return aux, counts, overflow, ()
 
-def _row_counts(nbrs: NeighborList):
-    return jnp.sum(nbrs.mask, axis=1)
+    def _compact(self, aux, position, h, capacity, k):
+        if position.shape[0] == 0:
+            return jnp.zeros((0, k), jnp.int32)
+        return _filter_blocks(self, aux, position, h, capacity, k)
 
 
-@eqx.filter_jit
-def _build_jit(search: AbstractNeighborSearch, position, h, capacity, k):
-    return build_neighbor_list(search, position, h, capacity, k)
-
-
-def build_neighbor_list(search: AbstractNeighborSearch, position, h, capacity, k: int) -> NeighborList:
-    """Jittable: prepare, then filter candidates block by block and compact them to [N, K]."""
+def _filter_blocks(search: AbstractCandidateSearch, aux, position, h, capacity, k):
+    """Counts [N] (k None) or the compacted idx [N, k]: candidates filtered block by block."""
     n = position.shape[0]
-    aux, overflow = search._prepare(position, h, capacity)
-    if n == 0:
-        idx = jnp.zeros((0, k), jnp.int32)
-        return NeighborList(idx, position, h, jnp.asarray(overflow, jnp.int32), jnp.int32(1), capacity)
-    # pad the state with one far-away dummy so that index n is safe to gather
     pos_pad = jnp.concatenate([position, jnp.zeros_like(position[:1])], axis=0)
     h_pad = jnp.concatenate([h, jnp.zeros_like(h[:1])], axis=0)
     m = search._candidates(aux, position, h, jnp.zeros((1,), jnp.int32), capacity).shape[1]
@@ -162,20 +258,15 @@ def build_neighbor_list(search: AbstractNeighborSearch, position, h, capacity, k
         rows_c = jnp.minimum(rows, n - 1)
         cand = search._candidates(aux, position, h, rows_c, capacity)  # [b, m]
         cand = jnp.where(cand >= n, n, cand)
-        xi = position[rows_c][:, None, :]
-        xj = pos_pad[cand]
-        d = search.box.displacement(xi, xj)
+        d = search.box.displacement(position[rows_c][:, None, :], pos_pad[cand])
         r2 = jnp.sum(d * d, axis=-1)
         cut = search.cutoff(h[rows_c][:, None], h_pad[cand]) + search.skin
         keep = (cand < n) & (cand != rows_c[:, None]) & (r2 < cut * cut) & valid_row[:, None]
-        count = jnp.sum(keep, axis=1)
+        if k is None:
+            return jnp.sum(keep, axis=1, dtype=jnp.int32)
         slot = jnp.where(keep, jnp.cumsum(keep, axis=1) - 1, k)
         out = jnp.full((b, k + 1), n, jnp.int32)
-        out = out.at[jnp.arange(b)[:, None], jnp.minimum(slot, k)].set(cand.astype(jnp.int32))
-        return out[:, :k], jnp.max(count, initial=0)
+        return out.at[jnp.arange(b)[:, None], jnp.minimum(slot, k)].set(cand.astype(jnp.int32))[:, :k]
 
-    idx_blocks, max_count = jax.lax.map(one_block, rows_all)
-    idx = idx_blocks.reshape(n_blocks * b, k)[:n]
-    overflow = jnp.asarray(overflow, jnp.int32) | jnp.where(jnp.max(max_count) > k, OVERFLOW_NEIGHBORS, 0)
-    return NeighborList(idx=idx, reference_position=position, reference_h=h,
-                        overflow=overflow.astype(jnp.int32), n_builds=jnp.int32(1), capacity=capacity)
+    out = jax.lax.map(one_block, rows_all)
+    return out.reshape((n_blocks * b,) + out.shape[2:])[:n]

@@ -15,12 +15,12 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from ._base import AbstractNeighborSearch
+from ._base import AbstractCandidateSearch
 from ._cell_grid import cell_offsets, gather_candidates, grid_spec, max_cell_occupancy, sort_into_cells
 from ._list import OVERFLOW_CELL, OVERFLOW_CELL_SIZE
 
 
-class ImprovedLinkedList(AbstractNeighborSearch):
+class ImprovedLinkedList(AbstractCandidateSearch):
     """Cell list for variable h. capacity = (cell_capacity, cell_size)."""
 
     def __init__(self, box, *, kappa: float = 2.0, skin: float = 0.0, pair_h: str = "mean"):
@@ -37,7 +37,7 @@ class ImprovedLinkedList(AbstractNeighborSearch):
         occ = max_cell_occupancy(self.box, position, shape, edge)
         return (max(4, int(math.ceil(occ * 1.25)) + 1), cell_size)
 
-    def _grow(self, capacity, overflow, position, h):
+    def _grow(self, capacity, overflow, position, h, info):
         cell_capacity, cell_size = capacity
         if overflow & OVERFLOW_CELL_SIZE:
             cell_size = max(cell_size * 1.1, self._cell_size_for(h))

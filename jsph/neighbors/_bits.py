@@ -1,0 +1,152 @@
+"""Bit-level helpers that keep the neighbour searches free of slow XLA-CPU primitives.
+
+On XLA's CPU backend a multi-operand ``sort`` (argsort) costs ~0.4 us per element, ``cumsum``
+~8 ns per element and ``scatter`` ~4-7 ns per update, while fused elementwise work (including
+``population_count``) costs well under 1 ns. The searches therefore
+
+* sort only single-operand ``uint32`` arrays (XLA's fast path, ~5x faster than argsort), with the
+  particle index packed into the low bits of the key (``packed_argsort``);
+* represent "which candidates pass" as 32-bit words and compact them with popcounts instead of
+  ``cumsum`` + ``scatter`` (``pack_bits``, ``select_bits``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+
+
+def bit_length(n: int) -> int:
+    """Bits needed to store the integers 0..n-1 (at least 1)."""
+    return max(1, int(math.ceil(math.log2(max(n, 2)))))
+
+
+def pack_bits(mask):
+    """[..., T] bool with T <= 32 -> [...] uint32 with bit t set where mask[..., t]."""
+    t = mask.shape[-1]
+    if t > 32:
+        raise ValueError(f"pack_bits: at most 32 bits per word, got {t}")
+    weights = jnp.left_shift(jnp.uint32(1), jnp.arange(t, dtype=jnp.uint32))
+    return jnp.sum(jnp.where(mask, weights, jnp.uint32(0)), axis=-1, dtype=jnp.uint32)
+
+
+def pack_rows(mask):
+    """[R, T] bool -> [R, ceil(T/32)] uint32 words (bit t of the row is bit t%32 of word t//32)."""
+    r, t = mask.shape
+    nw = max(1, -(-t // 32))
+    mask = jnp.pad(mask, ((0, 0), (0, nw * 32 - t)))
+    return pack_bits(mask.reshape(r, nw, 32))
+
+
+def popcount(words):
+    return lax.population_count(words).astype(jnp.int32)
+
+
+def _prefix_sum_small(c):
+    """Inclusive prefix sum along the last axis with unrolled adds (XLA's cumsum is ~8 ns/elem)."""
+    w = c.shape[-1]
+    if w > 64:
+        return jnp.cumsum(c, axis=-1)
+    cols, acc = [], None
+    for m in range(w):
+        acc = c[..., m] if acc is None else acc + c[..., m]
+        cols.append(acc)
+    return jnp.stack(cols, axis=-1)
+
+
+def select_bits(words, k: int, bits_per_word: int = 32):
+    """The first ``k`` set bits of each row, in order.
+
+    words [R, W] uint32 (only the low ``bits_per_word`` bits are used). Returns
+    (word [R, k] int32, bit [R, k] int32, valid [R, k] bool, total [R] int32): slot s of row r holds
+    the s-th set bit of the row's bit string (word-major), valid where s < total.
+    """
+    r, w = words.shape
+    c = popcount(words)
+    inc = _prefix_sum_small(c)
+    total = inc[:, -1] if w else jnp.zeros((r,), jnp.int32)
+    exc = inc - c
+    s = jnp.arange(k, dtype=jnp.int32)
+    if w <= 24:
+        # the word holding slot s is the last word whose exclusive prefix is <= s
+        wk = jnp.broadcast_to(words[:, :1], (r, k))
+        base = jnp.zeros((r, k), jnp.int32)
+        mk = jnp.zeros((r, k), jnp.int32)
+        for m in range(1, w):
+            sel = exc[:, m : m + 1] <= s
+            wk = jnp.where(sel, words[:, m : m + 1], wk)
+            base = jnp.where(sel, exc[:, m : m + 1], base)
+            mk = jnp.where(sel, m, mk)
+    else:
+        # binary search over the monotone exclusive prefix
+        mk = jnp.zeros((r, k), jnp.int32)
+        step = 1 << (bit_length(w) - 1)
+        while step:
+            probe = jnp.minimum(mk + step, w - 1)
+            ok = (mk + step < w) & (jnp.take_along_axis(exc, probe, axis=1) <= s)
+            mk = jnp.where(ok, mk + step, mk)
+            step //= 2
+        wk = jnp.take_along_axis(words, mk, axis=1)
+        base = jnp.take_along_axis(exc, mk, axis=1)
+    q = s - base  # rank of the wanted bit inside its word
+    pos = jnp.zeros((r, k), jnp.int32)
+    step = 1 << (bit_length(bits_per_word) - 1)
+    while step:
+        probe = pos + step
+        below = jnp.where(probe >= 32, wk, wk & (jnp.left_shift(jnp.uint32(1), probe.astype(jnp.uint32)) - 1))
+        ok = (probe < bits_per_word) & (popcount(below) <= q)
+        pos = jnp.where(ok, probe, pos)
+        step //= 2
+    valid = s < total[:, None]
+    return mk, pos, valid, total
+
+
+def compact_rows(mask, values, k: int, fill):
+    """Keep values[r, t] where mask[r, t], in order, in k slots per row (pad ``fill``).
+
+    Returns (out [R, k], count [R]); count may exceed k (the caller flags overflow).
+    """
+    r, t = mask.shape
+    if t == 0 or r == 0:
+        return jnp.full((r, k), fill, values.dtype), jnp.zeros((r,), jnp.int32)
+    words = pack_rows(mask)
+    mk, pos, valid, total = select_bits(words, k)
+    col = jnp.minimum(mk * 32 + pos, t - 1)
+    out = jnp.where(valid, jnp.take_along_axis(values, col, axis=1), fill)
+    return out, total
+
+
+def packed_argsort(key_u32, index_bits: int):
+    """Stable argsort of keys already packed as ``(key << index_bits) | index`` (uint32).
+
+    A single-operand uint32 sort is XLA-CPU's fast path; the index is read back from the low bits.
+    """
+    mask = jnp.uint32((1 << index_bits) - 1)
+    return (lax.sort(key_u32) & mask).astype(jnp.int32)
+
+
+def equalised_keys(c, valid, n_valid, key_bits: int, n_bins: int = 1 << 16):
+    """Monotone integer keys in [0, 2^key_bits - 2] for coordinates c [P] (valid entries only).
+
+    A histogram of ``n_bins`` bins over [min, max] gives the empirical CDF; the key is the CDF,
+    interpolated linearly inside a bin, so clustered or graded coordinates still spread over the
+    key range (ties only inside one quantum, which never affects exactness, only split quality).
+    Invalid entries get the largest key 2^key_bits - 1.
+    """
+    dt = c.dtype
+    big = jnp.asarray(np.finfo(np.dtype(dt)).max, dt)
+    lo = jnp.min(jnp.where(valid, c, big))
+    hi = jnp.max(jnp.where(valid, c, -big))
+    span = jnp.where(hi > lo, hi - lo, jnp.ones((), dt))
+    u = jnp.where(valid, (c - lo) / span, 0) * n_bins
+    b = jnp.clip(jnp.floor(u).astype(jnp.int32), 0, n_bins - 1)
+    counts = jnp.zeros((n_bins,), jnp.int32).at[b].add(valid.astype(jnp.int32))
+    cdf = jnp.cumsum(counts) - counts
+    frac = jnp.clip(u - b.astype(dt), 0, 1)
+    rank = cdf[b].astype(jnp.float32) + frac.astype(jnp.float32) * counts[b].astype(jnp.float32)
+    top = (1 << key_bits) - 2
+    q = jnp.clip(jnp.floor(rank * (top / max(n_valid, 1))), 0, top).astype(jnp.uint32)
+    return jnp.where(valid, q, jnp.uint32(top + 1))

@@ -1,0 +1,103 @@
+"""2D dam break (Martin & Moyce 1952): a water column a wide and 2a high collapses in a tank.
+
+Column [0, a] x [0, 2a] at the left wall of a tank [0, L] x [0, 3a] (L = tank_length * a),
+walls of dummy particles (Adami et al. 2012, no-slip), Tait EOS (gamma = 7),
+c0 = c0_factor * sqrt(2 g 2a), artificial viscosity alpha = 0.02, delta-SPH 0.1, g = 9.81.
+Initial density is hydrostatic (no pressure shock).
+Validation: surge front Z/a against T = t sqrt(2 g / a) for T <= 3 (``../shared/reference/03_dam_break/
+martin_moyce_1952_surge_front_a2.25in_n2_2.csv``, a = 2.25 in = 0.05715 m).
+Default dx = a/25, t_end = 3.2 / sqrt(2 g / a).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from ..geometry import lattice
+from ..params import Params
+from ..space import Box
+from ._common import assemble, check_resolution, kernel_and_ratio, resolve_options
+from ._scene import Option, Scene, positive, stable_dt
+from ._walls import tank_walls, wall_layers_needed
+
+DESCRIPTION = "2D dam break, column a x 2a (Martin & Moyce 1952); surge front vs experiment"
+
+OPTIONS = {
+    "a": Option(0.05715, float, "column width a [m] (height 2a)", positive, "> 0"),
+    "tank_length": Option(5.0, float, "tank length in units of a", lambda v: v >= 1.5, ">= 1.5"),
+    "c0_factor": Option(10.0, float, "c0 = factor * sqrt(2 g 2a)", lambda v: v >= 2, ">= 2"),
+    "alpha": Option(0.02, float, "artificial viscosity alpha", lambda v: 0 <= v <= 2, "0..2"),
+    "delta": Option(0.1, float, "delta-SPH coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
+}
+
+G = 9.81
+RHO0 = 1000.0
+GAMMA = 7.0
+REFERENCE = "03_dam_break/martin_moyce_1952_surge_front_a2.25in_n2_2.csv"
+
+
+def build(**given) -> Scene:
+    opts = resolve_options("dam_break", OPTIONS, given)
+    a = opts["a"]
+    dx = opts["dx"] or a / 25
+    check_resolution("dam_break", dx, a, 6)
+    n_a = int(round(a / dx))
+    dx = a / n_a  # the column width is a whole number of particles
+    kernel, h_ratio = kernel_and_ratio(opts)
+    H = 2 * a
+    L = round(opts["tank_length"] * n_a) * dx
+    c0 = opts["c0_factor"] * math.sqrt(2 * G * H)
+    layers = wall_layers_needed(kernel.support, h_ratio)
+    fluid = lattice([0.0, 0.0], [a, H], dx)
+    walls = tank_walls([0.0, 0.0], [L, 1.5 * H], dx, layers, open_top=True)
+    rho = RHO0 * (1.0 + GAMMA * G * (H - fluid[:, 1]) / c0**2) ** (1.0 / GAMMA)
+    pad = layers * dx
+    box = Box([-pad - 0.2 * a, -pad - 0.2 * a], [L + pad + 0.2 * a, 4 * H])
+    p, scheme, search, dtype = assemble(
+        fluid_x=fluid, fluid_dx=dx, wall_x=walls, wall_dx=dx, rho_fluid=rho, rho_wall=RHO0, box=box, opts=opts,
+        kernel=kernel, h_ratio=h_ratio, scheme_kwargs=dict(density_diffusion=opts["delta"] > 0))
+    params = Params.create(dim=2, h_ratio=h_ratio, alpha=opts["alpha"], c0=c0, rho0=RHO0, gamma=GAMMA,
+                           gravity=[0.0, -G], delta=opts["delta"], dtype=dtype)
+    dt = stable_dt(h_min=h_ratio * dx, c0=c0, u_ref=math.sqrt(2 * G * H), g=G)
+    t_scale = math.sqrt(2 * G / a)
+    t_end = opts["t_end"] or 3.2 / t_scale
+    nf = scheme.n_fluid
+
+    def diagnostics(frame):
+        x = frame["position"][:nf]
+        on_floor = x[:, 1] < 3 * dx
+        front = float(x[on_floor, 0].max() + 0.5 * dx) if on_floor.any() else float("nan")
+        return {"front_Z_over_a": front / a, "T": frame["time"] * t_scale,
+                "column_height_over_a": float(x[x[:, 0] < 2 * dx, 1].max(initial=0.0) + 0.5 * dx) / a}
+
+    def validate(path):
+        from ..io.hdf5 import read_diagnostics
+
+        d = read_diagnostics(path)
+        return surge_front_error(d["T"], d["front_Z_over_a"], t_max=3.0)
+
+    return Scene("dam_break", {**opts, "dx": dx, "t_end": t_end}, p, params, scheme, dt, t_end, search,
+                 diagnostics, validate, DESCRIPTION)
+
+
+def reference_front():
+    """(T, Z/a) of Martin & Moyce (1952), a = 2.25 in, n^2 = 2."""
+    from ..reference import read
+
+    cols = read(REFERENCE)
+    return cols["T_t_sqrt_2g_over_a"], cols["Z_over_a"]
+
+
+def surge_front_error(T_sim, Z_sim, *, t_max: float = 3.0) -> dict:
+    """Mean and max |Z_sim - Z_exp| / Z_exp at the experiment's times T <= t_max."""
+    T_ref, Z_ref = reference_front()
+    sel = T_ref <= min(t_max, float(np.max(T_sim)))
+    if not sel.any():
+        return {"front_mean_rel_error": float("nan"), "front_max_rel_error": float("nan"), "n_points": 0}
+    Z_at = np.interp(T_ref[sel], T_sim, Z_sim)
+    rel = np.abs(Z_at - Z_ref[sel]) / Z_ref[sel]
+    return {"front_mean_rel_error": float(rel.mean()), "front_max_rel_error": float(rel.max()),
+            "n_points": int(sel.sum())}

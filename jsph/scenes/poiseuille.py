@@ -1,0 +1,93 @@
+"""2D start-up plane Poiseuille flow (Morris, Fox & Zhu 1997 parameters).
+
+Fluid between no-slip plates at y = 0 and y = L (Adami wall particles), periodic in x
+(length 8 dx... ``length`` * L), driven from rest by a body force F along x:
+nu = 1e-6 m^2/s, L = 1e-3 m, F = 2e-4 m/s^2, rho0 = 1000 kg/m^3 -> u_max = F L^2/(8 nu) = 2.5e-5 m/s.
+Laminar viscosity of Morris et al. (1997), Tait EOS with c0 = c0_factor * u_max.
+Validation: u(y, t) against the series solution (``../shared/reference/05_analytic/
+poiseuille_startup_morris1997_params.csv``) at t = 0.0225, 0.045, 0.1125, 0.225 s and steady state.
+Default dx = L/30, t_end = 0.25 s (steady state needs t ~ 1 s: set t_end).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..geometry import lattice
+from ..params import Params
+from ..space import Box
+from ._common import assemble, check_resolution, kernel_and_ratio, resolve_options
+from ._scene import Option, Scene, positive, stable_dt
+from ._walls import tank_walls, wall_layers_needed
+
+DESCRIPTION = "2D start-up Poiseuille flow (Morris et al. 1997); u(y,t) vs series solution"
+
+OPTIONS = {
+    "length": Option(0.25, float, "periodic channel length in units of L", lambda v: v > 0, "> 0"),
+    "c0_factor": Option(10.0, float, "c0 = factor * u_max", lambda v: v >= 2, ">= 2"),
+}
+
+NU, L, F, RHO0, GAMMA = 1e-6, 1e-3, 2e-4, 1000.0, 7.0
+U_MAX = F * L**2 / (8 * NU)
+REFERENCE = "05_analytic/poiseuille_startup_morris1997_params.csv"
+
+
+def build(**given) -> Scene:
+    opts = resolve_options("poiseuille", OPTIONS, given)
+    dx = opts["dx"] or L / 30
+    check_resolution("poiseuille", dx, L, 8)
+    n_y = int(round(L / dx))
+    dx = L / n_y
+    kernel, h_ratio = kernel_and_ratio(opts)
+    layers = wall_layers_needed(kernel.support, h_ratio)
+    n_x = max(int(round(opts["length"] * L / dx)), int(math.ceil(2 * kernel.support * h_ratio)) + 1)
+    Lx = n_x * dx
+    fluid = lattice([0.0, 0.0], [Lx, L], dx)
+    walls = tank_walls([0.0, 0.0], [Lx, L], dx, layers, open_top=False, open_axes=(0,))
+    c0 = opts["c0_factor"] * U_MAX
+    box = Box([0.0, -layers * dx - L], [Lx, L + layers * dx + L], periodic=(True, False))
+    p, scheme, search, dtype = assemble(
+        fluid_x=fluid, fluid_dx=dx, wall_x=walls, wall_dx=dx, rho_fluid=RHO0, rho_wall=RHO0, box=box, opts=opts,
+        kernel=kernel, h_ratio=h_ratio, scheme_kwargs=dict(laminar_viscosity=True, artificial_viscosity=False))
+    params = Params.create(dim=2, h_ratio=h_ratio, c0=c0, rho0=RHO0, gamma=GAMMA, viscosity=RHO0 * NU,
+                           gravity=[F, 0.0], dtype=dtype)
+    dt = stable_dt(h_min=h_ratio * dx, c0=c0, u_ref=U_MAX, nu=NU)
+    t_end = opts["t_end"] or 0.25
+    nf = scheme.n_fluid
+
+    def diagnostics(frame):
+        y, u = frame["position"][:nf, 1], frame["velocity"][:nf, 0]
+        exact = series(y, frame["time"])
+        return {"u_rms_error_over_umax": float(np.sqrt(np.mean((u - exact) ** 2)) / U_MAX),
+                "u_centre_over_umax": float(u[np.abs(y - 0.5 * L) < 0.6 * dx].mean() / U_MAX)}
+
+    def validate(path):
+        import h5py
+
+        with h5py.File(path, "r") as f:
+            times = f["time"][:]
+            out = {}
+            for t_ref in (0.0225, 0.045, 0.1125, 0.225, 1.0):
+                if t_ref > times[-1] + 1e-12:
+                    continue
+                k = int(np.argmin(np.abs(times - t_ref)))
+                x, v = f["particles/position"][k][:nf], f["particles/velocity"][k][:nf]
+                err = np.abs(v[:, 0] - series(x[:, 1], times[k]))
+                out[f"u_max_error_over_umax_t{t_ref:g}"] = float(err.max() / U_MAX)
+        return out
+
+    return Scene("poiseuille", {**opts, "dx": dx, "t_end": t_end}, p, params, scheme, dt, t_end, search,
+                 diagnostics, validate, DESCRIPTION)
+
+
+def series(y, t, n_terms: int = 200):
+    """Start-up Poiseuille velocity (Morris et al. 1997, signed so that u > 0 along F)."""
+    y = np.asarray(y, float)
+    u = F / (2 * NU) * y * (L - y)
+    for n in range(n_terms):
+        k = 2 * n + 1
+        u = u - 4 * F * L**2 / (NU * math.pi**3 * k**3) * np.sin(k * math.pi * y / L) * math.exp(
+            -(k**2) * math.pi**2 * NU * t / L**2)
+    return u

@@ -31,3 +31,259 @@ def test_seed_model_ratio_one_is_uniform_lattice():
     pos, dx = geo.seed_nnps_model(1.0, n_side=10, dx_min=0.1)
     np.testing.assert_allclose(pos, geo.lattice([0, 0], [1, 1], 0.1), atol=1e-12)
     np.testing.assert_allclose(dx, 0.1)
+
+
+# ---------------------------------------------------------------- helpers
+def _neighbour_ratios(x, s, reach=0.75):
+    """Spacing ratio max/min over all pairs closer than reach*(s_i + s_j) (touching cells)."""
+    from scipy.spatial import cKDTree
+
+    p = cKDTree(x).query_pairs(2 * reach * s.max(), output_type="ndarray")
+    r = np.linalg.norm(x[p[:, 0]] - x[p[:, 1]], axis=1)
+    p = p[r < reach * (s[p[:, 0]] + s[p[:, 1]])]
+    a, b = s[p[:, 0]], s[p[:, 1]]
+    return np.maximum(a / b, b / a)
+
+
+def _min_separation(x, s):
+    """min over particles of (nearest-neighbour distance) / min(own spacing, neighbour's spacing)."""
+    from scipy.spatial import cKDTree
+
+    d, i = cKDTree(x).query(x, k=2)
+    return float(np.min(d[:, 1] / np.minimum(s, s[i[:, 1]])))
+
+
+BOX2 = ([0.0, 0.0], [1.0, 2.0])
+BOX3 = ([0.0, 0.0, 0.0], [1.0, 0.6, 0.8])
+# (name, box, roi, volume fraction left after a solid ROI body)
+CASES = [
+    ("column_free_surface", BOX2, geo.BoxSurface(faces=("+x", "+y")), 1.0),
+    ("point_corner", BOX2, geo.Point((1.0, 0.0)), 1.0),
+    ("point_off_centre", BOX2, geo.Point((0.37, 0.81)), 1.0),
+    ("plane", BOX2, geo.Plane(1, 1.3), 1.0),
+    ("bubble", BOX2, geo.Sphere((0.5, 1.0), 0.2), 1.0),
+    ("body", BOX2, geo.BoxSurface((0.3, 0.4), (0.6, 0.9), fill="outside"), 1.0 - 0.15 / 2.0),
+    ("column_3d", BOX3, geo.BoxSurface(faces=("+x", "+z")), 1.0),
+    ("point_3d", BOX3, geo.Point((0.3, 0.2, 0.4)), 1.0),
+    ("sphere_3d", BOX3, geo.Sphere((0.5, 0.3, 0.4), 0.15), 1.0),
+]
+IDS = [c[0] for c in CASES]
+
+
+def _fill(case, ratio, growth=1.1, **kw):
+    _, (lo, hi), roi, _ = case
+    dx_min = 0.01 if len(lo) == 2 else 0.025
+    return geo.graded_fill(lo, hi, dx_min=dx_min, ratio=ratio, roi=roi, growth=growth, **kw), dx_min
+
+
+# ---------------------------------------------------------------- lattice
+def test_lattice_cell_centred_2d_3d():
+    x = geo.lattice([0, 0], [1, 0.5], 0.1)
+    assert x.shape == (50, 2)
+    np.testing.assert_allclose(x[0], [0.05, 0.05])
+    np.testing.assert_allclose(x[-1], [0.95, 0.45])
+    x3 = geo.lattice([0, 0, -1], [0.3, 0.2, 0], 0.1)
+    assert x3.shape == (3 * 2 * 10, 3)
+    # L/dx an integer only up to round-off still counts fully; a remainder is left empty at hi
+    assert geo.lattice([0, 0], [0.3, 0.3], 0.1).shape == (9, 2)
+    assert geo.lattice([0, 0], [0.35, 0.3], 0.1).shape == (9, 2)
+
+
+# ---------------------------------------------------------------- graded fill: invariants
+@pytest.mark.parametrize("ratio", [2.0, 5.0, 10.0])
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_graded_tiles_region_exactly(case, ratio):
+    (x, s), _ = _fill(case, ratio)
+    _, (lo, hi), _, frac = case
+    d = len(lo)
+    volume = np.prod(np.subtract(hi, lo)) * frac
+    np.testing.assert_allclose(np.sum(s**d), volume, rtol=1e-12)
+    assert np.all((x > np.array(lo)) & (x < np.array(hi)))
+
+
+@pytest.mark.parametrize("ratio", [2.0, 10.0])
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_graded_min_separation(case, ratio):
+    (x, s), _ = _fill(case, ratio)
+    assert _min_separation(x, s) > 0.85  # spec: > 0.5
+
+
+@pytest.mark.parametrize("growth", [1.05, 1.1, 1.2])
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_graded_growth_bounded(case, growth):
+    (x, s), dx_min = _fill(case, 5.0, growth=growth)
+    q = _neighbour_ratios(x, s)
+    # adjacent layers differ by exactly `growth`; rounding cell counts of short slabs (first frames
+    # around a point, ends of a side) adds at most ~12 % on a few particles
+    assert np.quantile(q, 0.99) <= growth * 1.06
+    assert q.max() <= growth * 1.15
+    assert s.min() >= 0.9 * dx_min and s.max() <= 1.1 * 5.0 * dx_min
+
+
+@pytest.mark.parametrize("p", [(0.5, 1.0), (1.0, 0.0)])
+@pytest.mark.parametrize("m", [5, 10])
+def test_graded_point_frames_self_similar(p, m):
+    """growth = 1 + 1/m and a band of (m + 1) dx_min: every cell square, neighbour ratio exactly growth."""
+    growth = 1.0 + 1.0 / m
+    x, s = geo.graded_fill(*BOX2, dx_min=0.01, ratio=4.0, roi=geo.Point(p), growth=growth, band=(m + 1) * 0.01)
+    assert _neighbour_ratios(x, s).max() <= growth * (1 + 1e-6)
+
+
+def test_graded_smooth_keeps_bounds_and_tiling():
+    for smooth in (3.0, 6.0):
+        x, s = geo.graded_fill(*BOX2, dx_min=0.01, ratio=5.0, roi=geo.Plane(1, 1.0), growth=1.1, smooth=smooth)
+        np.testing.assert_allclose(np.sum(s**2), 2.0, rtol=1e-12)
+        assert _neighbour_ratios(x, s).max() <= 1.1 * 1.01
+
+
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_graded_spacing_monotone_with_distance(case):
+    (x, s), dx_min = _fill(case, 5.0)
+    _, (lo, hi), roi, _ = case
+    d = roi.distance(x, lo, hi)
+    order = np.argsort(d, kind="stable")
+    s_sorted = s[order]
+    # every particle farther from the ROI is at least as coarse, up to the count rounding
+    suffix_min = np.minimum.accumulate(s_sorted[::-1])[::-1]
+    assert np.all(s_sorted <= suffix_min * 1.15)
+    # fine at the ROI, dx_max far away
+    assert np.all(s[d < 0.5 * dx_min] < 1.1 * dx_min)
+    assert s.max() > 0.9 * 5.0 * dx_min
+
+
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_graded_ratio_one_is_lattice(case):
+    (x, s), dx_min = _fill(case, 1.0)
+    _, (lo, hi), _, frac = case
+    ref = geo.lattice(lo, hi, dx_min)
+    if frac == 1.0:
+        np.testing.assert_array_equal(x, ref)
+    else:  # the solid body's lattice points are removed
+        assert set(map(tuple, x)) <= set(map(tuple, ref)) and len(x) < len(ref)
+    np.testing.assert_array_equal(s, dx_min)
+
+
+def test_graded_fewer_particles_and_deterministic():
+    lo, hi = BOX2
+    roi = geo.BoxSurface(faces=("+x", "+y"))
+    n = [geo.graded_fill(lo, hi, dx_min=0.01, ratio=r, roi=roi).n for r in (1.0, 2.0, 5.0, 10.0)]
+    assert n[0] == 20000 and n[0] > n[1] > n[2] > n[3]
+    a = geo.graded_fill(lo, hi, dx_min=0.01, ratio=5.0, roi=roi)
+    b = geo.graded_fill(lo, hi, dx_min=0.01, ratio=5.0, roi=roi)
+    np.testing.assert_array_equal(a.position, b.position)
+
+
+def test_graded_mask_predicate():
+    r = 0.4
+
+    def disc(x):
+        return np.sum((x - [0.5, 0.5]) ** 2, axis=1) < r**2
+
+    x, s = geo.graded_fill([0, 0], [1, 1], dx_min=0.005, ratio=4.0, roi=geo.Point((0.5, 0.9)), inside=disc)
+    assert np.all(disc(x))
+    # whole cells are kept by their centre: the volume matches the disc to about a cell layer
+    assert abs(np.sum(s**2) / (np.pi * r**2) - 1) < 0.01
+
+
+def test_graded_into_particles():
+    from jsph.state import Particles
+
+    x, s = geo.graded_fill(*BOX2, dx_min=0.02, ratio=3.0, roi=geo.Plane(1, 2.0))
+    p = Particles.create(x, spacing=s, density=1000.0, dtype=np.float64)
+    np.testing.assert_allclose(np.asarray(p.mass).sum(), 1000.0 * 2.0, rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(p.h), 1.23 * s)
+
+
+# ---------------------------------------------------------------- bad input
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(dx_min=0.0), "dx_min"),
+        (dict(dx_min=-0.1), "dx_min"),
+        (dict(dx_min=5.0), "dx_min"),
+        (dict(ratio=0.5), "ratio"),
+        (dict(growth=1.0), "growth"),
+        (dict(growth=0.9), "growth"),
+        (dict(band=-1.0), "band"),
+        (dict(smooth=-1.0), "smooth"),
+        (dict(lo=[0, 0], hi=[1, 0]), "lo < hi"),
+        (dict(lo=[0, 0], hi=[1, 1, 1]), "same length"),
+        (dict(roi="point"), "roi"),
+        (dict(roi=geo.BoxSurface(faces=("+w",))), "faces"),
+        (dict(roi=geo.BoxSurface(faces=("+x",), fill="both")), "fill='inside'"),
+        (dict(roi=geo.Point((5.0, 5.0))), "touch"),
+        (dict(roi=geo.Plane(2, 0.5)), "axis"),
+        (dict(inside=3), "inside"),
+    ],
+)
+def test_graded_bad_input(kwargs, match):
+    args = dict(lo=[0, 0], hi=[1, 1], dx_min=0.1, ratio=2.0, roi=geo.Point((0.5, 0.5)))
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        geo.graded_fill(args.pop("lo"), args.pop("hi"), **args)
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: geo.lattice([0, 0], [1, 1], 0.0), "dx"),
+        (lambda: geo.lattice([1, 0], [0, 1], 0.1), "lo < hi"),
+        (lambda: geo.seed_nnps_model(0.5), "ratio"),
+        (lambda: geo.seed_nnps_model(5.0, n_side=0), "n_side"),
+        (lambda: geo.seed_nnps_model(5.0, dx_min=-1.0), "dx_min"),
+        (lambda: geo.seed_nnps_model(5.0, dim=4), "dim"),
+    ],
+)
+def test_other_bad_input(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+# ---------------------------------------------------------------- initial density
+def test_hydrostatic_density_inverts_tait():
+    rho0, c0, gamma, g, H = 1000.0, 20.0, 7.0, 9.81, 0.6
+    x = geo.lattice([0, 0], [0.3, H], 0.05)
+    rho = geo.hydrostatic_density(x, free_surface_y=H, rho0=rho0, c0=c0, gamma=gamma, g=g)
+    p = rho0 * c0**2 / gamma * ((rho / rho0) ** gamma - 1)
+    np.testing.assert_allclose(p, rho0 * g * (H - x[:, 1]), rtol=1e-10)
+    with pytest.raises(ValueError, match="c0"):
+        geo.hydrostatic_density(x, free_surface_y=H, rho0=rho0, c0=0.0)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_summation_density_lattice_small(dim):
+    lo, hi = ([0.0] * dim, [1.0] * dim)
+    dx = 0.02 if dim == 2 else 0.1
+    x = geo.lattice(lo, hi, dx)
+    e = geo.summation_density_error(x, dx, lo=lo, hi=hi)
+    assert e.interior.sum() > 0 and e.max_abs < 2e-3  # measured 5.3e-4 (2D), 6.1e-4 (3D)
+    ep = geo.summation_density_error(x, dx, lo=lo, hi=hi, periodic=[True] * dim)
+    assert ep.interior.all()
+    np.testing.assert_allclose(ep.max_abs, e.max_abs, rtol=1e-6)
+
+
+def test_summation_density_brute_force_and_hydrostatic_masses():
+    x, s = geo.graded_fill([0, 0], [0.4, 0.4], dx_min=0.02, ratio=3.0, roi=geo.Point((0.2, 0.2)))
+    h = 1.23 * s
+    m = s**2
+    rho = geo.summation_density(x, m, h)
+    # O(N^2) reference with the same kernel
+    from jsph.kernels import CubicSpline
+
+    r = np.linalg.norm(x[:, None] - x[None], axis=-1)
+    w = np.asarray(CubicSpline().w(r, 0.5 * (h[:, None] + h[None]), 2), np.float64)
+    np.testing.assert_allclose(rho, w @ m, rtol=1e-5)
+    # hydrostatic masses m = rho(y) V: the summation density reproduces rho(y) in the interior
+    xl = geo.lattice([0, 0], [1, 1], 0.02)
+    rho_h = geo.hydrostatic_density(xl, free_surface_y=1.0, rho0=1000.0, c0=10 * np.sqrt(9.81))
+    e = geo.summation_density_error(xl, 0.02, lo=[0, 0], hi=[1, 1], rho_ref=rho_h)
+    assert e.max_abs < 2e-3
+
+
+@pytest.mark.parametrize("ratio", [2.0, 5.0, 10.0])
+def test_summation_density_graded_column(ratio):
+    """Initial density error of the dam-break-like graded column (numbers quoted in the closing note)."""
+    lo, hi = BOX2
+    x, s = geo.graded_fill(lo, hi, dx_min=0.01, ratio=ratio, roi=geo.BoxSurface(faces=("+x", "+y")))
+    e = geo.summation_density_error(x, s, lo=lo, hi=hi)
+    assert e.rms < 5e-3 and e.max_abs < 3e-2

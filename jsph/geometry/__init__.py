@@ -1,11 +1,39 @@
-"""Particle generation on the host (pure NumPy): uniform lattices, graded fills, seed models.
+"""Particle generation on the host (pure NumPy): uniform lattices, graded fills, seed models, initial density.
 
 - :func:`lattice` / :func:`uniform_fill`: cell-centred uniform lattice in a box.
+- :func:`graded_fill`: particles graded from dx_min at a region of interest (:class:`Point`,
+  :class:`Plane`, :class:`BoxSurface`, :class:`Sphere`) to ratio*dx_min, tiling the box exactly
+  (Shi et al. 2017's "particle diffusion distribution model").
 - :func:`seed_nnps_model`: the graded 300 x 300 NNPS models of Shi et al. (2017).
+- :func:`hydrostatic_density`: Tait-inverse hydrostatic density (no initial pressure shock).
+- :func:`summation_density` / :func:`summation_density_error`: host reference sum_j m_j W_ij and
+  the initial density error of a particle set.
+
+Everything returns NumPy float64 arrays; ``Particles.create(position, spacing=spacing,
+density=rho)`` turns them into state (m = rho spacing^d, h = 1.23 spacing).
 """
 
+from ._density import DensityError, hydrostatic_density, summation_density, summation_density_error
+from ._graded_fill import graded_fill
 from ._lattice import lattice, uniform_fill
 from ._result import GradedSet
+from ._roi import AbstractROI, BoxSurface, Plane, Point, Sphere
 from ._seed_models import SEED_MODELS, seed_nnps_model
 
-__all__ = ["GradedSet", "SEED_MODELS", "lattice", "seed_nnps_model", "uniform_fill"]
+__all__ = [
+    "AbstractROI",
+    "BoxSurface",
+    "DensityError",
+    "GradedSet",
+    "Plane",
+    "Point",
+    "SEED_MODELS",
+    "Sphere",
+    "graded_fill",
+    "hydrostatic_density",
+    "lattice",
+    "seed_nnps_model",
+    "summation_density",
+    "summation_density_error",
+    "uniform_fill",
+]

@@ -6,27 +6,29 @@ are the level sets of the Chebyshev distance to R, so layer k is always ``B_big 
 two nested axis-aligned boxes: outside R the boxes grow from R to the fill box, inside R they
 shrink from the selected faces. On each of the 2d sides (axis, lower/upper) the layer boundaries
 follow the 1D law of ``_layers.py``: ``n_band`` layers of dx_min, then x``growth`` per layer up to
-dx_max = ratio*dx_min, and whole layers are stretched by one factor per side so that the last layer
-ends exactly on the fill-box face (no slivers). A layer splits exactly into at most 2d slabs (one
-per side; slabs normal to axis 0 own the corners); a slab of thickness tau is one cell thick and
-is cut into round(L/tau) equal cells along each other edge L. Particles sit at cell centres and
-their spacing is (cell volume)^(1/d).
+dx_max = ratio*dx_min, with whole layers fitted to the side's gap (the residual goes into the
+dx_max layers, or stretches the side uniformly), so the last layer ends exactly on the fill-box
+face (no slivers). A layer splits exactly into at most 2d slabs; a slab of thickness tau is one
+cell thick and is cut into ~L/tau equal cells along each other edge L (the count rounded in log);
+which slabs own the layer's corners is chosen per layer (of the d! peeling orders, the one with
+the squarest cells). Particles sit at cell centres; spacing = (cell volume)^(1/d).
 
-Why this construction:
-- exact tiling by construction in 2D and 3D: cells partition the region, so sum(spacing^d) equals
-  the region volume to round-off (a mask drops whole cells by their centre, see ``inside``);
-- bounded growth: adjacent layers differ by exactly ``growth`` (the per-side stretch keeps ratios);
-  across slab corners and from rounding the cell counts, the neighbour ratio exceeds ``growth``
-  by a few per cent at most (measured in the tests);
-- cells stay near square (aspect <= 1.5 from rounding, ~1 + 1/(2n) for n cells along an edge), which
-  a tensor-product stretching (aspect up to ``ratio``) does not give, and there are no 2x jumps as
-  in a quadtree;
-- plain NumPy, a Python loop over layers only (~6 slabs per layer): 1e6 particles in well under a
-  second; deterministic.
+Why this construction (over a quadtree or a tensor-product stretching):
+- exact tiling in 2D and 3D: the cells partition the region, so sum(spacing^d) equals its volume
+  to round-off, and no two particles are closer than ~0.9 min(dx_i, dx_j) (measured);
+- bounded growth: adjacent layers differ by at most ``growth`` exactly; rounding the cell counts
+  of short slabs (the first frames around a point, the ends of a side) adds a few per cent, up to
+  ~12 % on a handful of particles (measured in the tests). A quadtree jumps 2x at every level; a
+  tensor product has cells of aspect up to ``ratio``;
+- self-similar frames: outside a compact ROI the default band delays the growth until the frame
+  edges are 2/(growth - 1) layer thicknesses long; from then on every frame has the same cell
+  count per edge, so the neighbour ratio is exactly ``growth`` (measured 1.100 at growth 1.1);
+- plain NumPy, one Python loop over layers: 1e6 particles in ~0.3 s; deterministic.
 Limits: the layers follow box-shaped level sets (square frames around a point, not circles);
-circles/spheres are covered through their bounding box plus a fine band. On a periodic axis the
-fill is periodic-consistent when the ROI spans that axis (rows of a plane ROI) or is symmetric
-about its middle.
+circles/spheres are covered through their bounding box plus a fine band; the diagonal ridges of
+the frames (where two faces' layers meet) carry the largest kernel-sum density error (~1.5-3 %
+at growth 1.1, see the tests/closing note). A periodic axis is periodic-consistent when the ROI
+spans it (rows of a plane ROI) or is symmetric about its middle.
 """
 
 from __future__ import annotations
@@ -114,6 +116,22 @@ def _at(c: np.ndarray, k: int) -> float:
     return float(c[min(k, c.size - 1)])
 
 
+def self_similar_band(R_lo, R_hi, lo, hi, dx_min: float, growth: float) -> float:
+    """Default fine band outside a compact ROI: the width at which its frames become self-similar.
+
+    A slab of the frame at distance c from a box ROI of half-size b has edge 2(b + c); with the
+    layer law t_{k+1} = growth t_k, the edge-to-thickness ratio stays constant (so every frame has
+    the same cell count per edge and the neighbour ratio is exactly ``growth``) when growth starts
+    at b + c = (1/(growth - 1) + 1) dx_min. Returns that c (>= 0), or 0 when fewer than two axes
+    are not spanned by the ROI (planes, faces: the slabs span the box and need no band).
+    """
+    free = ~((R_lo <= lo) & (R_hi >= hi))
+    if free.sum() < 2:
+        return 0.0
+    b = 0.5 * float(np.min((R_hi - R_lo)[free]))
+    return max(0.0, (1.0 / (growth - 1.0) + 1.0) * dx_min - b)
+
+
 def _outside_cells(R_lo, R_hi, lo, hi, law, scale, out) -> None:
     gaps = np.stack([R_lo - lo, hi - R_hi], axis=1)
     cs = _side_layers(gaps, law)
@@ -181,43 +199,60 @@ def _filled(x: np.ndarray, s: ShellSpec) -> np.ndarray:
     return keep
 
 
-def graded_fill(lo, hi, *, dx_min, ratio, roi: AbstractROI, growth=1.1, band=0.0, inside=None) -> GradedSet:
+def graded_fill(lo, hi, *, dx_min, ratio, roi: AbstractROI, growth=1.1, band=None, smooth=0.0,
+                inside=None) -> GradedSet:
     """Fill the box ``[lo, hi]`` with particles graded from dx_min at ``roi`` to dx_max = ratio*dx_min.
 
     lo, hi   corners of the fill box (2D or 3D), lo < hi on every axis.
-    dx_min   spacing at the region of interest (> 0).
+    dx_min   spacing at the region of interest (0 < dx_min <= smallest box edge).
     ratio    stretching ratio dx_max/dx_min (>= 1). ratio = 1 returns :func:`lattice` exactly
-             (points of a solid ROI body removed, mask applied).
+             (points inside a solid ROI body removed, mask applied).
     roi      region of interest instance: :class:`Point`, :class:`Plane`, :class:`BoxSurface`,
              :class:`Sphere` (see ``_roi.py``).
-    growth   spacing factor between neighbouring layers, 1 < growth <= 2 (1.05-1.2 typical).
-    band     width of the region next to the ROI kept at dx_min (>= 0; at least one layer).
+    growth   spacing factor between neighbouring layers, 1 < growth <= 2 (1.05-1.2 typical); the
+             spacing grows linearly with distance, ds/dd = growth - 1.
+    band     width next to the ROI kept at dx_min (>= 0; at least one layer). None (default):
+             one layer for ROIs that span all axes but one (planes, faces of the fill box) and
+             for inside layers; outside a compact ROI (point, segment, small box) the width at
+             which its frames become self-similar, (1/(growth - 1) + 1) dx_min minus the ROI's
+             half-size (11 dx_min around a point at growth 1.1), see :func:`self_similar_band`.
+             band=0 gives the fewest particles, with neighbour ratios up to ~1.16 growth in the
+             first frames around a point.
+    smooth   box-average the log-spacing ramp over this many layers (>= 0): rounds off the kinks
+             where the growth starts and stops, which halves to thirds the peak kernel-sum density
+             error next to a plane ROI (1.4 % -> 0.4 % at smooth=6, growth 1.1) for ~15 % more
+             particles; the growth bound still holds.
     inside   optional predicate ``inside(position [N, d]) -> bool [N]``: cells whose centre is
              outside are dropped (the filled volume is then the union of the kept cells, within
              about one cell layer of the predicate's boundary).
 
     Returns ``GradedSet(position [N, d], spacing [N])``: cell centres and spacing =
-    (cell volume)^(1/d). sum(spacing**d) equals the filled volume to round-off (without a mask:
-    the box volume minus a solid ROI body); no two particles are closer than half the smaller
-    spacing. Per side the spacing is the nominal law stretched by a factor f near 1 (see
-    ``_layers.py``), so spacings lie in about [dx_min, ratio*dx_min] within that factor.
+    (cell volume)^(1/d), ordered layer by layer from the ROI outwards. sum(spacing**d) equals the
+    filled volume to round-off (without a mask: the box volume minus a solid ROI body). Spacings
+    lie in [dx_min, ratio*dx_min] up to the per-side fitting (a few per cent; up to ~1.5x for a
+    gap of one or two layers, e.g. an ROI ~dx_min from the box face; faces closer than dx_min/2
+    are snapped onto the box).
 
     Mass and h (done by callers, e.g. ``Particles.create(position, spacing=spacing, density=rho)``):
     m_i = rho_i * spacing_i**d, the seed's "mass proportional to its own area or volume", and
     h_i = 1.23 * spacing_i for the cubic spline. Here the cells partition the region, so
-    spacing_i**d *is* particle i's measured volume: a Voronoi volume of the centres would differ
-    only by redistributing volume between neighbours of different size (by up to ~(growth-1)/2 per
-    cent at a layer step), i.e. it smears the same total without adding information, and it costs
-    a tessellation of 1e6 points. The cell volume is exact for the partition and local.
+    spacing_i**d *is* particle i's measured volume. A Voronoi volume of the centres would differ
+    by redistributing volume between neighbours of different size at the layer steps (a few per
+    cent of (growth - 1)), not in total, and it costs a tessellation of 1e6 points; the cell
+    volume is exact for the partition and local, so it is used.
     """
     where = "graded_fill"
     lo, hi = check_box(lo, hi, where=where)
     dx_min = check_positive(dx_min, "dx_min", where=where)
     ratio = check_ratio(ratio, where=where)
     growth = check_growth(growth, where=where)
-    band = float(band)
-    if not (np.isfinite(band) and band >= 0):
-        raise ValueError(f"{where}: band (width kept at dx_min) must be >= 0, got {band!r}")
+    if band is not None:
+        band = float(band)
+        if not (np.isfinite(band) and band >= 0):
+            raise ValueError(f"{where}: band (width kept at dx_min) must be None or >= 0, got {band!r}")
+    smooth = float(smooth)
+    if not (np.isfinite(smooth) and smooth >= 0):
+        raise ValueError(f"{where}: smooth (layers the growth ramp is averaged over) must be >= 0, got {smooth!r}")
     if dx_min > np.min(hi - lo):
         raise ValueError(f"{where}: dx_min={dx_min} must be <= the smallest box edge {np.min(hi - lo)}")
     if inside is not None and not callable(inside):
@@ -231,13 +266,15 @@ def graded_fill(lo, hi, *, dx_min, ratio, roi: AbstractROI, growth=1.1, band=0.0
     else:
         cells: list = []
         scale = float(np.max(hi - lo))
-        law = dict(dx_min=dx_min, ratio=ratio, growth=growth)
+        law = dict(dx_min=dx_min, ratio=ratio, growth=growth, smooth=smooth)
         if spec.inside:
+            b_in = 0.0 if band is None else band
             _inside_cells(spec.lo, spec.hi, spec.faces,
-                          dict(law, n_band=band_layers(band + spec.band_inside, dx_min)), scale, cells)
+                          dict(law, n_band=band_layers(b_in + spec.band_inside, dx_min)), scale, cells)
         if spec.outside:
+            b_out = self_similar_band(spec.lo, spec.hi, lo, hi, dx_min, growth) if band is None else band
             _outside_cells(spec.lo, spec.hi, lo, hi,
-                           dict(law, n_band=band_layers(band + spec.band_outside, dx_min)), scale, cells)
+                           dict(law, n_band=band_layers(b_out + spec.band_outside, dx_min)), scale, cells)
         if not cells:
             raise ValueError(f"{where}: the roi {roi!r} leaves nothing to fill in [{lo.tolist()}, {hi.tolist()}]")
         x = np.concatenate([c[0] for c in cells])

@@ -18,12 +18,31 @@ from __future__ import annotations
 import numpy as np
 
 
-def nominal_thickness(n: int, *, dx_min: float, ratio: float, growth: float, n_band: int) -> np.ndarray:
-    """The first n nominal layer thicknesses t_k, [n]."""
-    k = np.arange(n)
-    expo = np.maximum(0, k - n_band + 1)
-    # growth ** expo overflows for huge n; the cap keeps it at ratio anyway
-    return dx_min * np.minimum(ratio, np.exp(np.minimum(expo * np.log(growth), np.log(ratio) + 1.0)))
+def _ramp_integral(x: np.ndarray, top: float) -> np.ndarray:
+    """Antiderivative of clip(x, 0, top) (zero for x <= 0)."""
+    x = np.maximum(x, 0.0)
+    return np.where(x <= top, 0.5 * x**2, 0.5 * top**2 + top * (x - top))
+
+
+def nominal_thickness(n: int, *, dx_min: float, ratio: float, growth: float, n_band: int,
+                      smooth: float = 0.0) -> np.ndarray:
+    """The first n nominal layer thicknesses t_k, [n].
+
+    log(t_k / dx_min) = log(growth) * p_k with p_k the ramp clip(k - n_band + 1, 0, P),
+    P = log(ratio)/log(growth), box-averaged over ``smooth`` layers (and delayed by smooth/2 so the
+    band keeps n_band layers). Averaging keeps the slope of p in [0, 1], so every ratio
+    t_{k+1}/t_k stays in [1, growth]; it rounds off the two kinks of the profile (where the
+    growth starts and where it stops at dx_max), which is where the kernel-sum density error of a
+    graded set peaks.
+    """
+    k = np.arange(n, dtype=np.float64)
+    top = np.log(ratio) / np.log(growth) if ratio > 1 else 0.0
+    k0 = n_band - 1 + 0.5 * smooth
+    if smooth > 0:
+        p = (_ramp_integral(k - k0 + 0.5 * smooth, top) - _ramp_integral(k - k0 - 0.5 * smooth, top)) / smooth
+    else:
+        p = np.clip(k - k0, 0.0, top)
+    return dx_min * np.minimum(ratio, np.exp(p * np.log(growth)))
 
 
 def band_layers(band: float, dx_min: float) -> int:
@@ -35,7 +54,8 @@ def band_layers(band: float, dx_min: float) -> int:
 FAR_STRETCH = 0.05
 
 
-def fit_layers(gap: float, *, dx_min: float, ratio: float, growth: float, n_band: int) -> np.ndarray:
+def fit_layers(gap: float, *, dx_min: float, ratio: float, growth: float, n_band: int,
+               smooth: float = 0.0) -> np.ndarray:
     """Cumulative layer boundaries 0 = c_0 < c_1 < ... < c_K = gap for a gap of length ``gap``, [K + 1].
 
     ``gap`` = 0 gives ``[0.0]`` (no layer). K is the count whose nominal total is closest to ``gap``
@@ -47,8 +67,8 @@ def fit_layers(gap: float, *, dx_min: float, ratio: float, growth: float, n_band
     if gap <= 0.0:
         return np.zeros(1)
     n_grow = int(np.ceil(np.log(ratio) / np.log(growth))) + 1 if ratio > 1 else 0
-    n_max = n_band + n_grow + int(np.ceil(gap / (ratio * dx_min))) + 2
-    t = nominal_thickness(n_max, dx_min=dx_min, ratio=ratio, growth=growth, n_band=n_band)
+    n_max = n_band + n_grow + int(np.ceil(smooth)) + int(np.ceil(gap / (ratio * dx_min))) + 2
+    t = nominal_thickness(n_max, dx_min=dx_min, ratio=ratio, growth=growth, n_band=n_band, smooth=smooth)
     c = np.concatenate([[0.0], np.cumsum(t)])
     k = int(np.argmin(np.abs(np.log(gap / c[1:])))) + 1
     t = t[:k]

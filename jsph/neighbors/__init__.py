@@ -3,6 +3,7 @@
 All methods return the padded [N, K] ``NeighborList`` (see ``_list.py`` for why).
 """
 
+from ._adt import BalancedADT
 from ._all_pairs import AllPairs
 from ._base import AbstractNeighborSearch
 from ._improved_linked_list import ImprovedLinkedList
@@ -16,7 +17,7 @@ from ._list import (
     describe_overflow,
 )
 
-METHODS = {"all_pairs": AllPairs, "improved_linked_list": ImprovedLinkedList}
+METHODS = {"all_pairs": AllPairs, "improved_linked_list": ImprovedLinkedList, "adt": BalancedADT}
 
 
 def make_search(method: str, box, **kwargs) -> AbstractNeighborSearch:
@@ -26,6 +27,6 @@ def make_search(method: str, box, **kwargs) -> AbstractNeighborSearch:
     return METHODS[method](box, **kwargs)
 
 
-__all__ = ["AbstractNeighborSearch", "AllPairs", "ImprovedLinkedList", "NeighborList", "METHODS",
+__all__ = ["AbstractNeighborSearch", "AllPairs", "BalancedADT", "ImprovedLinkedList", "NeighborList", "METHODS",
            "make_search", "describe_overflow", "OVERFLOW_CELL", "OVERFLOW_CELL_SIZE", "OVERFLOW_NEIGHBORS",
            "OVERFLOW_STACK", "VARIABLE_H"]

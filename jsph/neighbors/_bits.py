@@ -45,11 +45,33 @@ def popcount(words):
     return lax.population_count(words).astype(jnp.int32)
 
 
+_SCAN_BLOCK = 64
+
+
+def prefix_sum(c):
+    """Inclusive prefix sum of a 1-D int32 array of counts (total < 2^24), via blocked
+    triangular matmuls: XLA-CPU's ``cumsum`` costs ~8 ns/element and compiles slowly."""
+    m = c.shape[0]
+    if m <= 1:
+        return c.astype(jnp.int32)
+    b = min(_SCAN_BLOCK, m)
+    nb = -(-m // b)
+    x = jnp.pad(c.astype(jnp.float32), (0, nb * b - m)).reshape(nb, b)
+    tri = jnp.asarray(np.triu(np.ones((b, b), np.float32)))
+    within = jnp.dot(x, tri, precision=lax.Precision.HIGHEST)
+    if nb > 1:
+        tot = within[:, -1].astype(jnp.int32)
+        offs = prefix_sum(tot) - tot
+        within = within + offs[:, None].astype(jnp.float32)
+    return within.reshape(-1)[:m].astype(jnp.int32)
+
+
 def _prefix_sum_small(c):
-    """Inclusive prefix sum along the last axis with unrolled adds (XLA's cumsum is ~8 ns/elem)."""
+    """Inclusive prefix sum along the last axis of a [R, W] array (unrolled adds for small W)."""
     w = c.shape[-1]
     if w > 64:
-        return jnp.cumsum(c, axis=-1)
+        tri = jnp.asarray(np.triu(np.ones((w, w), np.float32)))
+        return jnp.dot(c.astype(jnp.float32), tri, precision=lax.Precision.HIGHEST).astype(jnp.int32)
     cols, acc = [], None
     for m in range(w):
         acc = c[..., m] if acc is None else acc + c[..., m]
@@ -128,25 +150,17 @@ def packed_argsort(key_u32, index_bits: int):
     return (lax.sort(key_u32) & mask).astype(jnp.int32)
 
 
-def equalised_keys(c, valid, n_valid, key_bits: int, n_bins: int = 1 << 16):
-    """Monotone integer keys in [0, 2^key_bits - 2] for coordinates c [P] (valid entries only).
-
-    A histogram of ``n_bins`` bins over [min, max] gives the empirical CDF; the key is the CDF,
-    interpolated linearly inside a bin, so clustered or graded coordinates still spread over the
-    key range (ties only inside one quantum, which never affects exactness, only split quality).
-    Invalid entries get the largest key 2^key_bits - 1.
-    """
+def quantised_keys(c, valid, key_bits: int):
+    """Monotone integer keys in [0, 2^key_bits - 2] for coordinates c [P] (valid entries only):
+    c quantised linearly over [min, max] of the valid entries; invalid entries get the largest key
+    2^key_bits - 1. Coordinates closer than (max - min) / 2^key_bits tie (the sort then orders them
+    by index), which may only make a tree split less even, never a search inexact."""
     dt = c.dtype
     big = jnp.asarray(np.finfo(np.dtype(dt)).max, dt)
     lo = jnp.min(jnp.where(valid, c, big))
     hi = jnp.max(jnp.where(valid, c, -big))
     span = jnp.where(hi > lo, hi - lo, jnp.ones((), dt))
-    u = jnp.where(valid, (c - lo) / span, 0) * n_bins
-    b = jnp.clip(jnp.floor(u).astype(jnp.int32), 0, n_bins - 1)
-    counts = jnp.zeros((n_bins,), jnp.int32).at[b].add(valid.astype(jnp.int32))
-    cdf = jnp.cumsum(counts) - counts
-    frac = jnp.clip(u - b.astype(dt), 0, 1)
-    rank = cdf[b].astype(jnp.float32) + frac.astype(jnp.float32) * counts[b].astype(jnp.float32)
     top = (1 << key_bits) - 2
-    q = jnp.clip(jnp.floor(rank * (top / max(n_valid, 1))), 0, top).astype(jnp.uint32)
+    u = jnp.where(valid, (c - lo) / span, 0)
+    q = jnp.clip(jnp.floor(u * top), 0, top).astype(jnp.uint32)
     return jnp.where(valid, q, jnp.uint32(top + 1))

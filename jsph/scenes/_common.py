@@ -62,7 +62,8 @@ def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Bo
     mass = rho0 * spacing**dim if material is None else None
     p = Particles.create(x, spacing=spacing, density=rho, mass=mass, velocity=vel, h_ratio=h_ratio, kind=kind,
                          material=material, dtype=dtype)
-    scheme = WCSPH(box=box, n_fluid=nf, n_wall=nw, kernel=kernel, **(scheme_kwargs or {}))
+    scheme = WCSPH(box=box, n_fluid=nf, n_wall=nw, kernel=kernel, h_mode=opts["h_mode"],
+                   h_average=opts["h_average"], **(scheme_kwargs or {}))
     search = make_search_for(opts["nnps"], box, kappa=kernel.support, h_min=float(h_ratio * spacing.min()),
                              skin_fraction=opts["skin"], pair_h=scheme.pair_h)
     return p, scheme, search, dtype
@@ -77,3 +78,19 @@ def check_resolution(name: str, dx: float, length: float, minimum: int):
     if length / dx < minimum:
         raise ValueError(f"dx: {dx} is too coarse for scene {name!r}: need dx <= {length / minimum:.4g} "
                          f"(at least {minimum} particles across {length:g})")
+
+
+def fluid_fill(opts: dict, lo, hi, dx: float, roi=None):
+    """Fluid particles in the box [lo, hi]: a uniform lattice (graded = 1) or the particle diffusion
+    model of Shi et al. (2017) graded from dx at ``roi`` (default: every face of the box, so that
+    walls and free surfaces are fine and the core coarse) to graded * dx.
+    Returns (position [N, d], spacing [N])."""
+    from ..geometry import BoxSurface, graded_fill, lattice
+
+    ratio = opts["graded"]
+    if ratio == 1.0:
+        x = lattice(lo, hi, dx)
+        return x, np.full(len(x), dx)
+    roi = BoxSurface(faces="all", fill="inside") if roi is None else roi
+    g = graded_fill(lo, hi, dx_min=dx, ratio=ratio, roi=roi, growth=opts["growth"])
+    return g.position, g.spacing

@@ -74,6 +74,15 @@ COMMON_OPTIONS: dict[str, Option] = {
                      lambda v: v in ("cubic", "wendland", "quintic"), "cubic | wendland | quintic"),
     "h_ratio": Option(0.0, float, "h / dx (0 = the kernel's default, 1.23 for the cubic spline)",
                       lambda v: v == 0 or 0.5 <= v <= 3.0, "0 or 0.5 <= h_ratio <= 3"),
+    "graded": Option(1.0, float, "stretching ratio dx_max/dx_min of the particle diffusion model (1 = uniform; "
+                     "dx is then dx_min; each scene documents its region of interest)",
+                     lambda v: 1.0 <= v <= 100.0, "1 <= graded <= 100"),
+    "growth": Option(1.1, float, "spacing growth factor between neighbouring layers of a graded model",
+                     lambda v: 1.0 < v <= 2.0, "1 < growth <= 2"),
+    "h_mode": Option("fixed", str, "constant | fixed | adaptive smoothing length",
+                     lambda v: v in ("constant", "fixed", "adaptive"), "constant | fixed | adaptive"),
+    "h_average": Option("mean", str, "pair average: mean (h_ij = (h_i+h_j)/2) | kernel (W averaged)",
+                        lambda v: v in ("mean", "kernel"), "mean | kernel"),
     "skin": Option(0.25, float, "Verlet skin as a fraction of the smallest h (0 = rebuild every step)",
                    lambda v: 0 <= v <= 2, "0 <= skin <= 2"),
 }

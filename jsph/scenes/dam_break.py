@@ -19,7 +19,7 @@ import numpy as np
 from ..geometry import lattice
 from ..params import Params
 from ..space import Box
-from ._common import assemble, check_resolution, kernel_and_ratio, resolve_options
+from ._common import assemble, fluid_fill, check_resolution, kernel_and_ratio, resolve_options
 from ._scene import Option, Scene, positive, stable_dt
 from ._walls import tank_walls, wall_layers_needed
 
@@ -51,13 +51,13 @@ def build(**given) -> Scene:
     L = round(opts["tank_length"] * n_a) * dx
     c0 = opts["c0_factor"] * math.sqrt(2 * G * H)
     layers = wall_layers_needed(kernel.support, h_ratio)
-    fluid = lattice([0.0, 0.0], [a, H], dx)
+    fluid, fluid_dx = fluid_fill(opts, [0.0, 0.0], [a, H], dx)
     walls = tank_walls([0.0, 0.0], [L, 1.5 * H], dx, layers, open_top=True)
     rho = RHO0 * (1.0 + GAMMA * G * (H - fluid[:, 1]) / c0**2) ** (1.0 / GAMMA)
     pad = layers * dx
     box = Box([-pad - 0.2 * a, -pad - 0.2 * a], [L + pad + 0.2 * a, 4 * H])
     p, scheme, search, dtype = assemble(
-        fluid_x=fluid, fluid_dx=dx, wall_x=walls, wall_dx=dx, rho_fluid=rho, rho_wall=RHO0, box=box, opts=opts,
+        fluid_x=fluid, fluid_dx=fluid_dx, wall_x=walls, wall_dx=dx, rho_fluid=rho, rho_wall=RHO0, box=box, opts=opts,
         kernel=kernel, h_ratio=h_ratio, scheme_kwargs=dict(density_diffusion=opts["delta"] > 0))
     params = Params.create(dim=2, h_ratio=h_ratio, alpha=opts["alpha"], c0=c0, rho0=RHO0, gamma=GAMMA,
                            gravity=[0.0, -G], delta=opts["delta"], dtype=dtype)

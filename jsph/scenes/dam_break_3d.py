@@ -17,7 +17,7 @@ import numpy as np
 from ..geometry import lattice
 from ..params import Params
 from ..space import Box
-from ._common import assemble, check_resolution, kernel_and_ratio, resolve_options
+from ._common import assemble, fluid_fill, check_resolution, kernel_and_ratio, resolve_options
 from ._scene import Option, Scene, stable_dt
 from ._walls import tank_walls, wall_layers_needed
 
@@ -45,7 +45,7 @@ def build(**given) -> Scene:
     layers = wall_layers_needed(kernel.support, h_ratio)
     Lx, Ly = TANK
     Hz = opts["tank_height"]
-    fluid = lattice([Lx - COLUMN[0], 0.0, 0.0], [Lx, COLUMN[1], COLUMN[2]], dx)
+    fluid, fluid_dx = fluid_fill(opts, [Lx - COLUMN[0], 0.0, 0.0], [Lx, COLUMN[1], COLUMN[2]], dx)
     n_x, n_y = int(round(Lx / dx)), int(round(Ly / dx))
     walls = tank_walls([0.0, 0.0, 0.0], [n_x * dx, n_y * dx, Hz], dx, layers, open_top=True)
     # shift the tank so that it spans exactly [0, Lx] x [0, Ly] in the mean
@@ -61,7 +61,7 @@ def build(**given) -> Scene:
     pad = layers * dx
     box = Box([-pad - 0.1, -pad - 0.1, -pad - 0.1], [Lx + pad + 0.1, Ly + pad + 0.1, 3.0])
     p, scheme, search, dtype = assemble(
-        fluid_x=fluid, fluid_dx=dx, wall_x=wall_x, wall_dx=wall_dx, rho_fluid=rho, rho_wall=RHO0, box=box,
+        fluid_x=fluid, fluid_dx=fluid_dx, wall_x=wall_x, wall_dx=wall_dx, rho_fluid=rho, rho_wall=RHO0, box=box,
         opts=opts, kernel=kernel, h_ratio=h_ratio, scheme_kwargs=dict(density_diffusion=opts["delta"] > 0))
     params = Params.create(dim=3, h_ratio=h_ratio, alpha=opts["alpha"], c0=c0, rho0=RHO0, gamma=GAMMA,
                            gravity=[0.0, 0.0, -G], delta=opts["delta"], dtype=dtype)

@@ -18,7 +18,7 @@ import numpy as np
 from ..geometry import lattice
 from ..params import Params
 from ..space import Box
-from ._common import assemble, check_resolution, kernel_and_ratio, resolve_options
+from ._common import assemble, fluid_fill, check_resolution, kernel_and_ratio, resolve_options
 from ._scene import Option, Scene, positive, stable_dt
 from ._walls import tank_walls, wall_layers_needed
 
@@ -44,12 +44,12 @@ def build(**given) -> Scene:
     layers = wall_layers_needed(kernel.support, h_ratio)
     n_x = max(int(round(opts["length"] * L / dx)), int(math.ceil(2 * kernel.support * h_ratio)) + 1)
     Lx = n_x * dx
-    fluid = lattice([0.0, 0.0], [Lx, L], dx)
+    fluid, fluid_dx = fluid_fill(opts, [0.0, 0.0], [Lx, L], dx, roi=_walls_roi())
     walls = tank_walls([0.0, 0.0], [Lx, L], dx, layers, open_top=False, open_axes=(0,))
     c0 = opts["c0_factor"] * U_MAX
     box = Box([0.0, -layers * dx - L], [Lx, L + layers * dx + L], periodic=(True, False))
     p, scheme, search, dtype = assemble(
-        fluid_x=fluid, fluid_dx=dx, wall_x=walls, wall_dx=dx, rho_fluid=RHO0, rho_wall=RHO0, box=box, opts=opts,
+        fluid_x=fluid, fluid_dx=fluid_dx, wall_x=walls, wall_dx=dx, rho_fluid=RHO0, rho_wall=RHO0, box=box, opts=opts,
         kernel=kernel, h_ratio=h_ratio, scheme_kwargs=dict(laminar_viscosity=True, artificial_viscosity=False))
     params = Params.create(dim=2, h_ratio=h_ratio, c0=c0, rho0=RHO0, gamma=GAMMA, viscosity=RHO0 * NU,
                            gravity=[F, 0.0], dtype=dtype)
@@ -91,3 +91,10 @@ def series(y, t, n_terms: int = 200):
         u = u - 4 * F * L**2 / (NU * math.pi**3 * k**3) * np.sin(k * math.pi * y / L) * math.exp(
             -(k**2) * math.pi**2 * NU * t / L**2)
     return u
+
+
+def _walls_roi():
+    """Graded models of the channel are fine at both plates and coarse on the centre line."""
+    from ..geometry import BoxSurface
+
+    return BoxSurface(faces=("-y", "+y"), fill="inside")

@@ -16,7 +16,7 @@ import numpy as np
 from ..geometry import lattice
 from ..params import Params
 from ..space import Box
-from ._common import assemble, check_resolution, kernel_and_ratio, resolve_options
+from ._common import assemble, fluid_fill, check_resolution, kernel_and_ratio, resolve_options
 from ._scene import Option, Scene, stable_dt
 
 DESCRIPTION = "2D periodic Taylor-Green vortex, Re = 100; u_max decay vs exp(-8 pi^2 t/Re)"
@@ -42,14 +42,14 @@ def build(**given) -> Scene:
     kernel, h_ratio = kernel_and_ratio(opts)
     re, c0, U, rho0 = opts["re"], opts["c0"], 1.0, 1.0
     nu = U / re
-    x = lattice([0.0, 0.0], [1.0, 1.0], dx)
+    x, fluid_dx = fluid_fill(opts, [0.0, 0.0], [1.0, 1.0], dx)
     u, v = exact_velocity(x, 0.0, re)
     p_b = opts["background_pressure"] * rho0 * U**2
     p_init = -0.25 * rho0 * U**2 * (np.cos(4 * np.pi * x[:, 0]) + np.cos(4 * np.pi * x[:, 1]))
     rho = rho0 * (p_init * GAMMA / (rho0 * c0**2) + 1.0) ** (1.0 / GAMMA)
     box = Box([0.0, 0.0], [1.0, 1.0], periodic=(True, True))
     p, scheme, search, dtype = assemble(
-        fluid_x=x, fluid_dx=dx, wall_x=np.zeros((0, 2)), wall_dx=dx, rho_fluid=rho, rho_wall=rho0, box=box,
+        fluid_x=x, fluid_dx=fluid_dx, wall_x=np.zeros((0, 2)), wall_dx=dx, rho_fluid=rho, rho_wall=rho0, box=box,
         opts=opts, kernel=kernel, h_ratio=h_ratio, velocity=np.stack([u, v], 1),
         scheme_kwargs=dict(laminar_viscosity=True, artificial_viscosity=opts["alpha"] > 0,
                            shifting=opts["shifting"]))

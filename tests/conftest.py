@@ -1,0 +1,77 @@
+"""Shared test set-up: float64 enabled for the session, one per-dtype tolerance table, helpers.
+
+x64 is switched on once here, before any test builds an array, so that float64 tests really
+run in float64 (``jnp.float64`` silently means float32 otherwise). Float32 tests still run in
+float32: every array in jsph is created with an explicit dtype (``tests/test_conservation.py``
+checks that a float32 run stays float32 with x64 on).
+
+Tolerances live in ``TOL`` only; a test picks its row with ``tol(dtype)``.
+"""
+
+from __future__ import annotations
+
+import os
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+#: per-dtype tolerances (one table for the whole suite)
+#:   eps          machine epsilon
+#:   rtol, atol   elementwise comparisons of quantities of order one
+#:   sym          pair antisymmetry |F_ij + F_ji| / max|F| (pair sums evaluated twice, in both rows)
+#:   momentum     |sum m v (t) - sum m v (0)| / sum m |v| after a short run
+#:   jit          jitted vs op-by-op (``jax.disable_jit``) evaluation of one right-hand side
+TOL = {
+    "float32": dict(eps=float(np.finfo(np.float32).eps), rtol=2e-5, atol=1e-6, sym=1e-6, momentum=1e-5,
+                    jit=2e-5),
+    "float64": dict(eps=float(np.finfo(np.float64).eps), rtol=1e-12, atol=1e-14, sym=1e-14, momentum=1e-13,
+                    jit=1e-12),
+}
+
+
+def tol(dtype) -> dict:
+    """The tolerance row for ``dtype`` (a NumPy/JAX dtype or its name)."""
+    return TOL[np.dtype(dtype).name]
+
+
+DTYPES = ("float32", "float64")
+
+
+@pytest.fixture(params=DTYPES)
+def dtype(request):
+    return request.param
+
+
+@pytest.fixture
+def outdir(tmp_path):
+    """A fresh output directory for a run."""
+    d = tmp_path / "out"
+    d.mkdir()
+    return str(d)
+
+
+def run_quiet(scene, out, **kw):
+    """``jsph.simulate`` without progress bar or PNG (tests never need the picture)."""
+    from jsph import simulate
+
+    kw.setdefault("progress", False)
+    kw.setdefault("png", False)
+    return simulate(scene, out=out, **kw)
+
+
+def reference_available() -> bool:
+    try:
+        from jsph.reference import reference_dir
+
+        reference_dir()
+        return True
+    except FileNotFoundError:
+        return False
+
+
+needs_reference = pytest.mark.skipif(not reference_available() and not os.environ.get("JSPH_REFERENCE"),
+                                     reason="../shared/reference not found (set JSPH_REFERENCE)")

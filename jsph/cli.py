@@ -23,8 +23,13 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--nnps", default=None, help="neighbour search: " + "all_pairs | linked_list | "
                    "improved_linked_list | adt")
     r.add_argument("--frames", type=int, default=50, help="output frames (default 50)")
+    r.add_argument("--graded", type=float, default=None, metavar="RATIO",
+                   help="particle diffusion model, dx_max/dx_min = RATIO (1 = uniform; = --set graded=RATIO)")
+    r.add_argument("--h-mode", default=None, help="smoothing length: constant | fixed | adaptive (= --set h_mode=...)")
+    r.add_argument("--h-average", default=None, help="pair average of h: mean | kernel (= --set h_average=...)")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scene option (repeatable)")
     r.add_argument("--no-progress", action="store_true")
+    r.add_argument("--resume", action="store_true", help="continue from the last frame of DIR/SCENE.h5")
     o = sub.add_parser("options", help="list a scene's options")
     o.add_argument("scene")
     return ap
@@ -55,6 +60,10 @@ def _options_from(args) -> dict:
         opts["dtype"] = args.dtype
     if args.nnps is not None:
         opts["nnps"] = args.nnps
+    # shortcuts for scene options (validated by the scene's Option, like --set)
+    for key, value in (("graded", args.graded), ("h_mode", args.h_mode), ("h_average", args.h_average)):
+        if value is not None:
+            opts[key] = value
     if args.frames < 1:
         raise UsageError(f"--frames: must be >= 1, got {args.frames}")
     return opts
@@ -91,7 +100,8 @@ def main(argv=None) -> int:
         scene = make_scene(args.scene, **_options_from(args))
         from .run.driver import simulate
 
-        summary = simulate(scene, out=args.out, n_frames=args.frames, progress=not args.no_progress)
+        summary = simulate(scene, out=args.out, n_frames=args.frames, progress=not args.no_progress,
+                           resume=args.resume)
         print("\n".join(summary.lines()))
         return 1 if summary.stopped else 0
     except (ValueError, FileNotFoundError) as e:

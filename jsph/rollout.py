@@ -208,7 +208,7 @@ def _rollout_impl(fn: RolloutFn, params: Params, particles: Particles) -> Rollou
 _rollout_jit = eqx.filter_jit(_rollout_impl)
 
 
-def allocate_neighbors(scene, *, capacity_h_ratio: float | None = None, neighbor_slack: float = 1.25,
+def allocate_neighbors(scene, *, capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5,
                        particles: Particles | None = None) -> NeighborList:
     """Host: a neighbour list for ``scene`` sized for smoothing lengths up to ``capacity_h_ratio``.
 
@@ -230,7 +230,7 @@ def allocate_neighbors(scene, *, capacity_h_ratio: float | None = None, neighbor
 
 def make_rollout(scene, n_steps: int, *, checkpoint_every=None, save_every: int | None = None,
                  remat_step: bool = False, capacity_h_ratio: float | None = None,
-                 neighbor_slack: float = 1.25, nbrs: NeighborList | None = None) -> RolloutFn:
+                 neighbor_slack: float = 1.5, nbrs: NeighborList | None = None) -> RolloutFn:
     """Host: the pure rollout of ``n_steps`` steps of ``scene`` (allocates the neighbour list here).
 
     checkpoint_every: None (store every step for reverse mode), k (two-level: n/k checkpointed
@@ -275,7 +275,7 @@ def is_traced(*trees) -> bool:
 
 def rollout(scene, params: Params | None = None, n_steps: int | None = None, *, particles: Particles | None = None,
             checkpoint_every=None, save_every: int | None = None, remat_step: bool = False,
-            capacity_h_ratio: float | None = None, neighbor_slack: float = 1.25,
+            capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5,
             raise_on_error: bool | None = None) -> Rollout:
     """Run ``n_steps`` (default: the scene's t_end / dt) steps of ``scene`` with ``params``.
 

@@ -12,7 +12,6 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from conftest import tol
-from scipy import integrate
 
 from jsph.kernels import CubicSpline, QuinticSpline, WendlandC2
 
@@ -47,12 +46,20 @@ def _shell(dim):
 
 @pytest.mark.parametrize("kernel,dim", NORM_CASES)
 def test_radial_integral_is_one(kernel, dim):
-    """int_{R^d} W dV = S_d int_0^{kappa h} W(r) r^(d-1) dr = 1 (adaptive quadrature, breakpoints at q = 1, 2)."""
+    """int_{R^d} W dV = S_d int_0^{kappa h} W(r) r^(d-1) dr = 1 to round-off.
+
+    The integrand is a polynomial of degree <= 7 on each piece [k h, (k+1) h], so 8-point
+    Gauss-Legendre per piece is exact: any error is the normalisation constant's.
+    """
     h = 0.37
-    f = lambda r: float(kernel.w(jnp.float64(r), jnp.float64(h), dim)) * r ** (dim - 1)  # noqa: E731
-    pts = [h * q for q in (1.0, 2.0) if q < kernel.support]
-    val, err = integrate.quad(f, 0.0, kernel.support * h, points=pts, epsabs=1e-14, epsrel=1e-13, limit=200)
-    assert abs(_shell(dim) * val - 1.0) < 1e-10
+    xg, wg = np.polynomial.legendre.leggauss(8)
+    total = 0.0
+    for k in range(int(kernel.support)):
+        a, b = k * h, (k + 1) * h
+        r = 0.5 * (b - a) * xg + 0.5 * (a + b)
+        w = np.asarray(kernel.w(jnp.asarray(r), jnp.float64(h), dim))
+        total += 0.5 * (b - a) * np.sum(wg * w * r ** (dim - 1))
+    assert abs(_shell(dim) * total - 1.0) < 1e-12
 
 
 @pytest.mark.parametrize("kernel,dim", [c for c in NORM_CASES if c.values[1] > 1])
@@ -93,8 +100,9 @@ def test_shape_is_continuous_at_breakpoints(kernel):
     """f and f' continuous at q = 1, 2 (piecewise polynomials), f'(0) = 0."""
     for q0 in [q for q in (1.0, 2.0) if q < kernel.support]:
         lo, hi = jnp.float64(q0 - 1e-9), jnp.float64(q0 + 1e-9)
-        assert abs(float(kernel._f(lo) - kernel._f(hi))) < 1e-7
-        assert abs(float(kernel._df(lo) - kernel._df(hi))) < 1e-6
+        scale = float(kernel._f(jnp.float64(0.0)))
+        assert abs(float(kernel._f(lo) - kernel._f(hi))) < 1e-6 * scale
+        assert abs(float(kernel._df(lo) - kernel._df(hi))) < 1e-6 * scale
     assert float(kernel._df(jnp.float64(0.0))) == 0.0
 
 

@@ -50,7 +50,7 @@ def band_layers(band: float, dx_min: float) -> int:
     return max(1, int(round(band / dx_min)))
 
 
-#: largest relative stretch of the dx_max layers for the residual to go there alone
+#: largest relative stretch of the dx_max layers when the residual goes there alone
 FAR_STRETCH = 0.05
 
 
@@ -58,26 +58,39 @@ def fit_layers(gap: float, *, dx_min: float, ratio: float, growth: float, n_band
                smooth: float = 0.0) -> np.ndarray:
     """Cumulative layer boundaries 0 = c_0 < c_1 < ... < c_K = gap for a gap of length ``gap``, [K + 1].
 
-    ``gap`` = 0 gives ``[0.0]`` (no layer). K is the count whose nominal total is closest to ``gap``
-    in log terms (K >= 1). The residual gap - c_K goes into the layers already at dx_max when that
-    stretches them by at most ``FAR_STRETCH`` (the band and the graded layers then keep the exact
-    nominal law, which keeps the frames around a point self-similar, see ``graded_fill``);
-    otherwise all K layers are stretched by one factor.
+    ``gap`` = 0 gives ``[0.0]`` (no layer). For K = the whole-layer counts just below and above
+    the gap, the residual gap - c_K is absorbed by one of (in order of preference)
+      a) the layers already at dx_max (stretch within +-FAR_STRETCH),
+      b) all layers past the band, shrunk only (so the band stays at dx_min and no ratio
+         t_{k+1}/t_k grows past ``growth``),
+      c) all K layers by one factor (the only choice when the gap is within the band),
+    and the option that changes the layers least (smallest |log factor|) is used. The band and
+    the graded layers then keep the nominal law wherever the gap allows it, which keeps the
+    frames around a point self-similar (see ``graded_fill``).
     """
     if gap <= 0.0:
         return np.zeros(1)
     n_grow = int(np.ceil(np.log(ratio) / np.log(growth))) + 1 if ratio > 1 else 0
     n_max = n_band + n_grow + int(np.ceil(smooth)) + int(np.ceil(gap / (ratio * dx_min))) + 2
-    t = nominal_thickness(n_max, dx_min=dx_min, ratio=ratio, growth=growth, n_band=n_band, smooth=smooth)
-    c = np.concatenate([[0.0], np.cumsum(t)])
-    k = int(np.argmin(np.abs(np.log(gap / c[1:])))) + 1
-    t = t[:k]
-    far = t >= ratio * dx_min * (1 - 1e-12)
-    if ratio > 1 and far.sum() > 0:
-        f_far = 1.0 + (gap - c[k]) / t[far].sum()
-        if abs(f_far - 1.0) <= FAR_STRETCH:
-            t = np.where(far, t * f_far, t)
-            c = np.concatenate([[0.0], np.cumsum(t)])
-            c[-1] = gap
-            return c
-    return c[: k + 1] * (gap / c[k])
+    t_all = nominal_thickness(n_max, dx_min=dx_min, ratio=ratio, growth=growth, n_band=n_band, smooth=smooth)
+    c = np.cumsum(t_all)
+    k_lo = int(np.searchsorted(c, gap, side="right"))  # layers whose total is <= gap
+    best = None
+    for k in {max(1, k_lo), k_lo + 1}:
+        t = t_all[:k]
+        r = gap - t.sum()
+        far = t >= ratio * dx_min * (1 - 1e-12) if ratio > 1 else np.zeros(k, bool)
+        graded = np.arange(k) >= n_band
+        options = []
+        if far.any() and abs(r / t[far].sum()) <= FAR_STRETCH:
+            options.append((0, far, 1 + r / t[far].sum()))
+        if graded.any() and r <= 0 and -r < t[graded].sum():
+            options.append((1, graded, 1 + r / t[graded].sum()))
+        options.append((2, np.ones(k, bool), gap / t.sum()))
+        for rank, which, f in options:
+            score = (abs(np.log(f)), rank)
+            if best is None or score < best[0]:
+                best = (score, np.where(which, t * f, t))
+    c = np.concatenate([[0.0], np.cumsum(best[1])])
+    c[-1] = gap
+    return c

@@ -67,7 +67,10 @@ class AbstractROI:
         raise NotImplementedError
 
     def distance(self, position, lo=None, hi=None) -> np.ndarray:
-        """Distance [N] from the ROI in the metric the layers follow (Chebyshev, see module doc).
+        """Distance [N] from the ROI's fine zone in the metric the layers follow (Chebyshev).
+
+        Inside a :class:`Sphere`'s bounding box the inner fine band that holds the curved surface
+        is subtracted, so spacing grows with this distance for every ROI.
 
         ``lo``/``hi`` (the fill box) are needed only by ROIs that default to it (``BoxSurface()``).
         """
@@ -80,7 +83,8 @@ class AbstractROI:
         to_face = np.stack([x - s.lo, s.hi - x], axis=-1)          # [N, d, 2]
         to_face = np.where(s.faces[None], to_face, np.inf)
         inside = np.min(to_face.reshape(len(x), -1), axis=1)
-        return np.where(out > 0, out, np.maximum(inside, 0.0) if s.inside else out)
+        inside = np.maximum(inside - s.band_inside, 0.0)
+        return np.where(out > 0, np.maximum(out - s.band_outside, 0.0), inside if s.inside else out)
 
 
 @dataclasses.dataclass(frozen=True)

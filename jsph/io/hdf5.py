@@ -35,10 +35,14 @@ def _jsonable(v):
 class FrameWriter:
     """Appends frames of a run to ``path`` (host side; never called inside jit)."""
 
-    def __init__(self, path: str, scene):
+    def __init__(self, path: str, scene, *, resume: bool = False):
         from .. import __version__
 
         self.path = path
+        if resume:
+            self.f = h5py.File(path, "a")
+            self.n = int(self.f["time"].shape[0])
+            return
         self.f = h5py.File(path, "w")
         self.f.attrs["config"] = json.dumps(_jsonable(scene.options), sort_keys=True)
         self.f.attrs["jsph_version"] = __version__
@@ -94,6 +98,27 @@ def read_frame(path: str, index: int = -1) -> dict:
         out = {k: f["particles"][k][index] for k in f["particles"]}
         out["time"] = float(f["time"][index])
     return out
+
+
+def last_good_state(path: str, particles):
+    """(Particles, time) from the last frame of ``path``, cast like ``particles`` (for --resume).
+
+    The file must come from the same scene configuration (same particle count and order)."""
+    import equinox as eqx
+    import jax.numpy as jnp
+
+    with h5py.File(path, "r") as f:
+        if "time" not in f or f["time"].shape[0] == 0:
+            raise ValueError(f"resume: {path!r} holds no frame to resume from")
+        n_file = f["particles/position"].shape[1]
+        if n_file != particles.n:
+            raise ValueError(f"resume: {path!r} has {n_file} particles, the scene has {particles.n}; "
+                             "use the same scene options as the original run")
+        fields = {k: f["particles"][k][-1] for k in ("position", "velocity", "density", "pressure", "h")}
+        time = float(f["time"][-1])
+    names = tuple(fields)
+    values = tuple(jnp.asarray(fields[k], getattr(particles, k).dtype) for k in names)
+    return eqx.tree_at(lambda p: tuple(getattr(p, k) for k in names), particles, values), time
 
 
 def read_diagnostics(path: str) -> dict:

@@ -101,7 +101,7 @@ class BalancedADT(AbstractNeighborSearch):
                 empty, jnp.int32(0), (jnp.int32(0),)
         levels, s, p = tree_layout(n, self.leaf_size)
         x = self.box.wrap(position)
-        perm = self._build_tree(x, levels, p)
+        perm = self._build_tree(x, levels, s, p)
         lo, hi, hm, leaf_x, leaf_h, leaf_id = self._node_boxes(x, h, perm, levels, s, p)
         f_cap = min(f_cap, 2**levels)
         nbr_leaf, overflow, need = self._traverse(lo, hi, hm, levels, f_cap)
@@ -113,7 +113,7 @@ class BalancedADT(AbstractNeighborSearch):
         data = (words, nbr_leaf, leaf_id.reshape(-1), slot_of)
         return data, counts, overflow, (need,)
 
-    def _build_tree(self, x, levels: int, p: int):
+    def _build_tree(self, x, levels: int, s: int, p: int):
         """perm [P]: particle ids (dummies >= N) in tree order (leaf k owns slots [kS, (k+1)S))."""
         n, d = x.shape
         ib = bit_length(p)
@@ -127,32 +127,44 @@ class BalancedADT(AbstractNeighborSearch):
         for a in range(d):
             q = quantised_keys(xp[:, a], valid, kb)
             orders.append(packed_argsort(jnp.left_shift(q, jnp.uint32(ib)) | ids, ib))
-        if d == 1:
+        orders = jnp.stack(orders)  # [d, P]: per axis, sorted by (node, coordinate)
+        if d == 1 or levels == 0:
             return orders[0]
-        pos = np.arange(p)
-        for lev in range(levels):
-            seg, nn = p >> lev, 1 << lev
+        nn_max = 2 ** (levels - 1)  # nodes of the deepest level that still splits
+        pos = jnp.arange(p, dtype=jnp.int32)
+        node_k = jnp.arange(nn_max, dtype=jnp.int32)
+
+        def level(lev, orders):
+            seg = jnp.left_shift(jnp.int32(s), levels - lev)  # slots per node at this level
             half = seg // 2
-            starts = np.arange(nn) * seg
-            last = starts + np.clip(n - starts, 1, seg) - 1
-            ext = jnp.stack([xp[orders[a][last], a] - xp[orders[a][starts], a] for a in range(d)], axis=-1)
-            axis = jnp.argmax(ext, axis=-1).astype(jnp.int32)  # [nn] longest axis of each node
-            ax_p = jnp.broadcast_to(axis[:, None], (nn, seg)).reshape(p)
-            left_of = jnp.asarray((pos % seg) < half)
-            # which particles go left, in particle space (each node scatters from its own axis)
-            tgt = jnp.concatenate([jnp.where(ax_p == a, orders[a], p) for a in range(d)])
-            is_left = jnp.zeros((p,), bool).at[tgt].set(jnp.tile(left_of, d), mode="drop")
+            node = pos // seg
+            st = node * seg
+            # longest axis of each node, from its first and last valid member on every axis
+            first = jnp.minimum(node_k * seg, p - 1)
+            last = jnp.clip(first + jnp.clip(n - first, 1, seg) - 1, 0, p - 1)
+            ext = jnp.stack([xp[orders[a][last], a] - xp[orders[a][first], a] for a in range(d)], axis=-1)
+            axis_n = jnp.argmax(ext, axis=-1).astype(jnp.int32)  # [nn_max]
+            ax_p = axis_n[jnp.minimum(node, nn_max - 1)]
+            left_of = (pos - st) < half
+            # the lower half along the node's axis goes left (particle space: one scatter)
+            src = orders[0]
+            for a in range(1, d):
+                src = jnp.where(ax_p == a, orders[a], src)
+            is_left = jnp.zeros((p,), bool).at[src].set(left_of, unique_indices=True)
             new = []
             for a in range(d):
                 f = jnp.where(ax_p == a, left_of, is_left[orders[a]])
-                newpos = _stable_partition(f, seg, half)
+                newpos = _stable_partition(f, st, half, pos)
                 new.append(jnp.zeros((p,), jnp.int32).at[newpos].set(orders[a], unique_indices=True))
-            orders = new
+            return jnp.stack(new)
+
+        orders = jax.lax.fori_loop(0, levels, level, orders)
         return orders[0]
 
     def _node_boxes(self, x, h, perm, levels: int, s: int, p: int):
-        """Per-level node boxes (lo, hi [2^l + 1, d], h_max [2^l + 1]; last row a never-matching
-        sentinel) and the leaf tables (x [nl+1, S, d], h [nl+1, S], id [nl+1, S], pad id N)."""
+        """Node boxes in heap layout (node k of level l at 2^l - 1 + k; lo, hi [H+1, d], h_max [H+1],
+        H = 2^(L+1) - 1, the last row a never-matching sentinel) and the leaf tables
+        (x [nl+1, S, d], h [nl+1, S], id [nl+1, S], pad id N; the last leaf is empty)."""
         n, d = x.shape
         nl = 2**levels
         valid = perm < n
@@ -162,17 +174,15 @@ class BalancedADT(AbstractNeighborSearch):
         lid = jnp.where(valid, perm, n).reshape(nl, s)
         vm = valid.reshape(nl, s)
         inf = jnp.asarray(jnp.inf, x.dtype)
-        lo_l = jnp.min(jnp.where(vm[..., None], lx, inf), axis=1)
-        hi_l = jnp.max(jnp.where(vm[..., None], lx, -inf), axis=1)
-        hm_l = jnp.max(lh, axis=1)
-        lo, hi, hm = [lo_l], [hi_l], [hm_l]
+        lo, hi = [jnp.min(jnp.where(vm[..., None], lx, inf), axis=1)], [jnp.max(jnp.where(vm[..., None], lx, -inf), axis=1)]
+        hm = [jnp.max(lh, axis=1)]
         for _ in range(levels):
             lo.insert(0, lo[0].reshape(-1, 2, d).min(axis=1))
             hi.insert(0, hi[0].reshape(-1, 2, d).max(axis=1))
             hm.insert(0, hm[0].reshape(-1, 2).max(axis=1))
-        lo = [jnp.concatenate([a, jnp.full((1, d), inf)]) for a in lo]
-        hi = [jnp.concatenate([a, jnp.full((1, d), -inf)]) for a in hi]
-        hm = [jnp.concatenate([a, jnp.zeros((1,), a.dtype)]) for a in hm]
+        lo = jnp.concatenate(lo + [jnp.full((1, d), inf)])
+        hi = jnp.concatenate(hi + [jnp.full((1, d), -inf)])
+        hm = jnp.concatenate(hm + [jnp.zeros((1,), h.dtype)])
         leaf_x = jnp.concatenate([lx, jnp.zeros((1, s, d), x.dtype)])
         leaf_h = jnp.concatenate([lh, jnp.zeros((1, s), h.dtype)])
         leaf_id = jnp.concatenate([lid, jnp.full((1, s), n, jnp.int32)])
@@ -196,28 +206,34 @@ class BalancedADT(AbstractNeighborSearch):
     def _traverse(self, lo, hi, hm, levels: int, f_cap: int):
         """Leaves near each leaf: [nl, F] (pad nl), overflow bits, widest frontier seen."""
         nq = 2**levels
-        qlo, qhi, qh = lo[levels][:nq, None], hi[levels][:nq, None], hm[levels][:nq, None]
+        sentinel = lo.shape[0] - 1
+        first_leaf = nq - 1
+        qlo = lo[first_leaf : first_leaf + nq, None]
+        qhi = hi[first_leaf : first_leaf + nq, None]
+        qh = hm[first_leaf : first_leaf + nq, None]
 
-        def keep(level, nodes):
-            r = self._reach(qh, hm[level][nodes])
-            return self._box_dist2(qlo, qhi, lo[level][nodes], hi[level][nodes]) <= r * r
+        def keep(nodes):
+            r = self._reach(qh, hm[nodes])
+            return self._box_dist2(qlo, qhi, lo[nodes], hi[nodes]) <= r * r
 
         l0 = min(levels, int(math.floor(math.log2(f_cap))))
         w0 = 2**l0
-        front = jnp.broadcast_to(jnp.arange(w0, dtype=jnp.int32), (nq, w0))
-        front, cnt = compact_rows(keep(l0, front), front, w0, w0)
+        start = jnp.broadcast_to(jnp.arange(w0 - 1, 2 * w0 - 1, dtype=jnp.int32), (nq, w0))
+        front, cnt = compact_rows(keep(start), start, f_cap, sentinel)
         need = jnp.max(cnt)
-        overflow = jnp.int32(0)
-        for lev in range(l0, levels):
-            n_next = 2 ** (lev + 1)
-            width = min(n_next, f_cap)
-            ch = jnp.stack([2 * front, 2 * front + 1], axis=-1).reshape(nq, -1)
-            ch = jnp.minimum(ch, n_next)  # children of the sentinel are the next sentinel
-            front, cnt = compact_rows(keep(lev + 1, ch), ch, width, n_next)
+
+        def level(_, carry):
+            front, need, overflow = carry
+            ch = jnp.stack([2 * front + 1, 2 * front + 2], axis=-1).reshape(nq, -1)
+            ch = jnp.where(ch > sentinel, sentinel, ch)  # children of the sentinel
+            front, cnt = compact_rows(keep(ch), ch, f_cap, sentinel)
             c_max = jnp.max(cnt)
-            need = jnp.maximum(need, c_max)
-            overflow = overflow | jnp.where(c_max > width, OVERFLOW_STACK, 0)
-        return front, overflow.astype(jnp.int32), need.astype(jnp.int32)
+            overflow = overflow | jnp.where(c_max > f_cap, OVERFLOW_STACK, 0)
+            return front, jnp.maximum(need, c_max), overflow
+
+        front, need, overflow = jax.lax.fori_loop(l0, levels, level, (front, need, jnp.int32(0)))
+        leaves = jnp.where(front == sentinel, nq, front - first_leaf)
+        return leaves, overflow.astype(jnp.int32), need.astype(jnp.int32)
 
     def _leaf_pairs(self, leaf_x, leaf_h, leaf_id, nbr_leaf, n: int):
         """One bit word per (slot, neighbour leaf): bit t set when particle t of that leaf is a
@@ -256,21 +272,17 @@ class BalancedADT(AbstractNeighborSearch):
         return jnp.where(valid, leaf_id[leaf * s + bit], n).astype(jnp.int32)
 
 
-def _stable_partition(f, seg: int, half: int):
-    """New positions of a stable partition inside each segment of ``seg`` slots: the elements
-    with f (there are ``half`` of them in every segment) first, then the rest, order kept."""
+def _stable_partition(f, st, half, pos):
+    """New positions of a stable partition inside each node segment (slots from ``st``, ``half``
+    of them flagged in every segment): flagged elements first, then the rest, order kept.
+    f [P] bool, st [P] segment start of each slot, pos [P] = arange."""
     p = f.shape[0]
     p32 = -(-p // 32) * 32
-    fw = jnp.pad(f, (0, p32 - p)).reshape(-1, 32)
-    w = pack_bits(fw)
+    w = pack_bits(jnp.pad(f, (0, p32 - p)).reshape(-1, 32))
     c = popcount(w)
-    wp = prefix_sum(c) - c  # exclusive prefix per word (P/32 elements)
+    wp = prefix_sum(c) - c  # exclusive prefix per word
     t = jnp.arange(32, dtype=jnp.uint32)
     below = popcount(w[:, None] & (jnp.left_shift(jnp.uint32(1), t) - 1))
-    g = (wp[:, None] + below).reshape(-1)[:p]  # exclusive prefix count of f over the whole array
-    g = g.reshape(-1, seg)
-    excl = g - g[:, :1]  # ... inside the segment
-    start = (jnp.arange(p // seg, dtype=jnp.int32) * seg)[:, None]
-    local = jnp.arange(seg, dtype=jnp.int32)[None, :]
-    newpos = start + jnp.where(f.reshape(-1, seg), excl, half + local - excl)
-    return newpos.reshape(p)
+    g = (wp[:, None] + below).reshape(-1)[:p]  # exclusive prefix count of f over the array
+    excl = g - g[st]  # ... inside the segment
+    return st + jnp.where(f, excl, half + (pos - st) - excl)

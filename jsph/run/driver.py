@@ -62,8 +62,14 @@ def _fmt(v):
 
 
 def simulate(scene, out: str = "results", *, t_end: float | None = None, n_frames: int = 50,
-             progress: bool = True, png: bool = True, raise_on_blowup: bool = False) -> RunSummary:
-    """Run ``scene`` to ``t_end``, writing ``out/<scene>.h5`` (+ PNG); returns a RunSummary."""
+             progress: bool = True, png: bool = True, raise_on_blowup: bool = False,
+             resume: bool = False) -> RunSummary:
+    """Run ``scene`` to ``t_end``, writing ``out/<scene>.h5`` (+ PNG); returns a RunSummary.
+
+    Every frame is a full restart state: ``resume=True`` continues from the last frame of an
+    existing ``out/<scene>.h5`` (e.g. after a crash or a blow-up: the last good state), appending
+    frames to the same file.
+    """
     t_end = float(scene.t_end if t_end is None else t_end)
     if not (t_end > 0 and math.isfinite(t_end)):
         raise ValueError(f"t_end: must be > 0, got {t_end}")
@@ -80,11 +86,21 @@ def simulate(scene, out: str = "results", *, t_end: float | None = None, n_frame
     search, scheme, params, dt = scene.search, scene.scheme, scene.params, scene.dt
 
     t_wall0 = _time.perf_counter()
+    t_start = 0.0
+    if resume:
+        from ..io.hdf5 import last_good_state
+
+        if not os.path.exists(h5_path):
+            raise ValueError(f"resume: no previous run at {h5_path!r}")
+        p0, t_start = last_good_state(h5_path, p0)
+        remaining = max(0, int(math.ceil((t_end - t_start) / dt - 1e-9)))
+        n_total = chunk * int(math.ceil(remaining / chunk))  # same frame spacing as the original run
     h0 = scheme.smoothing_length(p0, params)
     nbrs = search.allocate(p0.position, h0)
-    state = init_state(scheme, search, dt, p0, nbrs, params)
-    writer = FrameWriter(h5_path, scene)
-    writer.write(state.particles, float(state.time), scene.diagnostics)
+    state = init_state(scheme, search, dt, p0, nbrs, params, t_start)
+    writer = FrameWriter(h5_path, scene, resume=resume)
+    if not resume:
+        writer.write(state.particles, float(state.time), scene.diagnostics)
     bar = _progress(progress, t_end)
     n_realloc, n_builds, steps_done, compute = 0, 0, 0, 0.0
     stopped = None

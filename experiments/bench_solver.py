@@ -1,0 +1,215 @@
+"""Solver throughput: jsph vs JAX-SPH and PySPH, side by side in one run (a benchmark, not a test).
+
+    python experiments/bench_solver.py                  # full table (~15-25 min on 2 cores)
+    python experiments/bench_solver.py --quick          # TGV 10k float32 only
+    python experiments/bench_solver.py --no-peers       # jsph only
+
+Cases: Taylor-Green 2D at 2.5k / 10k / 40k particles and the 2D dam break (~5k fluid + walls),
+float32 and float64. jsph: particle-steps/s over a jitted chunk of STEPS steps after one
+compiled warm-up chunk, median of 3, each measurement in its own process, pinned to one core
+(`taskset -c 1`) and also unpinned (both cores). Peers (same machine, same run, pinned to one
+core): `../shared/peers/jaxsph.sh` (jax-sph 0.1.0 on jax 0.4.29; `--mode loop` is its own time
+loop, `--mode scan` a lax.scan) and `../shared/peers/pysph_solver.sh` (PySPH 1.0b2 TVF
+Taylor-Green, one thread). Also a profile of one jsph step: neighbour build (amortised over the
+measured rebuild rate) vs pair terms (one RHS evaluation) vs the rest (integration).
+Writes docs/tables/bench_solver.md (shown by docs/benchmarks.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+PEERS = os.path.join(ROOT, "..", "shared", "peers")
+OUT = os.path.join(ROOT, "docs", "tables", "bench_solver.md")
+
+
+def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
+    """Measure jsph in this process; print one JSON line."""
+    import jax
+    import jax.numpy as jnp
+    import equinox as eqx
+
+    import jsph
+    from jsph.integrator import evaluate
+    from jsph.run.chunk import init_state, run_chunk
+
+    scene_name = {"tgv": "taylor_green", "db": "dam_break"}[case]
+    opts = {"dx": dx, "dtype": dtype}
+    sc = jsph.make_scene(scene_name, **opts)
+    h0 = sc.scheme.smoothing_length(sc.particles, sc.params)
+    nbrs = sc.search.allocate(sc.particles.position, h0)
+    st = init_state(sc.scheme, sc.search, sc.dt, sc.particles, nbrs, sc.params)
+    def checked(st):
+        """One timed chunk; on neighbour overflow grow capacities (as the driver does), recompile, retime."""
+        while True:
+            t0 = time.perf_counter()
+            new, info = run_chunk(sc.scheme, sc.search, sc.dt, st, sc.params, steps)
+            jax.block_until_ready(new)
+            dt_ = time.perf_counter() - t0
+            if not int(new.nbrs.overflow):
+                return new, info, dt_, False
+            nb = sc.search.reallocate(st.particles.position, st.particles.h,
+                                      eqx.tree_at(lambda s: s.overflow, st.nbrs, new.nbrs.overflow))
+            st = eqx.tree_at(lambda s: s.nbrs, st, nb)
+            jax.block_until_ready(run_chunk(sc.scheme, sc.search, sc.dt, st, sc.params, steps))  # compile
+
+    t0 = time.perf_counter()
+    st, info, _, _ = checked(st)
+    compile_s = time.perf_counter() - t0
+    times, rebuilds = [], []
+    for _ in range(3):
+        st, info, dt_, _ = checked(st)
+        times.append(dt_)
+        rebuilds.append(int(info.rebuilt.sum()))
+    wall = statistics.median(times)
+    n = sc.n_particles
+    k_mean = float(jnp.mean(jnp.sum(st.nbrs.mask, axis=1)))
+    res = dict(code="jsph", case=case, n=n, n_fluid=sc.scheme.n_fluid, steps=steps, dtype=dtype, wall_s=wall,
+               steps_per_s=steps / wall, particle_steps_per_s=n * steps / wall, compile_s=compile_s,
+               rebuild_rate=statistics.median(rebuilds) / steps, neighbours_per_particle=k_mean,
+               pair_interactions_per_s=sc.scheme.n_fluid * k_mean * steps / wall, jax=jax.__version__,
+               umax_ratio=None)
+    if profile:
+        build = jax.jit(lambda x, h, nb: sc.search.build(x, h, nb))
+        ev = eqx.filter_jit(lambda p, nb, prm: evaluate(sc.scheme, p, nb, prm, p.velocity, sc.dt))
+        x, h = st.particles.position, st.particles.h
+        jax.block_until_ready(build(x, h, st.nbrs))
+        jax.block_until_ready(ev(st.particles, st.nbrs, sc.params))
+        tb, te = [], []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            jax.block_until_ready(build(x, h, st.nbrs))
+            tb.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            jax.block_until_ready(ev(st.particles, st.nbrs, sc.params))
+            te.append(time.perf_counter() - t0)
+        step = wall / steps
+        b = statistics.median(tb) * res["rebuild_rate"]
+        e = statistics.median(te)
+        res.update(profile_step_s=step, profile_build_s=b, profile_pairs_s=e, profile_rest_s=max(step - b - e, 0.0),
+                   build_once_s=statistics.median(tb))
+    print("JSON " + json.dumps(res))
+
+
+def run_jsph(case, dx, steps, dtype, pinned, profile=False):
+    cmd = [sys.executable, __file__, "--worker", case, str(dx), str(steps), dtype] + (["--profile"] if profile else [])
+    if pinned:
+        cmd = ["taskset", "-c", "1"] + cmd
+    env = dict(os.environ, JAX_PLATFORMS="cpu")
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1800)
+    for line in out.stdout.splitlines():
+        if line.startswith("JSON "):
+            r = json.loads(line[5:])
+            r["threads"] = "1 (taskset)" if pinned else "2 (unpinned)"
+            return r
+    raise RuntimeError(f"jsph worker failed: {out.stderr[-2000:]}")
+
+
+def run_jaxsph(case, dx, steps, dtype, mode="loop"):
+    cmd = ["taskset", "-c", "1", "bash", os.path.join(PEERS, "jaxsph.sh"), case, str(dx), str(steps), dtype,
+           "--mode", mode]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
+    line = [ln for ln in out.stdout.splitlines() if ln.startswith("jaxsph ")]
+    if not line:
+        return None
+    f = line[-1].split()
+    return dict(code=f"JAX-SPH 0.1.0 ({mode})", case=case, n=int(f[2]), steps=int(f[3]), dtype=dtype,
+                wall_s=float(f[4]), steps_per_s=float(f[5]), particle_steps_per_s=float(f[6]), jax="0.4.29",
+                threads="1 (taskset)")
+
+
+def run_pysph(nx, tf):
+    cmd = ["taskset", "-c", "1", "bash", os.path.join(PEERS, "pysph_solver.sh"), str(nx), str(tf)]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
+    line = [ln for ln in out.stdout.splitlines() if ln.startswith("pysph ")]
+    if not line:
+        return None
+    f = line[-1].split()
+    return dict(code="PySPH 1.0b2 (TVF, Cython)", case="tgv", n=int(f[2]), steps=int(f[3]), dtype="float64",
+                wall_s=float(f[4]), steps_per_s=int(f[3]) / float(f[4]), particle_steps_per_s=float(f[5]),
+                jax="-", threads="1 (taskset)")
+
+
+def table(rows):
+    lines = ["| code | case | N | dtype | threads | jax | steps/s | M particle-steps/s | pair interactions/s |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        pis = f"{r['pair_interactions_per_s'] / 1e6:.1f} M" if r.get("pair_interactions_per_s") else "-"
+        lines.append(f"| {r['code']} | {r['case']} | {r['n']} | {r['dtype']} | {r['threads']} | {r['jax']} | "
+                     f"{r['steps_per_s']:.1f} | {r['particle_steps_per_s'] / 1e6:.3f} | {pis} |")
+    return "\n".join(lines)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--worker", nargs=4, metavar=("CASE", "DX", "STEPS", "DTYPE"))
+    ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--no-peers", action="store_true")
+    args = ap.parse_args()
+    if args.worker:
+        case, dx, steps, dtype = args.worker
+        return worker(case, float(dx), int(steps), dtype, args.profile)
+
+    # (case, jsph dx, peer dx, steps): TGV N = (1/dx)^2; dam break ~5k fluid (jsph: a/50; JAX-SPH: 0.02)
+    cases = [("tgv", 0.01, 0.01, 100)] if args.quick else [
+        ("tgv", 0.02, 0.02, 200), ("tgv", 0.01, 0.01, 100), ("tgv", 0.005, 0.005, 50), ("db", 0.05715 / 50, 0.02, 100)]
+    dtypes = ["float32"] if args.quick else ["float32", "float64"]
+    rows, ratios = [], []
+    for case, dx, pdx, steps in cases:
+        for dtype in dtypes:
+            if case == "tgv" and dx == 0.005 and dtype == "float64":
+                continue
+            r1 = run_jsph(case, dx, steps, dtype, pinned=True, profile=(dtype == "float32"))
+            r2 = run_jsph(case, dx, steps, dtype, pinned=False)
+            rows += [r1, r2]
+            print(table([r1, r2]).splitlines()[-2:], flush=True)
+            if not args.no_peers:
+                peer = run_jaxsph(case, pdx, steps, dtype)
+                if peer:
+                    rows.append(peer)
+                    ratios.append((f"{case} N={r1['n']} {dtype}: jsph(1 core) / JAX-SPH loop(1 core)",
+                                   r1["particle_steps_per_s"] / peer["particle_steps_per_s"]))
+                if case == "tgv" and dx == 0.01 and dtype == "float32":
+                    scan = run_jaxsph(case, pdx, steps, dtype, mode="scan")
+                    if scan:
+                        rows.append(scan)
+                        ratios.append(("tgv 10k float32: jsph(1 core) / JAX-SPH scan(1 core)",
+                                       r1["particle_steps_per_s"] / scan["particle_steps_per_s"]))
+                    ps = run_pysph(100, 0.1)
+                    if ps:
+                        rows.append(ps)
+                        ratios.append(("tgv 10k: jsph float32 (1 core) / PySPH (1 thread)",
+                                       r1["particle_steps_per_s"] / ps["particle_steps_per_s"]))
+    prof = [r for r in rows if r.get("profile_step_s")]
+    text = ["# Solver throughput (generated by `python experiments/bench_solver.py`)", "",
+            f"Machine: {os.cpu_count()} cores; measured {time.strftime('%Y-%m-%d %H:%M')} UTC; every row in this one run.",
+            "jsph: Verlet-skin neighbour list (skin 0.25 h), improved linked list, cubic spline h = 1.23 dx; TGV with "
+            "laminar viscosity and particle shifting; dam break with Adami walls, artificial viscosity and delta-SPH. "
+            "Peers: their own cases (JAX-SPH: quintic h = dx, density summation for TGV; PySPH: TVF).", "",
+            table(rows), "", "## Ratios", ""]
+    text += [f"- {k}: **{v:.2f}x**" for k, v in ratios]
+    if prof:
+        text += ["", "## Where a jsph step spends its time (1 core, float32)", "",
+                 "| case | N | step [ms] | neighbour build amortised [ms] (one build, rebuild rate) | pair terms (one RHS) [ms] | rest [ms] |",
+                 "|---|---|---|---|---|---|"]
+        for r in prof:
+            text.append(f"| {r['case']} | {r['n']} | {1e3 * r['profile_step_s']:.2f} | {1e3 * r['profile_build_s']:.2f} "
+                        f"({1e3 * r['build_once_s']:.1f} ms x {r['rebuild_rate']:.2f}) | {1e3 * r['profile_pairs_s']:.2f} | "
+                        f"{1e3 * r['profile_rest_s']:.2f} |")
+    os.makedirs(os.path.dirname(OUT), exist_ok=True)
+    with open(OUT, "w") as f:
+        f.write("\n".join(text) + "\n")
+    print("\n".join(text))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,208 @@
+"""Many simulations in one jitted, vmapped computation: ``run_batch(scene, params_batch, n_steps)``.
+
+    pb = sweep(scene.params, h_ratio=np.linspace(0.9, 2.0, 12))   # h_ratio [12], other leaves shared
+    out = run_batch(scene, pb, 400, save_every=100)                # Rollout with a leading [12] axis
+
+Which leaves are batched is read from the shapes: a leaf of ``params_batch`` (or of
+``particles_batch``) with one more leading axis than the scene's leaf is batched, any other leaf is
+shared by all members (``sweep`` and ``grid`` build such pytrees).
+
+Neighbour lists. One static capacity serves the whole batch: it is allocated on the host for the
+largest h_ratio in the batch (``capacity_h_ratio``). Inside ``vmap`` the Verlet-skin test is
+synchronised over the batch (``SyncedRebuild``: a member rebuilds when any member needs it, via a
+``psum`` over the vmapped axis), so the rebuild stays a real ``lax.cond`` instead of a ``select``
+that would rebuild every member at every step. Rebuilding earlier than needed only adds pairs
+outside the kernel support, which contribute exactly zero, so a batched member equals its
+unbatched run up to the summation order (round-off).
+
+Sharding. ``mesh=True`` (or a ``jax.sharding.Mesh`` with one axis) places the batch axis over the
+devices with ``NamedSharding(mesh, P(axis))``; shared leaves are replicated. On CPU several
+devices come from ``XLA_FLAGS=--xla_force_host_platform_device_count=N``. A batch that does not
+divide by the device count is padded with copies of its last member (dropped from the result).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .params import Params
+from .rollout import Rollout, RolloutError, RolloutFn, check, is_traced, make_rollout
+from .state import Particles
+
+AXIS = "batch"
+
+
+class SyncedRebuild(eqx.Module):
+    """A neighbour search whose ``update`` decides the rebuild for the whole vmapped batch at once.
+
+    Delegates ``build``/``needs_rebuild``/``allocate`` to ``search``; ``update`` rebuilds every
+    member when any member's Verlet skin is used up (``lax.psum`` over ``axis_name``).
+    """
+
+    search: eqx.Module
+    axis_name: str = eqx.field(static=True, default=AXIS)
+
+    def build(self, position, h, nbrs):
+        return self.search.build(position, h, nbrs)
+
+    def needs_rebuild(self, position, h, nbrs):
+        return self.search.needs_rebuild(position, h, nbrs)
+
+    def update(self, position, h, nbrs):
+        if self.search.skin == 0.0:
+            return self.search.build(position, h, nbrs)
+        need = jax.lax.psum(self.search.needs_rebuild(position, h, nbrs).astype(jnp.int32), self.axis_name) > 0
+        return jax.lax.cond(need, lambda: self.search.build(position, h, nbrs), lambda: nbrs)
+
+
+def batch_axes(batched, reference):
+    """in_axes pytree (0 or None per leaf) and the batch size, comparing leaf ranks with ``reference``."""
+    leaves_b, tdef = jax.tree_util.tree_flatten(batched)
+    leaves_r, tdef_r = jax.tree_util.tree_flatten(reference)
+    if tdef != tdef_r:
+        raise ValueError(f"batch: expected a pytree like {type(reference).__name__}, got {tdef}")
+    axes, sizes = [], set()
+    for b, r in zip(leaves_b, leaves_r):
+        b = jnp.asarray(b)
+        if b.ndim == r.ndim + 1 and b.shape[1:] == r.shape:
+            axes.append(0)
+            sizes.add(b.shape[0])
+        elif b.shape == r.shape:
+            axes.append(None)
+        else:
+            raise ValueError(f"batch: leaf of shape {b.shape} matches neither {r.shape} (shared) nor "
+                             f"[B, *{r.shape}] (batched)")
+    if len(sizes) > 1:
+        raise ValueError(f"batch: batched leaves disagree on the batch size: {sorted(sizes)}")
+    return jax.tree_util.tree_unflatten(tdef, axes), (sizes.pop() if sizes else None)
+
+
+def sweep(params: Params, **values) -> Params:
+    """Params with the named leaves replaced by arrays of B values each (zipped; equal lengths)."""
+    n = {len(np.atleast_1d(v)) for v in values.values()}
+    if len(n) != 1:
+        raise ValueError(f"sweep: the value lists must have equal lengths, got {sorted(n)}")
+    out = params
+    for k, v in values.items():
+        leaf = getattr(params, k)
+        arr = jnp.asarray(np.atleast_1d(v), leaf.dtype)
+        if arr.shape[1:] != leaf.shape:
+            arr = jnp.broadcast_to(arr.reshape((-1,) + (1,) * leaf.ndim), (arr.shape[0],) + leaf.shape)
+        out = eqx.tree_at(lambda p, k=k: getattr(p, k), out, arr)
+    return out
+
+
+def grid(params: Params, **values) -> Params:
+    """Params over the Cartesian product of the value lists (batch size = product of lengths)."""
+    names = list(values)
+    combos = list(itertools.product(*[np.atleast_1d(values[k]).tolist() for k in names]))
+    return sweep(params, **{k: [c[i] for c in combos] for i, k in enumerate(names)})
+
+
+def take(tree, i: int):
+    """Member ``i`` of a batched result (every leaf indexed on its leading axis)."""
+    return jax.tree_util.tree_map(lambda a: a[i], tree)
+
+
+def _batch_impl(fn: RolloutFn, params, particles, p_axes, q_axes) -> Rollout:
+    return jax.vmap(lambda p, q: fn(p, q), in_axes=(p_axes, q_axes), axis_name=AXIS)(params, particles)
+
+
+_batch_jit = eqx.filter_jit(_batch_impl)
+
+
+def make_batch(scene, n_steps: int, *, capacity_h_ratio: float, **rollout_options) -> RolloutFn:
+    """Host: the rollout used by ``run_batch`` (rebuild synchronised over the batch)."""
+    fn = make_rollout(scene, n_steps, capacity_h_ratio=capacity_h_ratio, **rollout_options)
+    return fn.with_search(SyncedRebuild(fn.search))
+
+
+def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = None, *,
+              particles_batch: Particles | None = None, save_every: int | None = None, checkpoint_every=None,
+              capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5, mesh=None,
+              raise_on_error: bool | None = None) -> Rollout:
+    """Run every member of a batch of parameter sets and/or initial states in one jitted vmap.
+
+    params_batch: Params whose batched leaves have a leading [B] axis (default ``scene.params``);
+    particles_batch: likewise for the initial Particles (default ``scene.particles``). Returns a
+    ``Rollout`` whose leaves have a leading [B] axis (flags per member). mesh: None (one device),
+    True (all devices on one axis) or a one-axis ``jax.sharding.Mesh``. ``raise_on_error``
+    (default: True for concrete inputs) raises ``RolloutError`` naming the first failing member.
+    """
+    params_batch = scene.params if params_batch is None else params_batch
+    particles_batch = scene.particles if particles_batch is None else particles_batch
+    n_steps = scene.n_steps if n_steps is None else n_steps
+    p_axes, bp = batch_axes(params_batch, scene.params)
+    q_axes, bq = batch_axes(particles_batch, scene.particles)
+    if bp is not None and bq is not None and bp != bq:
+        raise ValueError(f"run_batch: params batch size {bp} != particles batch size {bq}")
+    b = bp or bq
+    if b is None:
+        raise ValueError("run_batch: nothing is batched (give a leaf a leading batch axis, e.g. with sweep())")
+    traced = is_traced(params_batch, particles_batch)
+    if capacity_h_ratio is None:
+        capacity_h_ratio = (float(np.asarray(scene.params.h_ratio)) if traced
+                            else float(np.max(np.asarray(params_batch.h_ratio))))
+    fn = make_batch(scene, n_steps, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack,
+                    save_every=save_every, checkpoint_every=checkpoint_every)
+    pad = 0
+    if mesh is not None and mesh is not False:
+        mesh = _mesh(mesh)
+        n_dev = mesh.devices.size
+        pad = (-b) % n_dev
+        params_batch, particles_batch = (_pad(params_batch, p_axes, pad), _pad(particles_batch, q_axes, pad))
+        params_batch = _shard(params_batch, p_axes, mesh)
+        particles_batch = _shard(particles_batch, q_axes, mesh)
+    out = _batch_jit(fn, params_batch, particles_batch, p_axes, q_axes)
+    if pad:
+        out = jax.tree_util.tree_map(lambda a: a[:b], out)
+    if raise_on_error is None:
+        raise_on_error = not traced
+    if raise_on_error:
+        for i in range(b):
+            try:
+                check(take(out, i), fn)
+            except RolloutError as e:
+                raise RolloutError(f"batch member {i}: {e}") from None
+    return out
+
+
+def _mesh(mesh):
+    from jax.sharding import Mesh
+
+    if mesh is True:
+        return Mesh(np.array(jax.devices()), (AXIS,))
+    if not isinstance(mesh, Mesh) or len(mesh.axis_names) != 1:
+        raise ValueError("mesh: expected True or a jax.sharding.Mesh with one axis")
+    return mesh
+
+
+def _map_axes(f, tree, axes):
+    """f(leaf, axis) over ``tree`` with the matching 0/None of ``axes`` (None kept as a leaf)."""
+    leaves, tdef = jax.tree_util.tree_flatten(tree)
+    ax = jax.tree_util.tree_leaves(axes, is_leaf=lambda x: x is None)
+    return jax.tree_util.tree_unflatten(tdef, [f(a, x) for a, x in zip(leaves, ax)])
+
+
+def _pad(tree, axes, pad: int):
+    if not pad:
+        return tree
+    return _map_axes(lambda a, ax: a if ax is None else jnp.concatenate([a, jnp.repeat(a[-1:], pad, 0)], 0),
+                     tree, axes)
+
+
+def _shard(tree, axes, mesh):
+    from jax.sharding import NamedSharding
+    from jax.sharding import PartitionSpec as P
+
+    name = mesh.axis_names[0]
+    return _map_axes(lambda a, ax: jax.device_put(a, NamedSharding(mesh, P() if ax is None else P(name))),
+                     tree, axes)
+
+
+__all__ = ["SyncedRebuild", "batch_axes", "grid", "make_batch", "run_batch", "sweep", "take"]

@@ -139,7 +139,9 @@ class WCSPH(eqx.Module):
         pi = _rows(view, 0, nf)
         pj = gather(view.pad(), geom.j)
         h_f = h[:nf]
-        w_dx = self.kernel.w(spacing[:nf], h_f, self.dim)[:, None]
+        # normalise with the spacing implied by the particle's own h (= dx_i for h_mode 'fixed'; finite
+        # for 'constant'/'adaptive' on graded models, where W(dx_i, h) can be 0)
+        w_dx = self.kernel.w(h_f / params.h_ratio, h_f, self.dim)[:, None]
         g = eqx.tree_at(lambda q: q.w, geom, geom.w / w_dx)
         s = pair_sum(lambda a, b, q: shifting_sum(a, b, q, 1.0), pi, pj, g)
         return -params.shifting * (2.0 * h_f[:, None]) ** 2 * s

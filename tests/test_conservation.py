@@ -24,7 +24,6 @@ from conftest import run_quiet, tol
 import jsph
 from jsph.geometry import lattice
 from jsph.kernels import CubicSpline, QuinticSpline, WendlandC2
-from jsph.neighbors import AllPairs
 from jsph.params import Params
 from jsph.physics.pairs import gather
 from jsph.physics.pressure import pressure_acceleration
@@ -55,41 +54,49 @@ def _random_periodic(dtype, n_side=10, seed=0):
     return Particles.create(x, spacing=spacing, density=rho, mass=m, velocity=v, dtype=dtype)
 
 
-def _pair_matrix(scheme, p, params, term):
-    """Dense [N, N, d] matrix of m_i * a_ij from the pair function (as the solver evaluates it)."""
+def _pair_matrices(scheme, p, params):
+    """Dense [N, N, d] matrices of m_i * a_ij for each term, as the solver evaluates the pair functions.
+
+    Every j != i is listed as a neighbour (no search needed: W and grad W vanish beyond the support).
+    """
     n = p.n
-    box = scheme.box
-    nbrs = AllPairs(box, kappa=scheme.kernel.support, pair_h=scheme.pair_h).allocate(p.position, p.h)
-    pressure = scheme.fluid_pressure(p.density, p.material, params)
-    view = scheme.view(p, params, pressure, p.velocity, p.velocity)
-    geom = scheme.geometry(p.position, p.h, nbrs.idx, 0, n)
-    pi = _rows(view, 0, n)
-    pj = gather(view.pad(), geom.j)
-    vals = jax.vmap(jax.vmap(term, in_axes=(None, 0, 0)), in_axes=(0, 0, 0))(pi, pj, geom)  # [N, K, d]
-    vals = np.asarray(vals) * np.asarray(p.mass)[:, None, None]
-    j = np.asarray(nbrs.idx)
-    out = np.zeros((n + 1, n + 1, p.dim), vals.dtype)
-    rows = np.repeat(np.arange(n)[:, None], j.shape[1], axis=1)
-    out[rows, j] = vals
-    return out[:n, :n]
+    idx = np.array([[j for j in range(n) if j != i] for i in range(n)], np.int32)
+
+    @jax.jit
+    def values(p, params):
+        pressure = scheme.fluid_pressure(p.density, p.material, params)
+        view = scheme.view(p, params, pressure, p.velocity, p.velocity)
+        geom = scheme.geometry(p.position, p.h, jnp.asarray(idx), 0, n)
+        pi = _rows(view, 0, n)
+        pj = gather(view.pad(), geom.j)
+        lift = lambda t: jax.vmap(jax.vmap(t, in_axes=(None, 0, 0)), in_axes=(0, 0, 0))(pi, pj, geom)  # noqa: E731
+        return {k: lift(t) * p.mass[:, None, None] for k, t in TERMS.items()}
+
+    out = {}
+    rows = np.repeat(np.arange(n)[:, None], n - 1, axis=1)
+    for k, vals in values(p, params).items():
+        f = np.zeros((n, n, p.dim), vals.dtype)
+        f[rows, idx] = np.asarray(vals)
+        out[k] = f
+    return out
 
 
 @pytest.mark.parametrize("h_average", ["mean", "kernel"])
 @pytest.mark.parametrize("kernel", [CubicSpline(), WendlandC2(), QuinticSpline()], ids=lambda k: type(k).__name__)
-@pytest.mark.parametrize("term", list(TERMS))
-def test_pair_forces_antisymmetric(dtype, term, kernel, h_average):
+def test_pair_forces_antisymmetric(dtype, kernel, h_average):
+    """m_i a_ij = -m_j a_ji for pressure, artificial and laminar viscosity (variable h, periodic)."""
     p = _random_periodic(dtype)
     box = Box([0, 0], [1, 1], periodic=(True, True))
     scheme = WCSPH(box=box, n_fluid=p.n, n_wall=0, kernel=kernel, h_average=h_average)
     params = Params.create(dim=2, c0=10.0, rho0=1.0, viscosity=0.01, background_pressure=1.0, dtype=dtype)
-    f = _pair_matrix(scheme, p, params, TERMS[term])
-    scale = np.abs(f).max()
-    assert scale > 0
-    err = np.abs(f + np.transpose(f, (1, 0, 2))).max() / scale
-    assert err < tol(dtype)["sym"] * 10, err
-    # the row sums are what the solver adds up: total force of the pair terms vanishes
-    total = np.abs(f.sum(axis=(0, 1))).max() / np.abs(f).sum(axis=(0, 1)).max()
-    assert total < tol(dtype)["sym"] * 10, total
+    for term, f in _pair_matrices(scheme, p, params).items():
+        scale = np.abs(f).max()
+        assert scale > 0, term
+        err = np.abs(f + np.transpose(f, (1, 0, 2))).max() / scale
+        assert err < tol(dtype)["sym"] * 10, (term, err)
+        # what the solver adds up: the total pair force vanishes
+        total = np.abs(f.sum(axis=(0, 1))).max() / np.abs(f).sum(axis=(0, 1)).max()
+        assert total < tol(dtype)["sym"] * 10, (term, total)
 
 
 def _tgv(dx, dtype="float64", drift=(0.3, -0.2), **kw):
@@ -178,7 +185,8 @@ def test_closed_box_rest_under_uniform_pressure_stays_at_rest(outdir):
     # a pressure force of order p_b / (rho dx) = 140 m/s^2 cancels to this level
     assert np.abs(v).max() < 1e-10, np.abs(v).max()
     assert np.abs(x1 - x0).max() < 1e-12
-    np.testing.assert_allclose(rho, 1000.0, rtol=1e-12)
+    nf = scene.scheme.n_fluid
+    np.testing.assert_allclose(rho[:nf], 1000.0, rtol=1e-12)
 
 
 def test_closed_box_point_symmetric_vortex_keeps_zero_momentum(outdir):

@@ -125,13 +125,17 @@ def test_graded_growth_bounded(case, growth):
 def test_graded_point_frames_self_similar(p, m):
     """growth = 1 + 1/m and a band of (m + 1) dx_min: every cell square, neighbour ratio exactly growth."""
     growth = 1.0 + 1.0 / m
-    x, s = geo.graded_fill(*BOX2, dx_min=0.01, ratio=4.0, roi=geo.Point(p), growth=growth, band=(m + 1) * 0.01)
+    x, s = geo.graded_fill(
+        *BOX2, dx_min=0.01, ratio=4.0, roi=geo.Point(p), growth=growth, band=(m + 1) * 0.01
+    )
     assert _neighbour_ratios(x, s).max() <= growth * (1 + 1e-6)
 
 
 def test_graded_smooth_keeps_bounds_and_tiling():
     for smooth in (3.0, 6.0):
-        x, s = geo.graded_fill(*BOX2, dx_min=0.01, ratio=5.0, roi=geo.Plane(1, 1.0), growth=1.1, smooth=smooth)
+        x, s = geo.graded_fill(
+            *BOX2, dx_min=0.01, ratio=5.0, roi=geo.Plane(1, 1.0), growth=1.1, smooth=smooth
+        )
         np.testing.assert_allclose(np.sum(s**2), 2.0, rtol=1e-12)
         assert _neighbour_ratios(x, s).max() <= 1.1 * 1.01
 
@@ -205,28 +209,29 @@ def test_graded_into_particles():
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        (dict(dx_min=0.0), "dx_min"),
-        (dict(dx_min=-0.1), "dx_min"),
-        (dict(dx_min=5.0), "dx_min"),
-        (dict(ratio=0.5), "ratio"),
-        (dict(growth=1.0), "growth"),
-        (dict(growth=0.9), "growth"),
-        (dict(band=-1.0), "band"),
-        (dict(smooth=-1.0), "smooth"),
-        (dict(lo=[0, 0], hi=[1, 0]), "lo < hi"),
-        (dict(lo=[0, 0], hi=[1, 1, 1]), "same length"),
-        (dict(roi="point"), "roi"),
-        (dict(roi=geo.BoxSurface(faces=("+w",))), "faces"),
-        (dict(roi=geo.BoxSurface(faces=("+x",), fill="both")), "fill='inside'"),
-        (dict(roi=geo.Point((5.0, 5.0))), "touch"),
-        (dict(roi=geo.Plane(2, 0.5)), "axis"),
-        (dict(inside=3), "inside"),
+        ({"dx_min": 0.0}, "dx_min"),
+        ({"dx_min": -0.1}, "dx_min"),
+        ({"dx_min": 5.0}, "dx_min"),
+        ({"ratio": 0.5}, "ratio"),
+        ({"growth": 1.0}, "growth"),
+        ({"growth": 0.9}, "growth"),
+        ({"band": -1.0}, "band"),
+        ({"smooth": -1.0}, "smooth"),
+        ({"lo": [0, 0], "hi": [1, 0]}, "lo < hi"),
+        ({"lo": [0, 0], "hi": [1, 1, 1]}, "same length"),
+        ({"roi": "point"}, "roi"),
+        ({"roi": geo.BoxSurface(faces=("+w",))}, "faces"),
+        ({"roi": geo.BoxSurface(faces=("+x",), fill="both")}, "fill='inside'"),
+        ({"roi": geo.Point((5.0, 5.0))}, "touch"),
+        ({"roi": geo.Plane(2, 0.5)}, "axis"),
+        ({"inside": 3}, "inside"),
     ],
 )
 def test_graded_bad_input(kwargs, match):
-    args = dict(lo=[0, 0], hi=[1, 1], dx_min=0.1, ratio=2.0, roi=geo.Point((0.5, 0.5)))
+    args = {"lo": [0, 0], "hi": [1, 1], "dx_min": 0.1, "ratio": 2.0, "roi": geo.Point((0.5, 0.5))}
     args.update(kwargs)
-    with pytest.raises(ValueError, match=match):
+    error = TypeError if match in ("roi", "inside") else ValueError  # wrong type, not a bad value
+    with pytest.raises(error, match=match):
         geo.graded_fill(args.pop("lo"), args.pop("hi"), **args)
 
 

@@ -21,13 +21,13 @@ from ._roi import AbstractROI, BoxSurface, Plane, Point, Sphere
 from ._seed_models import SEED_MODELS, seed_nnps_model
 
 __all__ = [
+    "SEED_MODELS",
     "AbstractROI",
     "BoxSurface",
     "DensityError",
     "GradedSet",
     "Plane",
     "Point",
-    "SEED_MODELS",
     "Sphere",
     "graded_fill",
     "hydrostatic_density",

@@ -10,8 +10,10 @@ def check_box(lo, hi, *, where: str) -> tuple[np.ndarray, np.ndarray]:
     lo = np.atleast_1d(np.asarray(lo, np.float64))
     hi = np.atleast_1d(np.asarray(hi, np.float64))
     if lo.ndim != 1 or lo.shape != hi.shape or lo.size not in (2, 3):
-        raise ValueError(f"{where}: lo and hi must be sequences of the same length 2 or 3, got lo={lo.tolist()}, "
-                         f"hi={hi.tolist()}")
+        raise ValueError(
+            f"{where}: lo and hi must be sequences of the same length 2 or 3, "
+            f"got lo={lo.tolist()}, hi={hi.tolist()}"
+        )
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         raise ValueError(f"{where}: lo and hi must be finite, got lo={lo.tolist()}, hi={hi.tolist()}")
     if np.any(hi <= lo):
@@ -39,8 +41,9 @@ def check_growth(value, *, where: str) -> float:
     """The per-layer geometric growth factor, 1 < growth <= 2."""
     v = float(value)
     if not (np.isfinite(v) and 1.0 < v <= 2.0):
-        raise ValueError(f"{where}: growth (spacing factor between neighbouring layers) must be in (1, 2], "
-                         f"got {value!r}")
+        raise ValueError(
+            f"{where}: growth (spacing factor between neighbouring layers) must be in (1, 2], got {value!r}"
+        )
     return v
 
 

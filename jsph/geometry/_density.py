@@ -37,8 +37,10 @@ def hydrostatic_density(position, *, free_surface_y, rho0, c0, gamma=7.0, g=9.81
     depth = float(free_surface_y) - x[:, axis]
     base = 1.0 + gamma * float(g) * depth / c0**2
     if np.any(base <= 0):
-        raise ValueError("hydrostatic_density: particles far above free_surface_y give negative Tait density; "
-                         f"highest particle at {x[:, axis].max()}, free_surface_y={free_surface_y}")
+        raise ValueError(
+            "hydrostatic_density: particles far above free_surface_y give a negative Tait "
+            f"density; highest particle at {x[:, axis].max()}, free_surface_y={free_surface_y}"
+        )
     return rho0 * base ** (1.0 / gamma)
 
 
@@ -58,18 +60,66 @@ class DensityError(NamedTuple):
     mean: float
 
 
+#: reach bins grow by this factor: queries per bin use the bin's largest reach
+_BIN_FACTOR = 1.25
+#: pairs per jitted kernel evaluation (fixed, so the kernel compiles once per kernel/dim/mode)
+_CHUNK = 1 << 18
+
+
 def _pairs(x: np.ndarray, reach: np.ndarray):
-    """All ordered pairs (i, j), i == j included, with |x_i - x_j| < max(reach_i, reach_j)."""
+    """Ordered pairs (i, j), i == j included, with |x_i - x_j| < max(reach_i, reach_j); and r_ij.
+
+    Vectorised: particles are binned by reach (factor 1.25), each bin does one k-nearest query
+    bounded by its largest reach (k doubled until no neighbour is cut off), which finds
+    A = {(i, j): r_ij < reach_i}; the reverse of every pair of A with r_ij >= reach_j completes
+    the symmetric set without a sort.
+    """
     from scipy.spatial import cKDTree
 
+    n = len(x)
     tree = cKDTree(x)
-    lists = tree.query_ball_point(x, reach, return_sorted=False)
-    counts = np.fromiter((len(v) for v in lists), np.int64, len(lists))
-    i = np.repeat(np.arange(len(x)), counts)
-    j = np.fromiter((k for v in lists for k in v), np.int64, int(counts.sum()))
-    # a pair is found from the member with the larger reach; add the reverse direction, dedupe
-    key = np.unique(np.concatenate([i * len(x) + j, j * len(x) + i]))
-    return key // len(x), key % len(x)
+    logr = np.log(reach / reach.min())
+    bins = np.floor(logr / np.log(_BIN_FACTOR)).astype(np.int64)
+    I, J, R = [], [], []
+    for b in np.unique(bins):
+        idx = np.nonzero(bins == b)[0]
+        bound = float(reach[idx].max())
+        k = 32
+        while True:
+            k = min(k, n)
+            d, j = tree.query(x[idx], k=k, distance_upper_bound=bound)
+            if k == n or np.all(np.isinf(d[:, -1])):
+                break
+            k *= 2
+        keep = d < reach[idx][:, None]
+        I.append(np.repeat(idx, keep.sum(axis=1)))
+        J.append(j[keep])
+        R.append(d[keep])
+    i, j, r = np.concatenate(I), np.concatenate(J), np.concatenate(R)
+    back = r >= reach[j]
+    return np.concatenate([i, j[back]]), np.concatenate([j, i[back]]), np.concatenate([r, r[back]])
+
+
+def _kernel_fn(kernel, dim: int, h_average: str):
+    import jax
+
+    def f(r, hi, hj):
+        if h_average == "mean":
+            return kernel.w(r, 0.5 * (hi + hj), dim)
+        return 0.5 * (kernel.w(r, hi, dim) + kernel.w(r, hj, dim))
+
+    return jax.jit(f)
+
+
+def _pair_kernel(kernel, dim, h_average, r, hi, hj) -> np.ndarray:
+    """W_ij for all pairs, in fixed-size jitted chunks (float32 on the default JAX config)."""
+    f = _kernel_fn(kernel, dim, h_average)
+    out = np.empty(r.size)
+    for a in range(0, r.size, _CHUNK):
+        b = min(a + _CHUNK, r.size)
+        chunk = [np.pad(v[a:b], (0, _CHUNK - (b - a)), constant_values=1.0) for v in (r, hi, hj)]
+        out[a:b] = np.asarray(f(*chunk), np.float64)[: b - a]
+    return out
 
 
 def summation_density(position, mass, h, *, kernel=None, h_average="mean") -> np.ndarray:
@@ -77,7 +127,9 @@ def summation_density(position, mass, h, *, kernel=None, h_average="mean") -> np
 
     h_average "mean": W_ij = W(r_ij, (h_i + h_j)/2) (Shi et al. 2017, eq. 1);
               "kernel": W_ij = (W(r_ij, h_i) + W(r_ij, h_j))/2 (Hernquist & Katz 1989).
-    kernel: a jsph kernel instance, default ``CubicSpline()``.
+    kernel: a jsph kernel instance, default ``CubicSpline()``; its ``w`` runs under jit in fixed
+    chunks of pairs (float32 unless x64 is enabled: relative round-off ~1e-7, far below the
+    1e-3 errors this measures). ~11 s per 1e6 particles on 2 cores.
     """
     from jsph.kernels import CubicSpline
 
@@ -88,18 +140,24 @@ def summation_density(position, mass, h, *, kernel=None, h_average="mean") -> np
     n, dim = x.shape
     m = np.broadcast_to(np.asarray(mass, np.float64), (n,))
     h = np.broadcast_to(np.asarray(h, np.float64), (n,))
-    i, j = _pairs(x, kernel.support * h)
-    r = np.linalg.norm(x[i] - x[j], axis=1)
-
-    def w(hh):
-        return np.asarray(kernel.w(r, hh, dim), np.float64)
-
-    wij = w(0.5 * (h[i] + h[j])) if h_average == "mean" else 0.5 * (w(h[i]) + w(h[j]))
+    i, j, r = _pairs(x, kernel.support * h)
+    wij = _pair_kernel(kernel, dim, h_average, r, h[i], h[j])
     return np.bincount(i, weights=m[j] * wij, minlength=n)
 
 
-def summation_density_error(position, spacing, *, lo, hi, rho_ref=1.0, mass=None, h_ratio=1.23, kernel=None,
-                            h_average="mean", periodic=None) -> DensityError:
+def summation_density_error(
+    position,
+    spacing,
+    *,
+    lo,
+    hi,
+    rho_ref=1.0,
+    mass=None,
+    h_ratio=1.23,
+    kernel=None,
+    h_average="mean",
+    periodic=None,
+) -> DensityError:
     """Initial SPH density error of a particle set: sum_j m_j W(r_ij, h_ij) against ``rho_ref``.
 
     position [N, d], spacing [N] (e.g. from :func:`graded_fill`); lo, hi the fill box. mass
@@ -130,8 +188,8 @@ def summation_density_error(position, spacing, *, lo, hi, rho_ref=1.0, mass=None
         L = hi - lo
         reach = float(kernel.support * h.max())
         xs, idx = [x], [np.arange(n)]
-        for shift in np.array(np.meshgrid(*[[-1, 0, 1] if p else [0] for p in periodic], indexing="ij")).reshape(
-                dim, -1).T:
+        shifts = np.meshgrid(*[[-1, 0, 1] if p else [0] for p in periodic], indexing="ij")
+        for shift in np.array(shifts).reshape(dim, -1).T:
             if not shift.any():
                 continue
             y = x + shift * L
@@ -146,5 +204,6 @@ def summation_density_error(position, spacing, *, lo, hi, rho_ref=1.0, mass=None
     e = err[interior]
     if e.size == 0:
         raise ValueError("summation_density_error: no interior particles (box smaller than ~6 h)")
-    return DensityError(rho, err, interior, float(np.max(np.abs(e))), float(np.sqrt(np.mean(e**2))),
-                        float(np.mean(e)))
+    return DensityError(
+        rho, err, interior, float(np.max(np.abs(e))), float(np.sqrt(np.mean(e**2))), float(np.mean(e))
+    )

@@ -23,7 +23,7 @@ Why this construction (over a quadtree or a tensor-product stretching):
 - self-similar frames: outside a compact ROI the default band delays the growth until the frame
   edges are 2/(growth - 1) layer thicknesses long; from then on every frame has the same cell
   count per edge, so the neighbour ratio is exactly ``growth`` (measured 1.100 at growth 1.1);
-- plain NumPy, one Python loop over layers: 1e6 particles in ~0.3 s; deterministic.
+- plain NumPy, one Python loop over layers: 1e6 particles in ~0.4 s (2D, 2 cores); deterministic.
 Limits: the layers follow box-shaped level sets (square frames around a point, not circles);
 circles/spheres are covered through their bounding box plus a fine band; the diagonal ridges of
 the frames (where two faces' layers meet) carry the largest kernel-sum density error (~1.5-3 %
@@ -48,7 +48,7 @@ _TINY = 1e-12
 
 
 def _count(length: np.ndarray, tau: float) -> np.ndarray:
-    """Cells along edges of ``length``: floor or ceil of length/tau, whichever width is closer to tau in log."""
+    """Cells along edges of ``length``: floor or ceil of length/tau, whichever width is nearer tau in log."""
     q = length / tau
     n_lo = np.maximum(1, np.floor(q))
     n_hi = np.maximum(1, np.ceil(q))
@@ -102,8 +102,13 @@ def _shell_cells(big_lo, big_hi, small_lo, small_hi, scale: float, out: list) ->
     orders the one whose cells are closest to square (least rounding of the counts) is used.
     """
     tiny = _TINY * scale
-    best = min((_slabs(big_lo, big_hi, small_lo, small_hi, order, tiny)
-                for order in itertools.permutations(range(big_lo.size))), key=_rounding_error)
+    best = min(
+        (
+            _slabs(big_lo, big_hi, small_lo, small_hi, order, tiny)
+            for order in itertools.permutations(range(big_lo.size))
+        ),
+        key=_rounding_error,
+    )
     out.extend(_slab_cells(lo, hi, a) for lo, hi, a in best)
 
 
@@ -173,12 +178,16 @@ def _inside_cells(R_lo, R_hi, faces, law, scale, out) -> None:
 def _resolve_roi(roi: AbstractROI, lo, hi, dx_min) -> ShellSpec:
     """The ROI's spec clipped to the fill box, with faces closer than dx_min/2 to it snapped onto it."""
     if not isinstance(roi, AbstractROI):
-        raise ValueError(f"graded_fill: roi must be a region of interest instance (Point, Plane, BoxSurface, "
-                         f"Sphere), got {roi!r}")
+        raise TypeError(
+            f"graded_fill: roi must be a region of interest instance (Point, Plane, BoxSurface, "
+            f"Sphere), got {roi!r}"
+        )
     s = roi.spec(lo, hi)
     if np.any(s.lo > hi + 0.5 * dx_min) or np.any(s.hi < lo - 0.5 * dx_min):
-        raise ValueError(f"graded_fill: roi must touch the fill box [lo, hi] = [{lo.tolist()}, {hi.tolist()}], "
-                         f"its box is [{s.lo.tolist()}, {s.hi.tolist()}]")
+        raise ValueError(
+            f"graded_fill: roi must touch the fill box [lo, hi] = [{lo.tolist()}, "
+            f"{hi.tolist()}], its box is [{s.lo.tolist()}, {s.hi.tolist()}]"
+        )
     R_lo, R_hi = np.clip(s.lo, lo, hi), np.clip(s.hi, lo, hi)
     R_lo = np.where(R_lo - lo < 0.5 * dx_min, lo, R_lo)
     R_hi = np.where(hi - R_hi < 0.5 * dx_min, hi, R_hi)
@@ -199,8 +208,9 @@ def _filled(x: np.ndarray, s: ShellSpec) -> np.ndarray:
     return keep
 
 
-def graded_fill(lo, hi, *, dx_min, ratio, roi: AbstractROI, growth=1.1, band=None, smooth=0.0,
-                inside=None) -> GradedSet:
+def graded_fill(
+    lo, hi, *, dx_min, ratio, roi: AbstractROI, growth=1.1, band=None, smooth=0.0, inside=None
+) -> GradedSet:
     """Fill the box ``[lo, hi]`` with particles graded from dx_min at ``roi`` to dx_max = ratio*dx_min.
 
     lo, hi   corners of the fill box (2D or 3D), lo < hi on every axis.
@@ -252,11 +262,15 @@ def graded_fill(lo, hi, *, dx_min, ratio, roi: AbstractROI, growth=1.1, band=Non
             raise ValueError(f"{where}: band (width kept at dx_min) must be None or >= 0, got {band!r}")
     smooth = float(smooth)
     if not (np.isfinite(smooth) and smooth >= 0):
-        raise ValueError(f"{where}: smooth (layers the growth ramp is averaged over) must be >= 0, got {smooth!r}")
+        raise ValueError(
+            f"{where}: smooth (layers the growth ramp is averaged over) must be >= 0, got {smooth!r}"
+        )
     if dx_min > np.min(hi - lo):
         raise ValueError(f"{where}: dx_min={dx_min} must be <= the smallest box edge {np.min(hi - lo)}")
     if inside is not None and not callable(inside):
-        raise ValueError(f"{where}: inside must be a predicate inside(position [N, d]) -> bool [N], got {inside!r}")
+        raise TypeError(
+            f"{where}: inside must be a predicate inside(position [N, d]) -> bool [N], got {inside!r}"
+        )
     spec = _resolve_roi(roi, lo, hi, dx_min)
 
     if ratio == 1.0:
@@ -266,17 +280,32 @@ def graded_fill(lo, hi, *, dx_min, ratio, roi: AbstractROI, growth=1.1, band=Non
     else:
         cells: list = []
         scale = float(np.max(hi - lo))
-        law = dict(dx_min=dx_min, ratio=ratio, growth=growth, smooth=smooth)
+        law = {"dx_min": dx_min, "ratio": ratio, "growth": growth, "smooth": smooth}
         if spec.inside:
             b_in = 0.0 if band is None else band
-            _inside_cells(spec.lo, spec.hi, spec.faces,
-                          dict(law, n_band=band_layers(b_in + spec.band_inside, dx_min)), scale, cells)
+            _inside_cells(
+                spec.lo,
+                spec.hi,
+                spec.faces,
+                dict(law, n_band=band_layers(b_in + spec.band_inside, dx_min)),
+                scale,
+                cells,
+            )
         if spec.outside:
             b_out = self_similar_band(spec.lo, spec.hi, lo, hi, dx_min, growth) if band is None else band
-            _outside_cells(spec.lo, spec.hi, lo, hi,
-                           dict(law, n_band=band_layers(b_out + spec.band_outside, dx_min)), scale, cells)
+            _outside_cells(
+                spec.lo,
+                spec.hi,
+                lo,
+                hi,
+                dict(law, n_band=band_layers(b_out + spec.band_outside, dx_min)),
+                scale,
+                cells,
+            )
         if not cells:
-            raise ValueError(f"{where}: the roi {roi!r} leaves nothing to fill in [{lo.tolist()}, {hi.tolist()}]")
+            raise ValueError(
+                f"{where}: the roi {roi!r} leaves nothing to fill in [{lo.tolist()}, {hi.tolist()}]"
+            )
         x = np.concatenate([c[0] for c in cells])
         spacing = np.concatenate([c[1] for c in cells])
     if inside is not None:

@@ -29,7 +29,9 @@ def lattice(lo, hi, dx) -> np.ndarray:
     dx = check_positive(dx, "dx", where="lattice")
     n = cell_counts(lo, hi, dx)
     if np.any(n < 1):
-        raise ValueError(f"lattice: dx={dx} is larger than the box edge {(hi - lo).tolist()} (need dx <= hi - lo)")
+        raise ValueError(
+            f"lattice: dx={dx} is larger than the box edge {(hi - lo).tolist()} (need dx <= hi - lo)"
+        )
     axes = [lo[a] + (np.arange(n[a]) + 0.5) * dx for a in range(lo.size)]
     grid = np.meshgrid(*axes, indexing="ij")
     return np.stack([g.ravel() for g in grid], axis=1)

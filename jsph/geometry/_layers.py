@@ -24,8 +24,9 @@ def _ramp_integral(x: np.ndarray, top: float) -> np.ndarray:
     return np.where(x <= top, 0.5 * x**2, 0.5 * top**2 + top * (x - top))
 
 
-def nominal_thickness(n: int, *, dx_min: float, ratio: float, growth: float, n_band: int,
-                      smooth: float = 0.0) -> np.ndarray:
+def nominal_thickness(
+    n: int, *, dx_min: float, ratio: float, growth: float, n_band: int, smooth: float = 0.0
+) -> np.ndarray:
     """The first n nominal layer thicknesses t_k, [n].
 
     log(t_k / dx_min) = log(growth) * p_k with p_k the ramp clip(k - n_band + 1, 0, P),
@@ -47,15 +48,16 @@ def nominal_thickness(n: int, *, dx_min: float, ratio: float, growth: float, n_b
 
 def band_layers(band: float, dx_min: float) -> int:
     """Layers of thickness dx_min that cover a fine band of width ``band`` (at least one)."""
-    return max(1, int(round(band / dx_min)))
+    return max(1, round(band / dx_min))
 
 
 #: largest relative stretch of the dx_max layers when the residual goes there alone
 FAR_STRETCH = 0.05
 
 
-def fit_layers(gap: float, *, dx_min: float, ratio: float, growth: float, n_band: int,
-               smooth: float = 0.0) -> np.ndarray:
+def fit_layers(
+    gap: float, *, dx_min: float, ratio: float, growth: float, n_band: int, smooth: float = 0.0
+) -> np.ndarray:
     """Cumulative layer boundaries 0 = c_0 < c_1 < ... < c_K = gap for a gap of length ``gap``, [K + 1].
 
     ``gap`` = 0 gives ``[0.0]`` (no layer). For K = the whole-layer counts just below and above

@@ -30,4 +30,4 @@ class GradedSet(NamedTuple):
     @property
     def volume(self) -> np.ndarray:
         """Per-particle volume spacing^d, [N]."""
-        return self.spacing ** self.dim
+        return self.spacing**self.dim

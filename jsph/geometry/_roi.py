@@ -29,13 +29,13 @@ _AXES = "xyz"
 class ShellSpec(NamedTuple):
     """What the fill needs from an ROI, resolved for one fill box (internal)."""
 
-    lo: np.ndarray            # R's lower corner [d] (may be -inf)
-    hi: np.ndarray            # R's upper corner [d] (may be +inf)
-    faces: np.ndarray         # [d, 2] bool: faces (axis, lower/upper) the inside layers start from
-    inside: bool              # fill R (inside layers)
-    outside: bool             # fill the fill box minus R (outside layers)
-    band_inside: float        # extra fine-band width inside R
-    band_outside: float       # extra fine-band width outside R
+    lo: np.ndarray  # R's lower corner [d] (may be -inf)
+    hi: np.ndarray  # R's upper corner [d] (may be +inf)
+    faces: np.ndarray  # [d, 2] bool: faces (axis, lower/upper) the inside layers start from
+    inside: bool  # fill R (inside layers)
+    outside: bool  # fill the fill box minus R (outside layers)
+    band_inside: float  # extra fine-band width inside R
+    band_outside: float  # extra fine-band width outside R
 
 
 def _parse_faces(faces, dim: int, where: str) -> np.ndarray:
@@ -80,7 +80,7 @@ class AbstractROI:
         hi = np.full(d, np.inf) if hi is None else np.asarray(hi, np.float64)
         s = self.spec(lo, hi)
         out = np.max(np.maximum(np.maximum(s.lo - x, x - s.hi), 0.0), axis=1)
-        to_face = np.stack([x - s.lo, s.hi - x], axis=-1)          # [N, d, 2]
+        to_face = np.stack([x - s.lo, s.hi - x], axis=-1)  # [N, d, 2]
         to_face = np.where(s.faces[None], to_face, np.inf)
         inside = np.min(to_face.reshape(len(x), -1), axis=1)
         inside = np.maximum(inside - s.band_inside, 0.0)
@@ -109,13 +109,18 @@ class BoxSurface(AbstractROI):
         rlo = np.asarray(lo if self.lo is None else self.lo, np.float64).reshape(d)
         rhi = np.asarray(hi if self.hi is None else self.hi, np.float64).reshape(d)
         if np.any(rhi < rlo):
-            raise ValueError(f"{where}: need lo <= hi on every axis, got lo={rlo.tolist()}, hi={rhi.tolist()}")
+            raise ValueError(
+                f"{where}: need lo <= hi on every axis, got lo={rlo.tolist()}, hi={rhi.tolist()}"
+            )
         faces = _parse_faces(self.faces, d, where)
         if not faces.all() and self.fill != "inside":
-            raise ValueError(f"{where}: a subset of faces needs fill='inside' (outside layers grow from "
-                             f"every face), got faces={self.faces!r}, fill={self.fill!r}")
-        return ShellSpec(rlo, rhi, faces, self.fill in ("inside", "both"), self.fill in ("outside", "both"),
-                         0.0, 0.0)
+            raise ValueError(
+                f"{where}: a subset of faces needs fill='inside' (outside layers grow from "
+                f"every face), got faces={self.faces!r}, fill={self.fill!r}"
+            )
+        return ShellSpec(
+            rlo, rhi, faces, self.fill in ("inside", "both"), self.fill in ("outside", "both"), 0.0, 0.0
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -166,5 +171,12 @@ class Sphere(AbstractROI):
             raise ValueError(f"Sphere: radius must be > 0, got {self.radius!r}")
         c = np.asarray(self.centre, np.float64).reshape(d)
         r = float(self.radius)
-        return ShellSpec(c - r, c + r, np.ones((d, 2), bool), self.fill in ("inside", "both"),
-                         self.fill in ("outside", "both"), (1.0 - 1.0 / np.sqrt(d)) * r, 0.0)
+        return ShellSpec(
+            c - r,
+            c + r,
+            np.ones((d, 2), bool),
+            self.fill in ("inside", "both"),
+            self.fill in ("outside", "both"),
+            (1.0 - 1.0 / np.sqrt(d)) * r,
+            0.0,
+        )

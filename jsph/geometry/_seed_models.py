@@ -29,7 +29,7 @@ def graded_widths(n: int, dx_min: float, ratio: float) -> np.ndarray:
     return dx_min * ratio ** (np.arange(n) / (n - 1))
 
 
-def seed_nnps_model(ratio, n_side: int = 300, *, dx_min=None, dim: int = 2, lo=None) -> GradedSet:
+def seed_nnps_model(ratio, n_side: int = 300, dx_min=None, *, dim: int = 2, lo=None) -> GradedSet:
     """Graded tensor-product lattice of ``n_side**dim`` particles (Shi et al. 2017 NNPS models).
 
     ratio   dx_max / dx_min (>= 1; 5 = Model 1, 100 = Model 2).

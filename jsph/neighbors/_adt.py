@@ -68,7 +68,7 @@ class BalancedADT(AbstractNeighborSearch):
                  leaf_size: int | None = None):
         _check_common(kappa, skin, pair_h)
         leaf_size = (16 if box.dim <= 2 else 32) if leaf_size is None else int(leaf_size)
-        if not 2 <= leaf_size <= 32:
+        if not 2 <= leaf_size <= 32:  # one 32-bit word per (particle, leaf)
             raise ValueError(f"leaf_size: must be in 2..32 (one 32-bit word per leaf), got {leaf_size}")
         self.box, self.kappa, self.skin, self.pair_h = box, float(kappa), float(skin), pair_h
         self.leaf_size = leaf_size
@@ -97,24 +97,33 @@ class BalancedADT(AbstractNeighborSearch):
         n, d = position.shape
         if n == 0:
             empty = jnp.zeros((0,), jnp.int32)
-            return (jnp.zeros((0, 1), jnp.uint32), jnp.zeros((1, 1), jnp.int32), empty, empty), \
-                empty, jnp.int32(0), (jnp.int32(0),)
+            data = (jnp.zeros((0, 1), jnp.uint32), jnp.zeros((1, 1), jnp.int32), empty, empty)
+            return data, empty, jnp.int32(0), (jnp.int32(0),)
         levels, s, p = tree_layout(n, self.leaf_size)
+        f_cap = min(f_cap, 2**levels)
         x = self.box.wrap(position)
         perm = self._build_tree(x, levels, s, p)
-        lo, hi, hm, leaf_x, leaf_h, leaf_id = self._node_boxes(x, h, perm, levels, s, p)
-        f_cap = min(f_cap, 2**levels)
+        leaf_x, leaf_h, leaf_id = self._leaf_tables(x, h, perm, levels, s)
+        lo, hi, hm = self._node_boxes(leaf_x, leaf_h, leaf_id, levels, n)
         nbr_leaf, overflow, need = self._traverse(lo, hi, hm, levels, f_cap)
-        words = self._leaf_pairs(leaf_x, leaf_h, leaf_id, nbr_leaf, n)  # [P, F]
+        words = self._leaf_pairs(leaf_x, leaf_h, leaf_id, nbr_leaf, s, n)  # [P, F]
         slot_of = jnp.zeros((p,), jnp.int32).at[perm].set(jnp.arange(p, dtype=jnp.int32),
                                                             unique_indices=True)[:n]
         counts = jnp.sum(popcount(words), axis=1)[slot_of]
         overflow = overflow | self._periodic_bits(h)
-        data = (words, nbr_leaf, leaf_id.reshape(-1), slot_of)
+        data = (words, nbr_leaf, leaf_id, slot_of)
         return data, counts, overflow, (need,)
 
     def _build_tree(self, x, levels: int, s: int, p: int):
-        """perm [P]: particle ids (dummies >= N) in tree order (leaf k owns slots [kS, (k+1)S))."""
+        """perm [P]: particle ids (dummies >= N) in tree order (leaf k owns slots [kS, (k+1)S)).
+
+        State per axis a: ``key[a]`` [P], the quantised coordinate of the particle at position p
+        of the axis-a order (sorted inside every node segment), and ``cross[a][b]`` [P], where that
+        particle sits in the axis-b order. With these, "goes left" is known in every order without
+        a gather (left = lower half of its node along the node's axis), and one stable partition
+        (popcount prefix sums) plus one row scatter per axis moves each order to the next level.
+        The levels are unrolled: an XLA-CPU while loop runs this body ~2.5x slower.
+        """
         n, d = x.shape
         ib = bit_length(p)
         kb = 32 - ib
@@ -123,70 +132,89 @@ class BalancedADT(AbstractNeighborSearch):
         valid = jnp.arange(p) < n
         xp = jnp.concatenate([x, jnp.zeros((p - n, d), x.dtype)], axis=0)
         ids = jnp.arange(p, dtype=jnp.uint32)
-        orders = []
+        orders, keys, spans = [], [], []
         for a in range(d):
-            q = quantised_keys(xp[:, a], valid, kb)
-            orders.append(packed_argsort(jnp.left_shift(q, jnp.uint32(ib)) | ids, ib))
-        orders = jnp.stack(orders)  # [d, P]: per axis, sorted by (node, coordinate)
+            q, span = quantised_keys(xp[:, a], valid, kb)
+            packed = jnp.sort(jnp.left_shift(q, jnp.uint32(ib)) | ids)  # uint32 fast path
+            orders.append((packed & jnp.uint32((1 << ib) - 1)).astype(jnp.int32))
+            keys.append(jnp.right_shift(packed, jnp.uint32(ib)).astype(jnp.int32))
+            spans.append(span)
         if d == 1 or levels == 0:
             return orders[0]
-        nn_max = 2 ** (levels - 1)  # nodes of the deepest level that still splits
         pos = jnp.arange(p, dtype=jnp.int32)
+        where_in = [jnp.zeros((p,), jnp.int32).at[o].set(pos, unique_indices=True) for o in orders]
+        cross = [[where_in[b][orders[a]] for b in range(d) if b != a] for a in range(d)]
+        others = [[b for b in range(d) if b != a] for a in range(d)]
+        nn_max = 2 ** (levels - 1)  # nodes of the deepest level that still splits
         node_k = jnp.arange(nn_max, dtype=jnp.int32)
 
-        def level(lev, orders):
-            seg = jnp.left_shift(jnp.int32(s), levels - lev)  # slots per node at this level
+        def level(lev, state):
+            order0, keys, cross = state
+            shift = levels - lev  # seg = s << shift slots per node (dynamic: shifts only, no
+            seg = jnp.left_shift(jnp.int32(s), shift)  # division by a traced value)
             half = seg // 2
-            node = pos // seg
-            st = node * seg
             # longest axis of each node, from its first and last valid member on every axis
             first = jnp.minimum(node_k * seg, p - 1)
             last = jnp.clip(first + jnp.clip(n - first, 1, seg) - 1, 0, p - 1)
-            ext = jnp.stack([xp[orders[a][last], a] - xp[orders[a][first], a] for a in range(d)], axis=-1)
-            axis_n = jnp.argmax(ext, axis=-1).astype(jnp.int32)  # [nn_max]
-            ax_p = axis_n[jnp.minimum(node, nn_max - 1)]
-            left_of = (pos - st) < half
-            # the lower half along the node's axis goes left (particle space: one scatter)
-            src = orders[0]
-            for a in range(1, d):
-                src = jnp.where(ax_p == a, orders[a], src)
-            is_left = jnp.zeros((p,), bool).at[src].set(left_of, unique_indices=True)
-            new = []
+            ext = jnp.stack([(keys[a][last] - keys[a][first]).astype(spans[a].dtype) * spans[a]
+                             for a in range(d)], axis=-1)
+            axis_n = jnp.argmax(ext, axis=-1).astype(jnp.int32)
+            split = _Split(s, shift, half)
+            ax_p = axis_n[jnp.minimum(split.node(pos), nn_max - 1)]
+            # left = lower half of the node along its axis, read in each order via the cross maps
+            parts = []
             for a in range(d):
-                f = jnp.where(ax_p == a, left_of, is_left[orders[a]])
-                newpos = _stable_partition(f, st, half, pos)
-                new.append(jnp.zeros((p,), jnp.int32).at[newpos].set(orders[a], unique_indices=True))
-            return jnp.stack(new)
+                f = split.lower(pos)
+                for b, c in zip(others[a], cross[a]):
+                    f = jnp.where(ax_p == b, split.lower(c), f)
+                parts.append(_Partition(f, split))
+            new_keys, new_cross = [], []
+            for a in range(d):
+                cols = [keys[a]] + [parts[b].new_position(c) for b, c in zip(others[a], cross[a])]
+                if a == 0:
+                    cols.append(order0)
+                out = jnp.zeros((p, len(cols)), jnp.int32).at[parts[a].new_position(pos)].set(
+                    jnp.stack(cols, axis=-1), unique_indices=True)
+                new_keys.append(out[:, 0])
+                new_cross.append([out[:, 1 + i] for i in range(len(others[a]))])
+                if a == 0:
+                    order0 = out[:, -1]
+            return order0, new_keys, new_cross
 
-        orders = jax.lax.fori_loop(0, levels, level, orders)
-        return orders[0]
+        order0, _, _ = jax.lax.fori_loop(0, levels, level, (orders[0], keys, cross))
+        return order0
 
-    def _node_boxes(self, x, h, perm, levels: int, s: int, p: int):
-        """Node boxes in heap layout (node k of level l at 2^l - 1 + k; lo, hi [H+1, d], h_max [H+1],
-        H = 2^(L+1) - 1, the last row a never-matching sentinel) and the leaf tables
-        (x [nl+1, S, d], h [nl+1, S], id [nl+1, S], pad id N; the last leaf is empty)."""
+    def _leaf_tables(self, x, h, perm, levels: int, s: int):
+        """Leaf tables padded to SJ = 8, 16 or 32 slots (vectorisable), plus one empty leaf:
+        x [nl+1, SJ, d], h [nl+1, SJ], id [nl+1, SJ] (pad id N, pad x 0, pad h 0)."""
         n, d = x.shape
         nl = 2**levels
-        valid = perm < n
-        pc = jnp.minimum(perm, n - 1)
-        lx = jnp.where(valid[:, None], x[pc], 0).reshape(nl, s, d)
-        lh = jnp.where(valid, h[pc], 0).reshape(nl, s)
-        lid = jnp.where(valid, perm, n).reshape(nl, s)
-        vm = valid.reshape(nl, s)
-        inf = jnp.asarray(jnp.inf, x.dtype)
-        lo, hi = [jnp.min(jnp.where(vm[..., None], lx, inf), axis=1)], [jnp.max(jnp.where(vm[..., None], lx, -inf), axis=1)]
-        hm = [jnp.max(lh, axis=1)]
+        sj = _slot_width(s)
+        ids = jnp.pad(perm.reshape(nl, s), ((0, 1), (0, sj - s)), constant_values=n)
+        ids = jnp.where(ids < n, ids, n)
+        valid = ids < n
+        pc = jnp.minimum(ids, n - 1)
+        leaf_x = jnp.where(valid[..., None], x[pc], 0)
+        leaf_h = jnp.where(valid, h[pc], 0)
+        return leaf_x, leaf_h, ids
+
+    def _node_boxes(self, leaf_x, leaf_h, leaf_id, levels: int, n: int):
+        """Per-level node boxes lo, hi [2^l + 1, d] and h_max [2^l + 1], bottom-up (exact); the
+        last row of every level is a sentinel box that never matches."""
+        d = leaf_x.shape[-1]
+        vm = (leaf_id < n)[:-1]
+        inf = jnp.asarray(jnp.inf, leaf_x.dtype)
+        lo = [jnp.min(jnp.where(vm[..., None], leaf_x[:-1], inf), axis=1)]
+        hi = [jnp.max(jnp.where(vm[..., None], leaf_x[:-1], -inf), axis=1)]
+        hm = [jnp.max(leaf_h[:-1], axis=1)]
         for _ in range(levels):
             lo.insert(0, lo[0].reshape(-1, 2, d).min(axis=1))
             hi.insert(0, hi[0].reshape(-1, 2, d).max(axis=1))
             hm.insert(0, hm[0].reshape(-1, 2).max(axis=1))
-        lo = jnp.concatenate(lo + [jnp.full((1, d), inf)])
-        hi = jnp.concatenate(hi + [jnp.full((1, d), -inf)])
-        hm = jnp.concatenate(hm + [jnp.zeros((1,), h.dtype)])
-        leaf_x = jnp.concatenate([lx, jnp.zeros((1, s, d), x.dtype)])
-        leaf_h = jnp.concatenate([lh, jnp.zeros((1, s), h.dtype)])
-        leaf_id = jnp.concatenate([lid, jnp.full((1, s), n, jnp.int32)])
-        return lo, hi, hm, leaf_x, leaf_h, leaf_id
+        lo = [jnp.concatenate([a, jnp.full((1, d), inf)]) for a in lo]
+        hi = [jnp.concatenate([a, jnp.full((1, d), -inf)]) for a in hi]
+        hm = [jnp.concatenate([a, jnp.zeros((1,), a.dtype)]) for a in hm]
+        return lo, hi, hm
 
     def _reach(self, h_a, h_b):
         """Upper bound of the pair cut-off between two nodes, with a rounding margin."""
@@ -204,52 +232,52 @@ class BalancedADT(AbstractNeighborSearch):
         return jnp.sum(gap * gap, axis=-1)
 
     def _traverse(self, lo, hi, hm, levels: int, f_cap: int):
-        """Leaves near each leaf: [nl, F] (pad nl), overflow bits, widest frontier seen."""
-        nq = 2**levels
-        sentinel = lo.shape[0] - 1
-        first_leaf = nq - 1
-        qlo = lo[first_leaf : first_leaf + nq, None]
-        qhi = hi[first_leaf : first_leaf + nq, None]
-        qh = hm[first_leaf : first_leaf + nq, None]
+        """Dual-tree, level-synchronous search: leaves near each leaf, [nl, F] (pad nl), the
+        overflow bits and the widest frontier seen.
 
-        def keep(nodes):
-            r = self._reach(qh, hm[nodes])
-            return self._box_dist2(qlo, qhi, lo[nodes], hi[nodes]) <= r * r
+        At level l every node Q carries the list of level-l nodes whose box can hold a neighbour
+        of a particle of Q. A child of Q takes the children of Q's list as candidates and keeps
+        those near its own box. The work is ~4 F nl box tests in all (2^l queries at level l).
+        """
+
+        def keep(lev, q, nodes):  # q [Q] query node ids, nodes [Q, W] candidate node ids
+            r = self._reach(hm[lev][q][:, None], hm[lev][nodes])
+            d2 = self._box_dist2(lo[lev][q][:, None], hi[lev][q][:, None], lo[lev][nodes], hi[lev][nodes])
+            return d2 <= r * r
 
         l0 = min(levels, int(math.floor(math.log2(f_cap))))
-        w0 = 2**l0
-        start = jnp.broadcast_to(jnp.arange(w0 - 1, 2 * w0 - 1, dtype=jnp.int32), (nq, w0))
-        front, cnt = compact_rows(keep(start), start, f_cap, sentinel)
+        nq = 2**l0
+        q = jnp.arange(nq, dtype=jnp.int32)
+        cand = jnp.broadcast_to(q, (nq, nq))
+        front, cnt = compact_rows(keep(l0, q, cand), cand, f_cap, nq)
         need = jnp.max(cnt)
-
-        def level(_, carry):
-            front, need, overflow = carry
-            ch = jnp.stack([2 * front + 1, 2 * front + 2], axis=-1).reshape(nq, -1)
-            ch = jnp.where(ch > sentinel, sentinel, ch)  # children of the sentinel
-            front, cnt = compact_rows(keep(ch), ch, f_cap, sentinel)
+        overflow = jnp.int32(0)
+        for lev in range(l0, levels):
+            nq = 2 ** (lev + 1)
+            ch = jnp.stack([2 * front, 2 * front + 1], axis=-1).reshape(front.shape[0], -1)
+            ch = jnp.minimum(ch, nq)  # children of the sentinel: the next sentinel
+            cand = jnp.repeat(ch, 2, axis=0)  # both children of a query share the candidates
+            front, cnt = compact_rows(keep(lev + 1, jnp.arange(nq, dtype=jnp.int32), cand), cand, f_cap, nq)
             c_max = jnp.max(cnt)
+            need = jnp.maximum(need, c_max)
             overflow = overflow | jnp.where(c_max > f_cap, OVERFLOW_STACK, 0)
-            return front, jnp.maximum(need, c_max), overflow
+        return front, overflow.astype(jnp.int32), need.astype(jnp.int32)
 
-        front, need, overflow = jax.lax.fori_loop(l0, levels, level, (front, need, jnp.int32(0)))
-        leaves = jnp.where(front == sentinel, nq, front - first_leaf)
-        return leaves, overflow.astype(jnp.int32), need.astype(jnp.int32)
-
-    def _leaf_pairs(self, leaf_x, leaf_h, leaf_id, nbr_leaf, n: int):
+    def _leaf_pairs(self, leaf_x, leaf_h, leaf_id, nbr_leaf, s: int, n: int):
         """One bit word per (slot, neighbour leaf): bit t set when particle t of that leaf is a
-        neighbour of the slot's particle. [P, F] uint32."""
+        neighbour of the slot's particle. [P, F] uint32 (P = nl * S rows in tree order)."""
         nl, f = nbr_leaf.shape
-        s = leaf_x.shape[1]
-        qc = max(1, min(nl, _PAIR_BUDGET // max(1, s * s * f)))
+        sj = leaf_x.shape[1]
+        qc = max(1, min(nl, _PAIR_BUDGET // max(1, s * sj * f)))
         qc = 1 << (qc.bit_length() - 1)  # power of two: divides nl
         chunks = jnp.arange(nl, dtype=jnp.int32).reshape(nl // qc, qc)
 
         def chunk(q):
-            xi, hi, idi = leaf_x[q], leaf_h[q], leaf_id[q]  # [qc, S, ...]
+            xi, hi, idi = leaf_x[q, :s], leaf_h[q, :s], leaf_id[q, :s]  # [qc, S, ...]
             nb = nbr_leaf[q]  # [qc, F]
-            xj, hj, idj = leaf_x[nb], leaf_h[nb], leaf_id[nb]  # [qc, F, S, ...]
+            xj, hj, idj = leaf_x[nb], leaf_h[nb], leaf_id[nb]  # [qc, F, SJ, ...]
             dv = self.box.displacement(xi[:, :, None, None, :], xj[:, None])
-            r2 = jnp.sum(dv * dv, axis=-1)  # [qc, S, F, S]
+            r2 = jnp.sum(dv * dv, axis=-1)  # [qc, S, F, SJ]
             cut = self.cutoff(hi[:, :, None, None], hj[:, None]) + self.skin
             ok = (r2 < cut * cut) & (idj[:, None] < n) & (idj[:, None] != idi[:, :, None, None])
             ok = ok & (idi < n)[:, :, None, None]
@@ -264,25 +292,64 @@ class BalancedADT(AbstractNeighborSearch):
         n = slot_of.shape[0]
         if n == 0:
             return jnp.zeros((0, k), jnp.int32)
-        s = leaf_id.shape[0] // (nbr_leaf.shape[0] + 1)
+        nl, f = nbr_leaf.shape
+        sj = leaf_id.shape[1]
+        s = words.shape[0] // nl
+        per = 32 // sj  # neighbour leaves per 32-bit word
         rows = words[slot_of]  # [N, F] in particle order
-        leaf_of = slot_of // s
-        mk, bit, valid, _ = select_bits(rows, k, bits_per_word=s)
-        leaf = jnp.take_along_axis(nbr_leaf[leaf_of], mk, axis=1)
-        return jnp.where(valid, leaf_id[leaf * s + bit], n).astype(jnp.int32)
+        fp = -(-f // per) * per
+        rows = jnp.pad(rows, ((0, 0), (0, fp - f)))
+        shifts = jnp.arange(per, dtype=jnp.uint32) * sj
+        packed = jnp.sum(jnp.left_shift(rows.reshape(n, fp // per, per), shifts), axis=-1, dtype=jnp.uint32)
+        mk, bit, valid, _ = select_bits(packed, k)
+        col = mk * per + bit // sj
+        leaf = jnp.take_along_axis(nbr_leaf[slot_of // s], jnp.minimum(col, f - 1), axis=1)
+        return jnp.where(valid, leaf_id.reshape(-1)[leaf * sj + bit % sj], n).astype(jnp.int32)
 
 
-def _stable_partition(f, st, half, pos):
-    """New positions of a stable partition inside each node segment (slots from ``st``, ``half``
-    of them flagged in every segment): flagged elements first, then the rest, order kept.
-    f [P] bool, st [P] segment start of each slot, pos [P] = arange."""
-    p = f.shape[0]
-    p32 = -(-p // 32) * 32
-    w = pack_bits(jnp.pad(f, (0, p32 - p)).reshape(-1, 32))
-    c = popcount(w)
-    wp = prefix_sum(c) - c  # exclusive prefix per word
-    t = jnp.arange(32, dtype=jnp.uint32)
-    below = popcount(w[:, None] & (jnp.left_shift(jnp.uint32(1), t) - 1))
-    g = (wp[:, None] + below).reshape(-1)[:p]  # exclusive prefix count of f over the array
-    excl = g - g[st]  # ... inside the segment
-    return st + jnp.where(f, excl, half + (pos - st) - excl)
+def _slot_width(s: int) -> int:
+    """Leaf slots padded to a power of two >= 8 (XLA-CPU vectorises those ~5x better)."""
+    return max(8, 1 << (max(1, s) - 1).bit_length())
+
+
+class _Split:
+    """Node arithmetic of one level: nodes of ``seg = s << shift`` slots, ``half`` = seg / 2."""
+
+    def __init__(self, s: int, shift, half):
+        self.s, self.shift, self.half = s, shift, half
+
+    def node(self, q):
+        return jnp.right_shift(q // self.s, self.shift)  # q // seg: a constant division, a shift
+
+    def lower(self, q):
+        """True where slot q lies in the lower half of its node."""
+        return q - self.node(q) * (2 * self.half) < self.half
+
+
+class _Partition:
+    """Stable partition inside each node segment, ``half`` of the slots flagged in every
+    segment: flagged elements first, then the rest, order kept.
+
+    Only the flag words and their exclusive prefix counts are materialised ([P/32] each);
+    ``new_position(q)`` evaluates the destination of any slots q from them. (A gather from a
+    [P]-sized intermediate makes XLA-CPU fuse the whole producer into the gather, unvectorised,
+    ~10x slower.)
+    """
+
+    def __init__(self, f, split: _Split):
+        p = f.shape[0]
+        p32 = -(-p // 32) * 32
+        self.w = pack_bits(jnp.pad(f, (0, p32 - p)).reshape(-1, 32))
+        c = popcount(self.w)
+        self.wp = prefix_sum(c) - c  # exclusive prefix count per word
+        self.split = split
+
+    def new_position(self, q):
+        word, bit = self.w[q >> 5], (q & 31).astype(jnp.uint32)
+        flagged = (jnp.right_shift(word, bit) & 1) == 1
+        g = self.wp[q >> 5] + popcount(word & (jnp.left_shift(jnp.uint32(1), bit) - 1))
+        half = self.split.half
+        node = self.split.node(q)
+        excl = g - node * half  # flagged before q in its segment (each earlier one holds ``half``)
+        local = q - node * (2 * half)
+        return node * (2 * half) + jnp.where(flagged, excl, half + local - excl)

@@ -151,10 +151,11 @@ def packed_argsort(key_u32, index_bits: int):
 
 
 def quantised_keys(c, valid, key_bits: int):
-    """Monotone integer keys in [0, 2^key_bits - 2] for coordinates c [P] (valid entries only):
+    """(keys, step): monotone integer keys in [0, 2^key_bits - 2] for coordinates c [P] (valid only):
     c quantised linearly over [min, max] of the valid entries; invalid entries get the largest key
     2^key_bits - 1. Coordinates closer than (max - min) / 2^key_bits tie (the sort then orders them
-    by index), which may only make a tree split less even, never a search inexact."""
+    by index), which may only make a tree split less even, never a search inexact. ``step`` is
+    the coordinate length of one key unit."""
     dt = c.dtype
     big = jnp.asarray(np.finfo(np.dtype(dt)).max, dt)
     lo = jnp.min(jnp.where(valid, c, big))
@@ -163,4 +164,4 @@ def quantised_keys(c, valid, key_bits: int):
     top = (1 << key_bits) - 2
     u = jnp.where(valid, (c - lo) / span, 0)
     q = jnp.clip(jnp.floor(u * top), 0, top).astype(jnp.uint32)
-    return jnp.where(valid, q, jnp.uint32(top + 1))
+    return jnp.where(valid, q, jnp.uint32(top + 1)), span / top

@@ -21,7 +21,9 @@ def smoothing_length(h_mode: str, spacing, mass, density, h_ratio, n_fluid: int,
     if h_mode == "fixed":
         return h_ratio * spacing
     if h_mode == "constant":
-        ref = jnp.mean(spacing[:n_fluid]) if n_fluid > 0 else jnp.mean(spacing)
+        sp = spacing[:n_fluid] if n_fluid > 0 else spacing
+        # the mean; exactly the common value on a uniform model (so 'constant' == 'fixed' bitwise there)
+        ref = jnp.where(jnp.all(sp == sp[0]), sp[0], jnp.mean(sp))
         return jnp.full_like(spacing, h_ratio * ref)
     if h_mode == "adaptive":
         return h_ratio * (mass / density) ** (1.0 / dim)

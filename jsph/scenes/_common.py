@@ -43,8 +43,11 @@ def dtype_of(opts: dict):
 
 
 def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Box, opts: dict, kernel,
-             h_ratio: float, velocity=None, scheme_kwargs=None, material=None):
-    """Particles ordered [fluid | walls], the scheme and the neighbour search for them."""
+             h_ratio: float, velocity=None, scheme_kwargs=None, material=None, rho_mass=None):
+    """Particles ordered [fluid | walls], the scheme and the neighbour search for them.
+
+    Masses are rho_mass * spacing^d (Shi et al. 2017: proportional to the particle's own area or
+    volume); rho_mass defaults to the initial fluid density ``rho_fluid`` (e.g. hydrostatic)."""
     import jax.numpy as jnp
 
     dtype = dtype_of(opts)
@@ -57,7 +60,8 @@ def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Bo
     vel = np.zeros_like(x)
     if velocity is not None:
         vel[:nf] = velocity
-    rho0 = np.concatenate([np.broadcast_to(rho_fluid, (nf,)), np.broadcast_to(rho_wall, (nw,))])
+    rho_m = rho_fluid if rho_mass is None else rho_mass
+    rho0 = np.concatenate([np.broadcast_to(rho_m, (nf,)), np.broadcast_to(rho_wall, (nw,))])
     # mass proportional to the particle's own area/volume (Shi et al. 2017) at the reference density
     mass = rho0 * spacing**dim if material is None else None
     p = Particles.create(x, spacing=spacing, density=rho, mass=mass, velocity=vel, h_ratio=h_ratio, kind=kind,

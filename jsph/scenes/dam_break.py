@@ -83,21 +83,44 @@ def build(**given) -> Scene:
                  diagnostics, validate, DESCRIPTION)
 
 
-def reference_front():
-    """(T, Z/a) of Martin & Moyce (1952), a = 2.25 in, n^2 = 2."""
+REFERENCE_ALT = "03_dam_break/martin_moyce_1952_surge_front_alt_digitisation_tsqrtg_over_a.csv"
+
+
+def reference_front(which: str = "primary"):
+    """(T, Z/a) of Martin & Moyce (1952), a = 2.25 in, n^2 = 2, with T = t sqrt(2 g / a).
+
+    ``which="primary"``: the PySPH digitisation of Fig. 3 (``REFERENCE``); ``"alt"``: the
+    jax-sph / TrixiParticles digitisation, given in t sqrt(g / a) and converted here (T = sqrt(2) t').
+    """
     from ..reference import read
 
+    if which == "alt":
+        cols = read(REFERENCE_ALT)
+        return cols["t_sqrt_g_over_a"] * math.sqrt(2.0), cols["Z_over_a"]
+    if which != "primary":
+        raise ValueError(f"which: must be 'primary' or 'alt', got {which!r}")
     cols = read(REFERENCE)
     return cols["T_t_sqrt_2g_over_a"], cols["Z_over_a"]
 
 
 def surge_front_error(T_sim, Z_sim, *, t_max: float = 3.0) -> dict:
-    """Mean and max |Z_sim - Z_exp| / Z_exp at the experiment's times T <= t_max."""
-    T_ref, Z_ref = reference_front()
-    sel = T_ref <= min(t_max, float(np.max(T_sim)))
-    if not sel.any():
-        return {"front_mean_rel_error": float("nan"), "front_max_rel_error": float("nan"), "n_points": 0}
-    Z_at = np.interp(T_ref[sel], T_sim, Z_sim)
-    rel = np.abs(Z_at - Z_ref[sel]) / Z_ref[sel]
-    return {"front_mean_rel_error": float(rel.mean()), "front_max_rel_error": float(rel.max()),
-            "n_points": int(sel.sum())}
+    """Front errors (Z_sim - Z_exp) / Z_exp at the experiment's times T <= t_max.
+
+    front_mean_rel_error / front_max_rel_error: mean and max of |.| against the primary digitisation;
+    front_mean_signed_rel_error: the signed mean (> 0: the simulated front leads the experiment);
+    the same three with suffix ``_alt`` against the second digitisation.
+    """
+    out = {}
+    for which, suffix in (("primary", ""), ("alt", "_alt")):
+        T_ref, Z_ref = reference_front(which)
+        sel = T_ref <= min(t_max, float(np.max(T_sim)))
+        if not sel.any():
+            out.update({f"front_mean_rel_error{suffix}": float("nan"), f"front_max_rel_error{suffix}": float("nan"),
+                        f"front_mean_signed_rel_error{suffix}": float("nan"), f"n_points{suffix}": 0})
+            continue
+        Z_at = np.interp(T_ref[sel], T_sim, Z_sim)
+        rel = (Z_at - Z_ref[sel]) / Z_ref[sel]
+        out.update({f"front_mean_rel_error{suffix}": float(np.abs(rel).mean()),
+                    f"front_max_rel_error{suffix}": float(np.abs(rel).max()),
+                    f"front_mean_signed_rel_error{suffix}": float(rel.mean()), f"n_points{suffix}": int(sel.sum())})
+    return out

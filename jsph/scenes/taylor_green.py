@@ -50,10 +50,10 @@ def build(**given) -> Scene:
     box = Box([0.0, 0.0], [1.0, 1.0], periodic=(True, True))
     p, scheme, search, dtype = assemble(
         fluid_x=x, fluid_dx=fluid_dx, wall_x=np.zeros((0, 2)), wall_dx=dx, rho_fluid=rho, rho_wall=rho0, box=box,
-        opts=opts, kernel=kernel, h_ratio=h_ratio, velocity=np.stack([u, v], 1),
+        opts=opts, kernel=kernel, h_ratio=h_ratio, velocity=np.stack([u, v], 1), rho_mass=rho0,
         scheme_kwargs=dict(laminar_viscosity=True, artificial_viscosity=opts["alpha"] > 0,
                            shifting=opts["shifting"]))
-    # mass from the reference density so that sum m = rho0 * area exactly
+    # masses from the reference density (rho_mass=rho0 above): sum m = rho0 * area exactly
     dt = stable_dt(h_min=h_ratio * dx, c0=c0, u_ref=U, nu=nu)
     params = Params.create(dim=2, h_ratio=h_ratio, alpha=opts["alpha"], c0=c0, rho0=rho0, gamma=GAMMA,
                            viscosity=rho0 * nu, background_pressure=p_b, shifting=U * dt / (h_ratio * dx),
@@ -61,17 +61,15 @@ def build(**given) -> Scene:
     t_end = opts["t_end"] or 0.5
 
     def diagnostics(frame):
-        vmax = float(np.max(np.linalg.norm(frame["velocity"], axis=1)))
-        return {"umax": vmax, "umax_exact": math.exp(-8 * math.pi**2 * frame["time"] / re)}
+        vel = frame["velocity"]
+        vmax = float(np.max(np.linalg.norm(vel, axis=1)))
+        return {"umax": vmax, "umax_exact": math.exp(-8 * math.pi**2 * frame["time"] / re),
+                "amplitude": mode_amplitude(frame["position"], vel, frame["mass"])}
 
     def validate(path):
         from ..io.hdf5 import read_diagnostics
 
-        d = read_diagnostics(path)
-        # normalise by the sampled initial maximum (a lattice does not sample max|u| = U exactly)
-        rel = np.abs(d["umax"] / d["umax"][0] / d["umax_exact"] - 1.0)
-        return {"umax_rel_error_final": float(rel[-1]), "umax_rel_error_max": float(rel.max()),
-                "t_final": float(d["time"][-1])}
+        return decay_errors(read_diagnostics(path), re)
 
     return Scene("taylor_green", {**opts, "dx": dx, "t_end": t_end}, p, params, scheme, dt, t_end, search,
                  diagnostics, validate, DESCRIPTION)
@@ -83,3 +81,36 @@ def exact_velocity(x, t, re):
     u = -e * np.cos(2 * np.pi * x[:, 0]) * np.sin(2 * np.pi * x[:, 1])
     v = e * np.sin(2 * np.pi * x[:, 0]) * np.cos(2 * np.pi * x[:, 1])
     return u, v
+
+
+def mode_amplitude(x, vel, mass) -> float:
+    """Least-squares amplitude A of the Taylor-Green mode in the particle velocities:
+    A = sum m (u . phi) / sum m |phi|^2, phi = (-cos 2 pi x sin 2 pi y, sin 2 pi x cos 2 pi y).
+
+    Unlike max|u| (one particle's value, which carries the particle noise of WCSPH) it averages
+    over all particles, so its decay is a clean measure of the viscous decay rate.
+    """
+    cx, sx = np.cos(2 * np.pi * x[:, 0]), np.sin(2 * np.pi * x[:, 0])
+    cy, sy = np.cos(2 * np.pi * x[:, 1]), np.sin(2 * np.pi * x[:, 1])
+    phi = np.stack([-cx * sy, sx * cy], axis=1)
+    m = np.asarray(mass, np.float64)[:, None]
+    return float(np.sum(m * vel * phi) / np.sum(m * phi * phi))
+
+
+def decay_errors(diag: dict, re: float) -> dict:
+    """Validation figures from the diagnostics time series: u_max / u_max(0) and the mode amplitude
+    A / A(0) against exp(-8 pi^2 t / Re), and the decay rate fitted to log A (least squares)."""
+    t = np.asarray(diag["time"], np.float64)
+    exact = np.exp(-8 * math.pi**2 * t / re)
+    # normalise by the sampled initial values (a lattice does not sample max|u| = U exactly)
+    rel = np.abs(diag["umax"] / diag["umax"][0] / exact - 1.0)
+    out = {"umax_rel_error_final": float(rel[-1]), "umax_rel_error_max": float(rel.max()),
+           "t_final": float(t[-1])}
+    if "amplitude" in diag and len(t) > 1:
+        amp = np.asarray(diag["amplitude"], np.float64) / diag["amplitude"][0]
+        rel_a = np.abs(amp / exact - 1.0)
+        b_fit = float(np.polyfit(t, np.log(np.maximum(amp, 1e-300)), 1)[0])
+        out.update({"amplitude_rel_error_final": float(rel_a[-1]), "amplitude_rel_error_max": float(rel_a.max()),
+                    "decay_rate_fit": b_fit, "decay_rate_exact": -8 * math.pi**2 / re,
+                    "decay_rate_rel_error": abs(b_fit / (-8 * math.pi**2 / re) - 1.0)})
+    return out

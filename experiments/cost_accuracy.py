@@ -1,0 +1,255 @@
+"""Cost at equal accuracy: uniform vs graded + variable-h models (issue 4, evidence 2).
+
+Models (each a curve over resolutions; all timed side by side in one process, interleaved by
+resolution so that machine load affects them alike):
+
+* ``uniform``        graded = 1 (the reference model), dx = a / n;
+* ``graded+var-h``   particle diffusion model, fine (dx_min = a / n) at every face of the
+                     water column, graded to R = 3 (growth 1.2) in its core; h_mode = fixed
+                     (h_i = 1.23 dx_i, the seed's variable h), h_ij = (h_i + h_j)/2;
+* ``graded+const-h`` the same particles with one h (the seed's constant-h algorithm), a few
+                     resolutions only (it is the counter-example, not a candidate).
+
+Accuracy:
+* dam break: mean |Z - Z_exp| / Z_exp of the surge front against Martin & Moyce (1952) at their
+  times T = t sqrt(2 g / a) <= 2.6 (four points: 0.83, 1.22, 2.00, 2.55), and, as a second
+  measure, the rms difference of Z(T) from the finest uniform run over T in [0.4, 2.6];
+* hydrostatic tank (``--scene hydrostatic``): rms of (p - rho0 g (H - y)) / (rho0 g H) over
+  the interior fluid at t_end.
+Cost: time stepping wall time (``step_time``: compilation excluded by a warm-up chunk; each
+run's total wall time incl. compilation is in the table as ``wall_total``).
+"Ratio at matched accuracy": for a graded point with error E, the uniform model's time at the
+same E is interpolated on the uniform curve (log-log, between the two uniform points that
+bracket E); ratio = t_graded / t_uniform(E). Reported only where E lies inside the uniform
+curve's range and that curve is monotone there.
+
+    python experiments/cost_accuracy.py                  # dam break, ~10 min on 2 cores
+    python experiments/cost_accuracy.py --scene hydrostatic
+    python experiments/cost_accuracy.py --quick          # two resolutions per model (smoke run)
+Outputs: docs/figures/vh_cost_accuracy_<scene>.png, docs/tables/vh_cost_accuracy_<scene>.{md,csv}.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import jsph  # noqa: E402
+from _vh_loop import run  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+G, A = 9.81, 0.05715
+T_MAX = 2.6
+
+MODELS = {
+    "uniform": dict(graded=1.0),
+    "graded+var-h": dict(graded=3.0, growth=1.2, h_mode="fixed"),
+    "graded+const-h": dict(graded=3.0, growth=1.2, h_mode="constant"),
+}
+#: resolutions n (dx = L / n) per scene and model
+LEVELS = {
+    "dam_break": {"uniform": (10, 15, 20, 30, 40), "graded+var-h": (15, 20, 30, 40, 50),
+                  "graded+const-h": (20, 40)},
+    "hydrostatic": {"uniform": (10, 15, 20, 30), "graded+var-h": (15, 20, 30, 40), "graded+const-h": (20, 30)},
+}
+QUICK = {"dam_break": {"uniform": (10, 20), "graded+var-h": (15, 20), "graded+const-h": ()},
+         "hydrostatic": {"uniform": (10, 15), "graded+var-h": (15, 20), "graded+const-h": ()}}
+
+
+def dam_break_case(model: str, n: int) -> dict:
+    scene = jsph.make_scene("dam_break", dx=A / n, **MODELS[model])
+    nf = scene.scheme.n_fluid
+    dx = scene.options["dx"]
+    t_scale = math.sqrt(2 * G / A)
+    t_end = T_MAX / t_scale
+
+    def front(state):
+        x = np.asarray(state.particles.position[:nf])
+        floor = x[:, 1] < 3 * dx
+        z = (float(x[floor, 0].max()) + 0.5 * dx) / A if floor.any() else float("nan")
+        return {"T": float(state.time) * t_scale, "Z": z}
+
+    res = run(scene, t_end, 52, callback=front, warmup=True)
+    from jsph.scenes.dam_break import surge_front_error
+
+    T = np.asarray([d["T"] for d in res["diags"]])
+    Z = np.asarray([d["Z"] for d in res["diags"]])
+    err = surge_front_error(T, Z, t_max=T_MAX)["front_mean_rel_error"] if not res["stopped"] else float("nan")
+    return _row(scene, model=model, n=n, T=T, Z=Z, error=err, res=res)
+
+
+def hydrostatic_case(model: str, n: int, t_end: float = 0.3) -> dict:
+    scene = jsph.make_scene("hydrostatic", dx=1.0 / n, **MODELS[model])
+    nf = scene.scheme.n_fluid
+    res = run(scene, t_end, 10, warmup=True)
+    p = res["state"].particles
+    y, pr = np.asarray(p.position[:nf, 1]), np.asarray(p.pressure[:nf])
+    e = (pr - 1000.0 * G * (1.0 - y)) / (1000.0 * G)
+    sel = (y > 0.1) & (y < 0.9)  # the same interior band for every resolution
+    err = float(np.sqrt(np.mean(e[sel] ** 2))) if not res["stopped"] else float("nan")
+    return _row(scene, model=model, n=n, error=err, res=res)
+
+
+def _row(scene, **kw):
+    """One row of the table."""
+    res = kw["res"]
+    row = {"model": kw["model"], "n": kw["n"], "dx_min": scene.options["dx"], "n_particles": scene.n_particles,
+           "n_fluid": scene.scheme.n_fluid, "n_steps": res["n_steps"], "step_time": res["step_time"],
+           "wall_total": None, "error": kw["error"], "stopped": res["stopped"] or "",
+           "ms_per_step": 1e3 * res["step_time"] / max(res["n_steps"], 1)}
+    if "T" in kw:
+        row["T"], row["Z"] = kw["T"], kw["Z"]
+    return row
+
+
+def matched_ratio(uni, pts):
+    """For each graded point (t, E): t / t_uniform(E), interpolated log-log on the uniform curve."""
+    t_u = np.array([r["step_time"] for r in uni])
+    e_u = np.array([r["error"] for r in uni])
+    out = []
+    for r in pts:
+        e = r["error"]
+        ratio = float("nan")
+        for k in range(len(uni) - 1):
+            e0, e1 = e_u[k], e_u[k + 1]
+            if min(e0, e1) <= e <= max(e0, e1) and e1 < e0:
+                f = (math.log(e) - math.log(e0)) / (math.log(e1) - math.log(e0))
+                t_match = math.exp(math.log(t_u[k]) + f * (math.log(t_u[k + 1]) - math.log(t_u[k])))
+                ratio = r["step_time"] / t_match
+                break
+        out.append(ratio)
+    return out
+
+
+def add_reference_error(rows):
+    """rms of Z(T) - Z_ref(T) over T in [0.4, T_MAX], Z_ref the finest uniform run."""
+    uni = [r for r in rows if r["model"] == "uniform" and not r["stopped"]]
+    ref = max(uni, key=lambda r: r["n"])
+    Tg = np.linspace(0.4, T_MAX, 40)
+    zr = np.interp(Tg, ref["T"], ref["Z"])
+    for r in rows:
+        if r["stopped"] or r is ref:
+            r["error_vs_finest"] = float("nan")
+        else:
+            r["error_vs_finest"] = float(np.sqrt(np.mean((np.interp(Tg, r["T"], r["Z"]) - zr) ** 2)))
+    return ref["n"]
+
+
+def write_outputs(rows, scene_name, out, quick):
+    suffix = "_quick" if quick else ""
+    base_t = os.path.join(out, "tables", f"vh_cost_accuracy_{scene_name}{suffix}")
+    os.makedirs(os.path.dirname(base_t), exist_ok=True)
+    cols = ["model", "n", "dx_min", "n_particles", "n_fluid", "n_steps", "ms_per_step", "step_time", "wall_total",
+            "error", "error_vs_finest", "ratio_at_matched_error", "stopped"]
+    cols = [c for c in cols if any(c in r for r in rows)]
+    with open(base_t + ".csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    with open(base_t + ".md", "w") as f:
+        f.write("| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n")
+        for r in rows:
+            f.write("| " + " | ".join(_fmt(r.get(c, "")) for c in cols) + " |\n")
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ylab = ("surge-front error vs Martin & Moyce (mean rel.)" if scene_name == "dam_break"
+            else "pressure rms error / (rho0 g H)")
+    npan = 3 if scene_name == "dam_break" else 2
+    fig, axes = plt.subplots(1, npan, figsize=(4.6 * npan, 4.0))
+    style = {"uniform": ("k", "o"), "graded+var-h": ("tab:blue", "s"), "graded+const-h": ("tab:red", "^")}
+    for model in MODELS:
+        pts = [r for r in rows if r["model"] == model and not r["stopped"]]
+        if not pts:
+            continue
+        c, m = style[model]
+        for ax, xk in zip(axes[:2], ("step_time", "n_particles")):
+            ax.plot([r[xk] for r in pts], [r["error"] for r in pts], marker=m, color=c, label=model)
+            for r in pts:
+                ax.annotate(f"{r['n']}", (r[xk], r["error"]), fontsize=6, xytext=(3, 3), textcoords="offset points")
+        if npan == 3:
+            q = [r for r in pts if not math.isnan(r.get("error_vs_finest", float("nan")))]
+            axes[2].plot([r["step_time"] for r in q], [r["error_vs_finest"] for r in q], marker=m, color=c,
+                         label=model)
+    axes[0].set_xlabel("time-stepping wall time [s] (2-core CPU, compile excluded)")
+    axes[1].set_xlabel("particles (fluid + wall)")
+    for ax in axes[:2]:
+        ax.set_ylabel(ylab)
+    if npan == 3:
+        axes[2].set_xlabel("time-stepping wall time [s]")
+        axes[2].set_ylabel("rms Z/a difference from the finest uniform run")
+        axes[2].set_yscale("log")
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{scene_name}: speed vs accuracy (labels: n = L/dx_min)", fontsize=10)
+    fig.tight_layout()
+    path = os.path.join(out, "figures", f"vh_cost_accuracy_{scene_name}{suffix}.png")
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return base_t + ".md", path
+
+
+def _fmt(v):
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        return "—" if math.isnan(v) else f"{v:.4g}"
+    return str(v)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--scene", default="dam_break", choices=("dam_break", "hydrostatic"))
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", default=os.path.join(ROOT, "docs"))
+    args = ap.parse_args(argv)
+    levels = (QUICK if args.quick else LEVELS)[args.scene]
+    case = dam_break_case if args.scene == "dam_break" else hydrostatic_case
+    # interleave: all models at their k-th resolution, then the (k+1)-th
+    order = []
+    for k in range(max(len(v) for v in levels.values())):
+        for model, ns in levels.items():
+            if k < len(ns):
+                order.append((model, ns[k]))
+    rows = []
+    t_all = time.perf_counter()
+    for model, n in order:
+        t0 = time.perf_counter()
+        r = case(model, n)
+        r["wall_total"] = time.perf_counter() - t0
+        rows.append(r)
+        print(f"{model:15s} n={n:3d} N={r['n_particles']:5d} (fluid {r['n_fluid']:5d}) steps {r['n_steps']:5d} "
+              f"{r['ms_per_step']:.2f} ms/step step_time {r['step_time']:.1f} s (total {r['wall_total']:.0f} s) "
+              f"error {r['error']:.4f} {r['stopped']}", flush=True)
+    rows.sort(key=lambda r: (list(MODELS).index(r["model"]), r["n"]))
+    if args.scene == "dam_break":
+        n_ref = add_reference_error(rows)
+        print(f"error_vs_finest: reference = uniform n = {n_ref}")
+    uni = [r for r in rows if r["model"] == "uniform" and not r["stopped"]]
+    for model in ("graded+var-h", "graded+const-h"):
+        pts = [r for r in rows if r["model"] == model]
+        for r, q in zip(pts, matched_ratio(uni, pts)):
+            r["ratio_at_matched_error"] = q
+    for r in rows:
+        r.setdefault("ratio_at_matched_error", float("nan"))
+    table, fig = write_outputs(rows, args.scene, args.out, args.quick)
+    print(open(table).read())
+    print(f"figure {fig}; table {table}; total {time.perf_counter() - t_all:.0f} s")
+
+
+if __name__ == "__main__":
+    main()

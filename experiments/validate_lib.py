@@ -1,0 +1,93 @@
+"""Helpers shared by the ``experiments/validate_*.py`` scripts (not an experiment itself).
+
+Each validation script runs jsph scenes at a few resolutions, prints its numbers, and writes
+``docs/tables/validation_<name>.md`` and ``docs/figures/validation_<name>.png`` (shown by
+``docs/validation.md``). Runs go to ``results/validation/<name>/`` (git-ignored).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+TABLES = os.path.join(ROOT, "docs", "tables")
+FIGURES = os.path.join(ROOT, "docs", "figures")
+RUNS = os.path.join(ROOT, "results", "validation")
+
+
+def run(scene, name: str, tag: str, **kw):
+    """``jsph.simulate`` into results/validation/<name>/<tag>/ without progress bar; prints a line."""
+    import jsph
+
+    out = os.path.join(RUNS, name, tag)
+    t0 = time.perf_counter()
+    kw.setdefault("png", False)
+    s = jsph.simulate(scene, out=out, progress=False, **kw)
+    print(f"  [{name} {tag}] {scene.particles.n} particles ({scene.scheme.n_fluid} fluid), {s.n_steps} steps, "
+          f"{time.perf_counter() - t0:.0f} s wall, {s.particle_steps_per_s / 1e6:.3f} M particle-steps/s"
+          + (f"  STOPPED: {s.stopped}" if s.stopped else ""), flush=True)
+    return s
+
+
+def fitted_order(h, err) -> float:
+    """Least-squares slope of log(err) against log(h) (the observed convergence order)."""
+    h, err = np.asarray(h, float), np.asarray(err, float)
+    ok = (err > 0) & np.isfinite(err)
+    if ok.sum() < 2:
+        return float("nan")
+    return float(np.polyfit(np.log(h[ok]), np.log(err[ok]), 1)[0])
+
+
+def fmt(v, digits=4) -> str:
+    """Table cell: strings as is, ints as ints, floats to ``digits`` significant digits, NaN as '-'."""
+    if isinstance(v, str):
+        return v
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    if isinstance(v, (int, np.integer)) and not isinstance(v, bool):
+        return str(int(v))
+    return f"{float(v):.{digits}g}"
+
+
+def md_table(header, rows) -> str:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(fmt(c) for c in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def environment() -> str:
+    import jax
+
+    return (f"jax {jax.__version__} ({jax.default_backend()}), Python {platform.python_version()}, "
+            f"{os.cpu_count()} CPU cores, {time.strftime('%Y-%m-%d')}")
+
+
+def write_table(name: str, text: str, command: str):
+    os.makedirs(TABLES, exist_ok=True)
+    path = os.path.join(TABLES, f"validation_{name}.md")
+    with open(path, "w") as f:
+        f.write(f"<!-- written by `{command}`; do not edit by hand -->\n")
+        f.write(text.rstrip() + "\n\n")
+        f.write(f"Command: `{command}` ({environment()}).\n")
+    print(f"wrote {os.path.relpath(path, ROOT)}")
+    return path
+
+
+def figure_path(name: str) -> str:
+    os.makedirs(FIGURES, exist_ok=True)
+    return os.path.join(FIGURES, f"validation_{name}.png")
+
+
+def pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt

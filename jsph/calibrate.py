@@ -1,0 +1,244 @@
+"""Gradient-based calibration of scene parameters through whole rollouts (optax).
+
+    res = calibrate(scene, "h_ratio", "analytic", iterations=30, out="results")
+    res.values["h_ratio"], res.history[-1]["loss"], res.paths["png"]
+
+Each iteration evaluates loss(params) = target(rollout(scene, params, n_steps), p0) and its
+gradient with one ``jax.value_and_grad`` of the jitted rollout (compiled once; the parameter
+values are traced, so iterations never recompile). The fitted leaves are kept in their ranges
+(``calibration.DEFAULT_BOUNDS``, e.g. h_ratio in [0.9, 2.0]) by optimising z with
+x = lo + (hi - lo) sigmoid(z) (``calibration/_bounds.py``); the optimiser (default: Adam with a
+cosine-decayed step and b1 = 0.5) sees only z. The history (loss, parameter values, d loss/d parameter, time
+per iteration) is kept and, with ``out``, saved as ``calib_<scene>.json``/``.csv`` plus a plot.
+
+Neighbour capacity: when h_ratio is fitted the lists are sized for the upper bound of its range
+(``capacity_h_ratio``), so no value the optimiser can reach overflows; dt stays the scene's
+(fixed at set-up). A rollout that overflows or blows up stops the loop with the reason in
+``CalibrationResult.stopped`` (the iterate is kept out of ``best``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time as _time
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .calibration._bounds import Bounds, as_array, resolve_bounds
+from .calibration._history import plot_history, save_history
+from .calibration._targets import target_from_spec
+from .integrator import BAD_NAMES
+from .neighbors import describe_overflow
+from .rollout import make_rollout
+
+
+@dataclasses.dataclass
+class CalibrationResult:
+    """scene name; names fitted; params (the Params at the best iterate); values (name -> value);
+    loss (at the best iterate); history (one dict per iteration: iteration, loss, params, grads,
+    seconds); stopped (why the loop ended early, or None); paths (json, csv, png when saved)."""
+
+    scene: str
+    names: list
+    params: object
+    values: dict
+    loss: float
+    history: list
+    stopped: str | None = None
+    paths: dict = dataclasses.field(default_factory=dict)
+
+    def lines(self) -> list[str]:
+        vals = ", ".join(f"{k} = {_fmt(v)}" for k, v in self.values.items())
+        out = [f"calibration of {self.scene}: {len(self.history)} iterations, best loss {self.loss:.6g} at {vals}"]
+        if self.stopped:
+            out.append(f"STOPPED: {self.stopped}")
+        out += [f"{k}: {v}" for k, v in self.paths.items()]
+        return out
+
+
+def _fmt(v):
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
+def _with(params, x: dict):
+    for k, v in x.items():
+        params = eqx.tree_at(lambda p, k=k: getattr(p, k), params, v)
+    return params
+
+
+def _loss(x, fn, target, base):
+    out = fn(_with(base, x))
+    return target(out, fn.particles), (out.overflow, out.bad)
+
+
+@eqx.filter_jit
+def _loss_and_grad(x, fn, target, base):
+    return jax.value_and_grad(_loss, has_aux=True)(x, fn, target, base)
+
+
+@eqx.filter_jit
+def loss_of(x, fn, target, base):
+    """Jitted loss (and flags) at the constrained values ``x`` (dict name -> array)."""
+    return _loss(x, fn, target, base)
+
+
+def _to_host(v):
+    a = np.asarray(v, np.float64)
+    return float(a) if a.ndim == 0 else a.tolist()
+
+
+def calibrate(scene, params_to_fit, target="analytic", *, n_steps: int | None = None, iterations: int = 30,
+              learning_rate: float = 0.2, optimizer=None, bounds: dict | None = None, init: dict | None = None,
+              checkpoint_every=None, capacity_h_ratio: float | None = None, out: str | None = None,
+              name: str | None = None, progress: bool = True, tol: float | None = None, callback=None,
+              sweep: tuple | None = None) -> CalibrationResult:
+    """Fit ``params_to_fit`` (a name, a list of names, or {name: (lo, hi)}) of ``scene`` to ``target``.
+
+    target: "analytic", a CSV/HDF5 path (see ``calibration.target_from_spec``), a target object
+    or a callable (out: Rollout, p0: Particles) -> scalar loss. n_steps: rollout length (default
+    the scene's t_end / dt). optimizer: an optax GradientTransformation acting on the
+    unconstrained z (default ``optax.adam(b1=0.5)`` with a cosine decay from ``learning_rate`` to 10 %;
+    the short momentum lets it turn at the minimum instead of overshooting it).
+    init: start values (default: the scene's). tol: stop when every |dz| of an update is < tol.
+    callback(row): called on the host after each iteration. out: directory for the history and plot
+    (file stem ``name`` or ``calib_<scene>``); sweep: optional (x, loss, param name) drawn in the plot.
+    """
+    import optax
+
+    if isinstance(params_to_fit, str):
+        params_to_fit = [params_to_fit]
+    if isinstance(params_to_fit, dict):
+        bounds = {**(bounds or {}), **{k: v for k, v in params_to_fit.items() if v is not None}}
+        params_to_fit = list(params_to_fit)
+    names = list(params_to_fit)
+    if not names or len(set(names)) != len(names):
+        raise ValueError(f"params_to_fit: expected distinct parameter names, got {names}")
+    for k in names:
+        if not hasattr(scene.params, k):
+            raise ValueError(f"--param {k}: not a parameter; valid: {', '.join(scene.params.__dataclass_fields__)}")
+    _check_active(scene, names)
+    if iterations < 1:
+        raise ValueError(f"iterations: must be >= 1, got {iterations}")
+    bnd: dict[str, Bounds] = resolve_bounds(names, bounds)
+    tgt = target_from_spec(target, scene)
+    n_steps = scene.n_steps if n_steps is None else int(n_steps)
+    if hasattr(tgt, "within"):
+        tgt = tgt.within(n_steps * scene.dt)
+    if capacity_h_ratio is None and "h_ratio" in names:
+        capacity_h_ratio = bnd["h_ratio"].hi
+    fn = make_rollout(scene, n_steps, checkpoint_every=checkpoint_every, capacity_h_ratio=capacity_h_ratio,
+                      save_every=tgt.save_every(n_steps) if hasattr(tgt, "save_every") else None)
+    base = scene.params
+    init = dict(init or {})
+    z = {}
+    for k in names:
+        leaf = getattr(base, k)
+        x0 = np.asarray(init.pop(k, np.asarray(leaf)), np.float64)
+        x0 = np.broadcast_to(x0, leaf.shape)
+        b = bnd[k]
+        if np.any(x0 < b.lo) or np.any(x0 > b.hi):
+            raise ValueError(f"init {k}: {x0} is outside its range [{b.lo}, {b.hi}]")
+        z[k] = jnp.asarray(b.to_unconstrained(b.clip_inside(x0)), leaf.dtype)
+    if init:
+        raise ValueError(f"init: given for parameters that are not fitted: {', '.join(sorted(init))}")
+    if optimizer is None:
+        optimizer = optax.adam(optax.cosine_decay_schedule(learning_rate, iterations, alpha=0.1), b1=0.5)
+    opt_state = optimizer.init(z)
+
+    def constrained(zz):
+        return {k: as_array(bnd[k].to_constrained(v), getattr(base, k)) for k, v in zz.items()}
+
+    rows, stopped = [], None
+    bar = _progress(progress, iterations)
+    t_start = _time.perf_counter()
+    for it in range(iterations + 1):
+        t0 = _time.perf_counter()
+        x = constrained(z)
+        (loss, (overflow, bad)), gx = _loss_and_grad(x, fn, tgt, base)
+        loss = float(loss)
+        row = {"iteration": it, "loss": loss, "params": {k: _to_host(v) for k, v in x.items()},
+               "grads": {k: _to_host(v) for k, v in gx.items()}, "seconds": _time.perf_counter() - t0}
+        overflow, bad = int(overflow), int(bad)
+        if overflow or bad or not np.isfinite(loss) or not all(np.all(np.isfinite(np.asarray(v)))
+                                                                for v in gx.values()):
+            row["invalid"] = True
+            rows.append(row)
+            stopped = _why(it, overflow, bad, loss, row)
+            break
+        rows.append(row)
+        if callback is not None:
+            callback(row)
+        if bar is not None:
+            bar.set_postfix_str(f"loss {loss:.4g} " + " ".join(f"{k}={_fmt(v)}" for k, v in row["params"].items()))
+            bar.update(1 if it < iterations else 0)
+        if it == iterations:
+            break
+        # chain rule to z: dL/dz = dL/dx * dx/dz (elementwise)
+        gz = {k: gx[k] * jax.jvp(bnd[k].to_constrained, (z[k],), (jnp.ones_like(z[k]),))[1] for k in names}
+        updates, opt_state = optimizer.update(gz, opt_state, z)
+        z = optax.apply_updates(z, updates)
+        if tol is not None and all(float(jnp.max(jnp.abs(u))) < tol for u in updates.values()):
+            x = constrained(z)
+            (loss, _), gx = _loss_and_grad(x, fn, tgt, base)
+            rows.append({"iteration": it + 1, "loss": float(loss), "params": {k: _to_host(v) for k, v in x.items()},
+                         "grads": {k: _to_host(v) for k, v in gx.items()}, "seconds": 0.0})
+            break
+    if bar is not None:
+        bar.close()
+    valid = [r for r in rows if not r.get("invalid")]
+    if not valid:
+        raise RuntimeError(f"calibrate: the first rollout already failed: {stopped}")
+    best = min(valid, key=lambda r: r["loss"])
+    params = _with(base, {k: as_array(np.asarray(v), getattr(base, k)) for k, v in best["params"].items()})
+    res = CalibrationResult(scene.name, names, params, dict(best["params"]), best["loss"], rows, stopped)
+    if out is not None:
+        stem = name or f"calib_{scene.name}"
+        meta = {"scene": scene.name, "options": _json_options(scene.options), "params": names,
+                "bounds": {k: [b.lo, b.hi] for k, b in bnd.items()}, "target": getattr(tgt, "description", str(tgt)),
+                "n_steps": n_steps, "dt": scene.dt, "iterations": iterations, "learning_rate": learning_rate,
+                "best": {"iteration": best["iteration"], "loss": best["loss"], "params": best["params"]},
+                "stopped": stopped, "wall_seconds": _time.perf_counter() - t_start}
+        j, c = save_history(rows, meta, out, stem)
+        png = plot_history(valid, f"{out}/{stem}.png", title=f"{scene.name}: {meta['target']}", sweep=sweep)
+        res.paths = {"json": j, "csv": c, "png": png}
+    return res
+
+
+def _check_active(scene, names):
+    s = scene.scheme
+    if "alpha" in names and not s.artificial_viscosity:
+        raise ValueError("--param alpha: this scene was built without artificial viscosity (alpha = 0 switches the "
+                         "term off); build it with alpha > 0, e.g. --set alpha=0.05")
+    if "viscosity" in names and not s.laminar_viscosity:
+        raise ValueError("--param viscosity: this scene has no laminar viscosity term")
+    if "delta" in names and not s.density_diffusion:
+        raise ValueError("--param delta: this scene was built without delta-SPH (delta = 0); set delta > 0")
+    if "shifting" in names and not s.shifting:
+        raise ValueError("--param shifting: this scene does not use particle shifting")
+
+
+def _why(it, overflow, bad, loss, row) -> str:
+    vals = ", ".join(f"{k} = {_fmt(v)}" for k, v in row["params"].items())
+    if overflow:
+        return f"iteration {it} ({vals}): neighbour capacity overflow ({describe_overflow(overflow)})"
+    if bad:
+        return f"iteration {it} ({vals}): blow-up ({', '.join(n for b, n in BAD_NAMES.items() if bad & b)})"
+    return f"iteration {it} ({vals}): non-finite loss or gradient (loss = {loss})"
+
+
+def _json_options(opts):
+    return {k: (v if isinstance(v, (int, float, str, bool)) or v is None else str(v)) for k, v in opts.items()}
+
+
+def _progress(enabled, total):
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, unit="it", desc="calibrate")
+
+
+__all__ = ["CalibrationResult", "calibrate", "loss_of"]

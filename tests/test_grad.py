@@ -1,0 +1,185 @@
+"""Gradients through rollouts (float64): central finite differences, finite gradients at padded
+neighbour slots, isolated and coincident particles, checkpointing, and no retracing."""
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jsph
+from jsph.rollout import TRACE_COUNT, make_rollout
+
+#: relative error of AD against central differences, per dtype (the issue's target for float64)
+FD_RTOL = {jnp.float64: 1e-5}
+N_STEPS = 12
+
+#: scene -> (options, {parameter: relative central-difference step}, velocity scale U). "velocity" is
+#: the initial fluid velocity along a random direction field of size U. Each step lies inside the
+#: plateau of a step scan (docs/gradients.md): larger steps straddle the kinks of Monaghan's
+#: viscosity switch (v_ij . x_ij = 0), smaller ones drown in the round-off of the pressure sums.
+CASES = {
+    "taylor_green": (dict(dx=1 / 16, alpha=0.05), {"h_ratio": 1e-6, "alpha": 1e-4, "velocity": 1e-6}, 1.0),
+    "hydrostatic": (dict(dx=1 / 12), {"h_ratio": 1e-6, "alpha": 1e-4, "velocity": 1e-7}, math.sqrt(9.81)),
+    "poiseuille": (dict(dx=1e-3 / 8), {"h_ratio": 1e-4, "viscosity": 1e-4, "velocity": 1e-6}, 2.5e-5),
+}
+
+
+class Case:
+    """A scene with its rollout, a smooth functional of the final state and its jitted gradient."""
+
+    def __init__(self, name):
+        opts, self.fd_params, self.u_scale = CASES[name]
+        self.scene = jsph.make_scene(name, dtype="float64", **opts)
+        s = self.scene
+        self.fn = make_rollout(s, N_STEPS)
+        nf = s.scheme.n_fluid
+        rng = np.random.default_rng(0)
+        p0 = s.particles
+        self.weights = [jnp.asarray(rng.normal(size=a.shape)) for a in
+                        (p0.position[:nf], p0.velocity[:nf], p0.density[:nf])]
+        self.dx = float(s.options["dx"])
+        self.rho0 = float(s.params.rho0[0])
+        # A generic start: the lattice states of the scenes are symmetric, so many pairs have exactly
+        # v_ij . x_ij = 0, where Monaghan's viscosity (a max(0, -mu_ij) switch) has a kink and central
+        # differences straddle it. Jitter (1 % dx in position, 2 % U in velocity) moves the state off them.
+        x = np.asarray(p0.position).copy()
+        v = np.asarray(p0.velocity).copy()
+        x[:nf] += 0.01 * self.dx * rng.uniform(-1, 1, size=x[:nf].shape)
+        v[:nf] += 0.02 * self.u_scale * rng.normal(size=v[:nf].shape)
+        self.p_test = eqx.tree_at(lambda p: (p.position, p.velocity), p0, (jnp.asarray(x), jnp.asarray(v)))
+        # one compilation per scene: value, gradient and the rollout itself (aux)
+        self.value_and_grad = value_and_grad(self.fn, self)
+
+    def loss(self, params, particles):
+        return float(self.value_and_grad(params, particles)[0][0])
+
+    def grad(self, params, particles):
+        return self.value_and_grad(params, particles)[1]
+
+
+def value_and_grad(fn, c):
+    def f(params, particles):
+        out = fn(params, particles)
+        return final_state_functional(c, out), out
+
+    return jax.jit(jax.value_and_grad(f, argnums=(0, 1), has_aux=True, allow_int=True))
+
+
+def final_state_functional(c: Case, out):
+    """sum_i a_i.(x_i - x0_i)/dx + b_i.v_i/U + 1e3 c_i (rho_i - rho0_i)/rho0 over the fluid, random a, b, c."""
+    nf, p0 = c.scene.scheme.n_fluid, c.scene.particles
+    a, b, w = c.weights
+    fr = out.final
+    return (jnp.sum(a * (fr.position[:nf] - p0.position[:nf])) / c.dx + jnp.sum(b * fr.velocity[:nf]) / c.u_scale
+            + jnp.sum(w * (fr.density[:nf] - p0.density[:nf])) / c.rho0 * 1e3)
+
+
+_CASES = {}
+
+
+def case(name) -> Case:
+    if name not in _CASES:
+        _CASES[name] = Case(name)
+    return _CASES[name]
+
+
+def _shift(params, name, delta):
+    leaf = getattr(params, name)
+    return eqx.tree_at(lambda p: getattr(p, name), params, leaf + delta)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_gradients_match_central_differences(name):
+    c = case(name)
+    s = c.scene
+    params, p0 = s.params, c.p_test
+    g_params, g_particles = c.grad(params, p0)
+    errors = {}
+    for pname, rel in c.fd_params.items():
+        if pname == "velocity":
+            continue
+        step = rel * float(np.max(np.abs(np.asarray(getattr(params, pname)))))
+        fd = ((c.loss(_shift(params, pname, step), p0)) - (c.loss(_shift(params, pname, -step), p0))) / (
+            2 * step)
+        ad = float(jnp.sum(getattr(g_params, pname)))
+        errors[pname] = (ad, fd, abs(ad - fd) / abs(fd))
+    # initial velocity: directional derivative along a random field on the fluid rows
+    nf = s.scheme.n_fluid
+    dv = np.zeros(p0.velocity.shape)
+    dv[:nf] = np.random.default_rng(1).normal(size=(nf, s.scheme.dim))
+    dv = jnp.asarray(dv) * c.u_scale
+    step = c.fd_params["velocity"]
+    plus = eqx.tree_at(lambda p: p.velocity, p0, p0.velocity + step * dv)
+    minus = eqx.tree_at(lambda p: p.velocity, p0, p0.velocity - step * dv)
+    fd = ((c.loss(params, plus)) - (c.loss(params, minus))) / (2 * step)
+    ad = float(jnp.sum(g_particles.velocity * dv))
+    errors["initial velocity"] = (ad, fd, abs(ad - fd) / abs(fd))
+    print(f"\n{name}: " + "; ".join(f"{k}: AD {v[0]:.10g} FD {v[1]:.10g} rel {v[2]:.2e}" for k, v in errors.items()))
+    for k, (ad, fd, rel) in errors.items():
+        assert abs(fd) > 1e-8, f"{k}: derivative too small to test ({fd})"
+        assert rel <= FD_RTOL[jnp.float64], f"{name} d/d{k}: AD {ad} vs FD {fd} (rel {rel:.2e})"
+
+
+def test_gradients_finite_for_padded_isolated_and_coincident_particles():
+    """Padded neighbour slots everywhere, one isolated fluid particle (all slots padded), two
+    coincident fluid particles (r_ij = 0) and walls: every gradient is finite."""
+    c = case("hydrostatic")
+    s = c.scene
+    p0 = s.particles
+    x = np.asarray(p0.position).copy()
+    x[1] = x[0]  # coincident pair
+    lo, hi = np.array(s.scheme.box.lo), np.array(s.scheme.box.hi)
+    x[2] = lo + 0.9 * (hi - lo)  # far from every other particle
+    p = eqx.tree_at(lambda q: q.position, p0, jnp.asarray(x))
+    (_, out), (g_params, g_particles) = c.value_and_grad(s.params, p)
+    assert int(out.overflow) == 0 and int(out.bad) == 0
+    nbrs_counts = np.sum(np.asarray(c.fn.nbrs.mask), axis=1)
+    assert nbrs_counts.max() < c.fn.nbrs.max_neighbors  # every row has padded slots
+    for leaf in jax.tree_util.tree_leaves((g_params, g_particles)):
+        if jnp.issubdtype(leaf.dtype, jnp.floating):
+            assert bool(jnp.all(jnp.isfinite(leaf)))
+    assert np.all(np.isfinite(np.asarray(out.final.position)))
+
+
+def _floating(tree):
+    return [a for a in jax.tree_util.tree_leaves(tree) if jnp.issubdtype(a.dtype, jnp.floating)]
+
+
+def test_nested_checkpointed_gradients_equal_plain():
+    """Recursive checkpointing (segments of 2 steps grouped by 3, every step rematerialised, frames
+    every 6 steps) gives the plain scan's gradients and the right frames."""
+    c = case("taylor_green")
+    s = c.scene
+    (_, ref), g_ref = c.value_and_grad(s.params, s.particles)
+    fn = make_rollout(s, N_STEPS, checkpoint_every=(2, 3), remat_step=True, save_every=6)
+    (_, out), g = value_and_grad(fn, c)(s.params, s.particles)
+    for a, b in zip(_floating(g_ref), _floating(g)):
+        np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-9, atol=1e-12)
+    assert out.frames.position.shape[0] == N_STEPS // 6 + 1
+    np.testing.assert_array_equal(np.asarray(out.frames.position[0]), np.asarray(s.particles.position))
+    np.testing.assert_allclose(np.asarray(out.frames.velocity[-1]), np.asarray(ref.final.velocity), rtol=1e-12,
+                               atol=1e-14)
+    np.testing.assert_allclose(np.asarray(out.frames.time), np.arange(3) * 6 * s.dt, rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(out.info.kinetic_energy), np.asarray(ref.info.kinetic_energy), rtol=1e-12)
+
+
+def test_grad_of_200_step_rollout_does_not_retrace():
+    s = jsph.make_scene("taylor_green", dx=1 / 10, dtype="float64")
+    fn = make_rollout(s, 200, checkpoint_every=20)
+
+    def loss(params):
+        return fn(params).info.kinetic_energy[-1]
+
+    g = jax.jit(jax.grad(loss))
+    before = TRACE_COUNT["rollout"]
+    g1 = g(s.params)
+    assert TRACE_COUNT["rollout"] - before == 1
+    g2 = g(s.with_params(h_ratio=1.3, c0=11.0).params)
+    g3 = jax.grad(loss)(s.with_params(h_ratio=1.25).params)  # un-jitted grad reuses the inner jit
+    assert TRACE_COUNT["rollout"] - before == 1
+    for gi in (g1, g2, g3):
+        assert np.isfinite(float(gi.h_ratio)) and float(gi.h_ratio) != 0.0
+    assert float(g1.h_ratio) != float(g2.h_ratio)

@@ -1,0 +1,79 @@
+"""Jitted vs op-by-op evaluation on > 20k particles (guard against jax-ml/jax#39103).
+
+jax 0.10.2 silently miscompiles vmapped mat-vec + reduction on CPU above ~16k rows, which is the
+SPH pair-sum pattern; ``pyproject.toml`` excludes that version. This test catches a recurrence
+with any jax: one right-hand side (continuity, EOS, pressure, laminar viscosity, shifting) and
+one full KDK step on a 22,500-particle periodic Taylor-Green set, compiled with ``jax.jit`` and
+run eagerly under ``jax.disable_jit()``. A miscompiled reduction gives O(1) differences; the two
+paths may only differ by float32 rounding (~1e-6 relative).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import equinox as eqx
+import jax
+import numpy as np
+import pytest
+from conftest import tol
+
+import jsph
+from jsph.integrator import evaluate, kick_drift_kick
+
+
+@pytest.fixture(scope="module")
+def big_tgv():
+    scene = jsph.make_scene("taylor_green", dx=1 / 150, dtype="float32")
+    assert scene.particles.n > 20_000
+    p = scene.particles
+    # jitter the lattice by 0.1 dx: on a perfect lattice the shifting sum cancels to round-off noise
+    rng = np.random.default_rng(0)
+    x = scene.scheme.box.wrap(p.position + rng.uniform(-0.1, 0.1, p.position.shape).astype(np.float32) / 150)
+    p = eqx.tree_at(lambda s: s.position, p, x)
+    scene = dataclasses.replace(scene, particles=p)
+    h = scene.scheme.smoothing_length(p, scene.params)
+    nbrs = scene.search.allocate(p.position, h)
+    return scene, nbrs
+
+
+def _rel(a, b):
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    return np.abs(a - b).max() / max(np.abs(b).max(), 1e-30)
+
+
+def test_rhs_jit_equals_no_jit(big_tgv):
+    scene, nbrs = big_tgv
+    sch, prm, p = scene.scheme, scene.params, scene.particles
+
+    def rhs(p, nbrs, prm):
+        p2, acc, _, shift = evaluate(sch, p, nbrs, prm, p.velocity, jax.numpy.float32(scene.dt))
+        return p2.density, p2.pressure, acc, shift
+
+    jitted = eqx.filter_jit(rhs)(p, nbrs, prm)
+    with jax.disable_jit():
+        eager = rhs(p, nbrs, prm)
+    t = tol("float32")["jit"]
+    for name, a, b in zip(("density", "pressure", "acceleration", "shift"), jitted, eager):
+        assert np.all(np.isfinite(np.asarray(a))), name
+        assert _rel(a, b) < t, (name, _rel(a, b))
+    # not a vacuous comparison: the acceleration is O(10) and varies across the box
+    assert np.abs(np.asarray(jitted[2])).max() > 1.0
+
+
+def test_step_jit_equals_no_jit(big_tgv):
+    """One full KDK step (drift, Verlet-skin neighbour update, RHS, kick)."""
+    scene, nbrs = big_tgv
+    init, step = kick_drift_kick(scene.scheme, scene.search, scene.dt)
+    state = eqx.filter_jit(init)(scene.particles, nbrs, scene.params)
+    s_jit, info_jit = eqx.filter_jit(step)(state, scene.params)
+    with jax.disable_jit():
+        s_eager, info_eager = step(state, scene.params)
+    t = tol("float32")["jit"]
+    for name in ("position", "velocity", "density", "pressure"):
+        a, b = getattr(s_jit.particles, name), getattr(s_eager.particles, name)
+        if name == "position":  # compare displacements, not absolute positions
+            a, b = a - state.particles.position, b - state.particles.position
+        assert _rel(a, b) < t * 10, (name, _rel(a, b))
+    np.testing.assert_array_equal(np.asarray(s_jit.nbrs.idx), np.asarray(s_eager.nbrs.idx))
+    assert float(info_jit.kinetic_energy) == pytest.approx(float(info_eager.kinetic_energy), rel=t)

@@ -64,8 +64,16 @@ QUICK = {"dam_break": {"uniform": (10, 20), "graded+var-h": (15, 20), "graded+co
          "hydrostatic": {"uniform": (10, 15), "graded+var-h": (15, 20), "graded+const-h": ()}}
 
 
+#: neighbour search per model (set from --nnps-uniform / --nnps-graded)
+NNPS = {"uniform": "improved_linked_list", "graded": "improved_linked_list"}
+
+
+def _nnps(model: str) -> str:
+    return NNPS["uniform" if model == "uniform" else "graded"]
+
+
 def dam_break_case(model: str, n: int) -> dict:
-    scene = jsph.make_scene("dam_break", dx=A / n, **MODELS[model])
+    scene = jsph.make_scene("dam_break", dx=A / n, nnps=_nnps(model), **MODELS[model])
     nf = scene.scheme.n_fluid
     dx = scene.options["dx"]
     t_scale = math.sqrt(2 * G / A)
@@ -87,7 +95,7 @@ def dam_break_case(model: str, n: int) -> dict:
 
 
 def hydrostatic_case(model: str, n: int, t_end: float = 0.3) -> dict:
-    scene = jsph.make_scene("hydrostatic", dx=1.0 / n, **MODELS[model])
+    scene = jsph.make_scene("hydrostatic", dx=1.0 / n, nnps=_nnps(model), **MODELS[model])
     nf = scene.scheme.n_fluid
     res = run(scene, t_end, 10, warmup=True)
     p = res["state"].particles
@@ -104,29 +112,63 @@ def _row(scene, **kw):
     row = {"model": kw["model"], "n": kw["n"], "dx_min": scene.options["dx"], "n_particles": scene.n_particles,
            "n_fluid": scene.scheme.n_fluid, "n_steps": res["n_steps"], "step_time": res["step_time"],
            "wall_total": None, "error": kw["error"], "stopped": res["stopped"] or "",
-           "ms_per_step": 1e3 * res["step_time"] / max(res["n_steps"], 1)}
+           "ms_per_step": 1e3 * res["step_time"] / max(res["n_steps"], 1),
+           "K": res["state"].nbrs.max_neighbors, "nnps": scene.options["nnps"]}
     if "T" in kw:
         row["T"], row["Z"] = kw["T"], kw["Z"]
     return row
 
 
-def matched_ratio(uni, pts):
-    """For each graded point (t, E): t / t_uniform(E), interpolated log-log on the uniform curve."""
+def matched_ratio(uni, pts, key="error"):
+    """For each graded point (t, E = r[key]): t / t_uniform(E), with t_uniform(E) interpolated
+    log-log between the two uniform points that bracket E on a decreasing stretch of the uniform
+    curve (NaN where E is outside the uniform curve's range or the curve does not decrease there)."""
+    uni = [r for r in uni if not math.isnan(r.get(key, float("nan")))]
     t_u = np.array([r["step_time"] for r in uni])
-    e_u = np.array([r["error"] for r in uni])
+    e_u = np.array([r[key] for r in uni])
     out = []
     for r in pts:
-        e = r["error"]
+        e = r.get(key, float("nan"))
         ratio = float("nan")
         for k in range(len(uni) - 1):
             e0, e1 = e_u[k], e_u[k + 1]
-            if min(e0, e1) <= e <= max(e0, e1) and e1 < e0:
+            if not math.isnan(e) and e1 < e0 and e1 <= e <= e0:
                 f = (math.log(e) - math.log(e0)) / (math.log(e1) - math.log(e0))
                 t_match = math.exp(math.log(t_u[k]) + f * (math.log(t_u[k + 1]) - math.log(t_u[k])))
                 ratio = r["step_time"] / t_match
                 break
         out.append(ratio)
     return out
+
+
+def add_matched_ratios(rows):
+    uni = sorted([r for r in rows if r["model"] == "uniform" and not r["stopped"]], key=lambda r: r["n"])
+    for key, col in (("error", "ratio_at_matched_error"), ("error_vs_finest", "ratio_at_matched_error_vs_finest")):
+        for model in MODELS:
+            if model == "uniform":
+                continue
+            pts = [r for r in rows if r["model"] == model]
+            for r, q in zip(pts, matched_ratio(uni, pts, key)):
+                r[col] = q
+        for r in rows:
+            r.setdefault(col, float("nan"))
+
+
+def read_table(path):
+    rows = []
+    with open(path) as f:
+        for r in csv.DictReader(f):
+            out = {}
+            for k, v in r.items():
+                if k in ("model", "nnps", "stopped"):
+                    out[k] = v
+                else:
+                    try:
+                        out[k] = int(v) if k in ("n", "n_particles", "n_fluid", "n_steps", "K") else float(v)
+                    except ValueError:
+                        out[k] = float("nan")
+            rows.append(out)
+    return rows
 
 
 def add_reference_error(rows):
@@ -143,12 +185,12 @@ def add_reference_error(rows):
     return ref["n"]
 
 
-def write_outputs(rows, scene_name, out, quick):
-    suffix = "_quick" if quick else ""
+def write_outputs(rows, scene_name, out, quick, tag=""):
+    suffix = ("_quick" if quick else "") + tag
     base_t = os.path.join(out, "tables", f"vh_cost_accuracy_{scene_name}{suffix}")
     os.makedirs(os.path.dirname(base_t), exist_ok=True)
-    cols = ["model", "n", "dx_min", "n_particles", "n_fluid", "n_steps", "ms_per_step", "step_time", "wall_total",
-            "error", "error_vs_finest", "ratio_at_matched_error", "stopped"]
+    cols = ["model", "nnps", "n", "dx_min", "n_particles", "n_fluid", "K", "n_steps", "ms_per_step", "step_time", "wall_total",
+            "error", "error_vs_finest", "ratio_at_matched_error", "ratio_at_matched_error_vs_finest", "stopped"]
     cols = [c for c in cols if any(c in r for r in rows)]
     with open(base_t + ".csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
@@ -215,8 +257,23 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scene", default="dam_break", choices=("dam_break", "hydrostatic"))
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--nnps-uniform", default="improved_linked_list", help="neighbour search of the uniform model")
+    ap.add_argument("--nnps-graded", default="improved_linked_list", help="neighbour search of the graded models")
+    ap.add_argument("--tag", default="", help="suffix of the output files")
     ap.add_argument("--out", default=os.path.join(ROOT, "docs"))
+    ap.add_argument("--replot", action="store_true", help="recompute ratios and redraw from the saved table")
     args = ap.parse_args(argv)
+    if args.replot:
+        suffix = ("_quick" if args.quick else "") + args.tag
+        rows = read_table(os.path.join(args.out, "tables", f"vh_cost_accuracy_{args.scene}{suffix}.csv"))
+        for r in rows:
+            r.pop("ratio_at_matched_error", None)
+            r.pop("ratio_at_matched_error_vs_finest", None)
+        add_matched_ratios(rows)
+        table, fig = write_outputs(rows, args.scene, args.out, args.quick, args.tag)
+        print(open(table).read())
+        return
+    NNPS.update(uniform=args.nnps_uniform, graded=args.nnps_graded)
     levels = (QUICK if args.quick else LEVELS)[args.scene]
     case = dam_break_case if args.scene == "dam_break" else hydrostatic_case
     # interleave: all models at their k-th resolution, then the (k+1)-th
@@ -232,21 +289,15 @@ def main(argv=None):
         r = case(model, n)
         r["wall_total"] = time.perf_counter() - t0
         rows.append(r)
-        print(f"{model:15s} n={n:3d} N={r['n_particles']:5d} (fluid {r['n_fluid']:5d}) steps {r['n_steps']:5d} "
+        print(f"{model:15s} {r['nnps']:20s} K={r['K']:3d} n={n:3d} N={r['n_particles']:5d} (fluid {r['n_fluid']:5d}) steps {r['n_steps']:5d} "
               f"{r['ms_per_step']:.2f} ms/step step_time {r['step_time']:.1f} s (total {r['wall_total']:.0f} s) "
               f"error {r['error']:.4f} {r['stopped']}", flush=True)
     rows.sort(key=lambda r: (list(MODELS).index(r["model"]), r["n"]))
     if args.scene == "dam_break":
         n_ref = add_reference_error(rows)
         print(f"error_vs_finest: reference = uniform n = {n_ref}")
-    uni = [r for r in rows if r["model"] == "uniform" and not r["stopped"]]
-    for model in ("graded+var-h", "graded+const-h"):
-        pts = [r for r in rows if r["model"] == model]
-        for r, q in zip(pts, matched_ratio(uni, pts)):
-            r["ratio_at_matched_error"] = q
-    for r in rows:
-        r.setdefault("ratio_at_matched_error", float("nan"))
-    table, fig = write_outputs(rows, args.scene, args.out, args.quick)
+    add_matched_ratios(rows)
+    table, fig = write_outputs(rows, args.scene, args.out, args.quick, args.tag)
     print(open(table).read())
     print(f"figure {fig}; table {table}; total {time.perf_counter() - t_all:.0f} s")
 

@@ -188,6 +188,8 @@ def _fmt(v):
 
 
 def plot_map(rows, path):
+    """Two rows of panels per scene: log10 density noise, and the accuracy error relative to the
+    scene's uniform baseline; red = blow-up, grey = cannot run, blank = not run."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -195,38 +197,63 @@ def plot_map(rows, path):
 
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
     ratios = sorted(set(r["ratio"] for r in rows))
-    # the uniform baseline (R = 1, one mode) is shown in every mode's row
-    modes = [m for m in MODES if any(r["h_mode"] == m for r in rows)]
-    fig, axes = plt.subplots(1, len(scenes), figsize=(4.2 * len(scenes), 0.9 * len(modes) + 1.9), squeeze=False)
-    for ax, sc in zip(axes[0], scenes):
-        grid = np.full((len(modes), len(ratios)), np.nan)
+    modes = [m for m in MODES if any(r["h_mode"] == m and r["ratio"] > 1 for r in rows)]
+    fig, axes = plt.subplots(2, len(scenes), figsize=(4.6 * len(scenes), 2 * (0.75 * len(modes) + 1.2)),
+                             squeeze=False)
+    metrics = (("noise", "log10 density noise", -5.5, -1.5),
+               ("error_rel", "log10 (error / error of uniform)", -1.0, 2.0))
+    for col, sc in enumerate(scenes):
+        base = next((r for r in rows if r["scene"] == sc and r["ratio"] == 1.0), None)
         cells = []
         for r in rows:
             if r["scene"] != sc:
                 continue
             for m in (modes if r["ratio"] == 1.0 else [r["h_mode"]]):
-                cells.append((modes.index(m), ratios.index(r["ratio"]), r))
-        for i, j, r in cells:
-            grid[i, j] = np.log10(max(r["noise"], 1e-8))
-        im = ax.imshow(grid, cmap="viridis", vmin=-4, vmax=-1, aspect="auto")
-        for i, j, r in cells:
-            if r["stopped"].startswith("invalid"):
-                ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, color="grey"))
-                txt = "cannot run\n(2h > L/2)"
-            elif r["stopped"]:
-                ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, color="crimson", alpha=0.85))
-                txt = f"blow-up\n{r['survived_fraction'] * 100:.0f}% t_end"
-            else:
-                txt = f"noise {r['noise']:.1e}\nerr {r['error']:.2g}"
-            ax.text(j, i, txt, ha="center", va="center", fontsize=7, color="white")
-        ax.set_xticks(range(len(ratios)), [("uniform" if x == 1.0 else f"R={x:g}") for x in ratios])
-        ax.set_yticks(range(len(modes)), modes)
-        ax.set_title(sc)
-    fig.colorbar(im, ax=axes[0].tolist(), label="log10 density noise (max over run)", shrink=0.8)
-    fig.suptitle("Graded models: constant vs variable h (red = blow-up, blank = not run)", fontsize=10)
+                if m in modes:
+                    cells.append((modes.index(m), ratios.index(r["ratio"]), r))
+        for row, (key, label, vmin, vmax) in enumerate(metrics):
+            ax = axes[row, col]
+            grid = np.full((len(modes), len(ratios)), np.nan)
+            for i, j, r in cells:
+                v = r["noise"] if key == "noise" else r["error"] / base["error"] if base else np.nan
+                grid[i, j] = np.log10(v) if v > 0 else np.nan
+            im = ax.imshow(grid, cmap="viridis", vmin=vmin, vmax=vmax, aspect="auto")
+            for i, j, r in cells:
+                if r["stopped"].startswith("invalid"):
+                    ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, color="grey"))
+                    txt = "cannot\nrun"
+                elif r["stopped"]:
+                    ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, color="crimson", alpha=0.85))
+                    txt = f"blow-up\n{r['survived_fraction'] * 100:.0f}%"
+                else:
+                    txt = f"{r['noise']:.1e}" if key == "noise" else f"{r['error']:.2g}"
+                ax.text(j, i, txt, ha="center", va="center", fontsize=7, color="w")
+            ax.set_xticks(range(len(ratios)), [("unif." if x == 1.0 else f"R={x:g}") for x in ratios], fontsize=8)
+            ax.set_yticks(range(len(modes)), modes, fontsize=8)
+            ax.set_title(f"{sc}: {'density noise' if key == 'noise' else 'error (see table)'}", fontsize=9)
+            if col == len(scenes) - 1:
+                fig.colorbar(im, ax=ax, label=label, shrink=0.9)
+    fig.suptitle("Graded models (fine at the block faces), constant vs variable h; red = blow-up, grey = cannot "
+                 "run, blank = not run. Error: TG u_max decay, tank pressure rms, dam-break front vs M&M (T <= 1.5)",
+                 fontsize=9)
+    fig.tight_layout()
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    fig.savefig(path, dpi=130, bbox_inches="tight")
+    fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def read_table(path):
+    rows = []
+    with open(path) as f:
+        for r in csv.DictReader(f):
+            out = {}
+            for k, v in r.items():
+                try:
+                    out[k] = float(v) if k not in ("scene", "h_mode", "stopped") else v
+                except ValueError:
+                    out[k] = v
+            rows.append(out)
+    return rows
 
 
 def main(argv=None):
@@ -234,7 +261,12 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="2 ratios x 2 modes of the Taylor-Green only (smoke run)")
     ap.add_argument("--scenes", default=",".join(SCENES))
     ap.add_argument("--out", default=os.path.join(ROOT, "docs"))
+    ap.add_argument("--replot", action="store_true", help="redraw the figure from the saved table only")
     args = ap.parse_args(argv)
+    if args.replot:
+        rows = read_table(os.path.join(args.out, "tables", "vh_stability.csv"))
+        plot_map(rows, os.path.join(args.out, "figures", "vh_stability_map.png"))
+        return
     scenes = args.scenes.split(",")
     ratios, modes = (RATIOS, MODES) if not args.quick else ((2.0, 10.0), ("constant", "fixed"))
     if args.quick:

@@ -19,11 +19,9 @@ Writes docs/tables/validation_dam_break.md and docs/figures/validation_dam_break
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
 import numpy as np
-
 import validate_lib as vl
 
 A = 0.05715
@@ -32,7 +30,9 @@ A = 0.05715
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--n", type=int, nargs="+", default=None, help="particles across the column (default 15 25 40)")
+    ap.add_argument(
+        "--n", type=int, nargs="+", default=None, help="particles across the column (default 15 25 40)"
+    )
     args = ap.parse_args(argv)
     import jsph
     from jsph.io.hdf5 import read_diagnostics
@@ -40,21 +40,52 @@ def main(argv=None):
     from jsph.scenes.dam_break import reference_front, surge_front_error
 
     ns = args.n or ([10, 15] if args.quick else [15, 25, 40])
-    command = "python experiments/validate_dam_break.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = "python experiments/validate_dam_break.py " + " ".join(
+        argv if argv is not None else sys.argv[1:]
+    )
     results = []
     for n in ns:
         scene = jsph.make_scene("dam_break", dx=A / n)
         s = vl.run(scene, "dam_break", f"n{n}", n_frames=64)
         d = read_diagnostics(s.h5_path)
         err = surge_front_error(d["T"], d["front_Z_over_a"], t_max=3.0)
-        results.append(dict(n=n, particles=scene.particles.n, fluid=scene.scheme.n_fluid, steps=s.n_steps,
-                            T=d["T"], Z=d["front_Z_over_a"], err=err, stopped=s.stopped))
-    header = ["dx", "particles (fluid)", "steps", "mean |err| primary", "max |err| primary", "signed mean primary",
-              "mean |err| alt", "max |err| alt", "signed mean alt"]
-    rows = [[f"a/{r['n']}", f"{r['particles']} ({r['fluid']})", r["steps"], r["err"]["front_mean_rel_error"],
-             r["err"]["front_max_rel_error"], r["err"]["front_mean_signed_rel_error"],
-             r["err"]["front_mean_rel_error_alt"], r["err"]["front_max_rel_error_alt"],
-             r["err"]["front_mean_signed_rel_error_alt"]] for r in results]
+        results.append(
+            {
+                "n": n,
+                "particles": scene.particles.n,
+                "fluid": scene.scheme.n_fluid,
+                "steps": s.n_steps,
+                "T": d["T"],
+                "Z": d["front_Z_over_a"],
+                "err": err,
+                "stopped": s.stopped,
+            }
+        )
+    header = [
+        "dx",
+        "particles (fluid)",
+        "steps",
+        "mean |err| primary",
+        "max |err| primary",
+        "signed mean primary",
+        "mean |err| alt",
+        "max |err| alt",
+        "signed mean alt",
+    ]
+    rows = [
+        [
+            f"a/{r['n']}",
+            f"{r['particles']} ({r['fluid']})",
+            r["steps"],
+            r["err"]["front_mean_rel_error"],
+            r["err"]["front_max_rel_error"],
+            r["err"]["front_mean_signed_rel_error"],
+            r["err"]["front_mean_rel_error_alt"],
+            r["err"]["front_max_rel_error_alt"],
+            r["err"]["front_mean_signed_rel_error_alt"],
+        ]
+        for r in results
+    ]
     # pointwise table at the primary digitisation's times
     T1, Z1 = reference_front("primary")
     T2, Z2 = reference_front("alt")
@@ -62,18 +93,22 @@ def main(argv=None):
     for T, Z in zip(T1[T1 <= 3.0], Z1[T1 <= 3.0]):
         pts.append([f"{T:.3f}", Z] + [float(np.interp(T, r["T"], r["Z"])) for r in results])
     n_alt = int(np.sum(T2 <= 3.0))
-    text = "\n".join([
-        "### 2D dam break, Martin & Moyce (1952), a = 2.25 in, n^2 = 2",
-        "",
-        f"Relative front error (Z_SPH - Z_exp) / Z_exp at the experimental times T <= 3: {int(np.sum(T1 <= 3))} "
-        f"points of the primary digitisation, {n_alt} of the alternative one.",
-        "",
-        vl.md_table(header, rows),
-        "",
-        "Front position Z/a at the primary digitisation's times:",
-        "",
-        vl.md_table(["T", "M&M"] + [f"SPH a/{r['n']}" for r in results], pts),
-    ])
+    text = "\n".join(
+        [
+            "### 2D dam break, Martin & Moyce (1952), a = 2.25 in, n^2 = 2",
+            "",
+            (
+                f"Relative front error (Z_SPH - Z_exp) / Z_exp at the experimental times T <= 3: {int(np.sum(T1 <= 3))} "
+                f"points of the primary digitisation, {n_alt} of the alternative one."
+            ),
+            "",
+            vl.md_table(header, rows),
+            "",
+            "Front position Z/a at the primary digitisation's times:",
+            "",
+            vl.md_table(["T", "M&M"] + [f"SPH a/{r['n']}" for r in results], pts),
+        ]
+    )
     for row in rows:
         print(" | ".join(vl.fmt(c) for c in row))
     vl.write_table("dam_break", text, command.strip())

@@ -3,6 +3,7 @@
     python experiments/validate_dam_break_3d.py                 # coarse default dx = 0.06 m to t = 1.2 s
     python experiments/validate_dam_break_3d.py --t-end 0.8     # shorter
     python experiments/validate_dam_break_3d.py --dx 0.05       # finer (slower: N ~ 1/dx^3)
+    python experiments/validate_dam_break_3d.py --reuse         # table + figure from the last run's file
 
 Scene defaults (``jsph/scenes/dam_break_3d.py``): tank 3.22 x 1 x 0.8 m (open top), column
 1.228 x 1 x 0.55 m at x = 3.22, box obstacle 0.16 x 0.40 x 0.161 m centred at x = 0.72, y = 0.5,
@@ -22,7 +23,6 @@ import argparse
 import sys
 
 import numpy as np
-
 import validate_lib as vl
 
 H0 = 0.55
@@ -39,15 +39,22 @@ def main(argv=None):
     ap.add_argument("--dx", type=float, default=0.06)
     ap.add_argument("--t-end", type=float, default=1.2)
     ap.add_argument("--frames", type=int, default=60)
+    ap.add_argument("--reuse", action="store_true", help="rebuild table and figure from the last run's file")
     args = ap.parse_args(argv)
     import jsph
     from jsph.io.hdf5 import read_diagnostics
     from jsph.reference import read
     from jsph.scenes.dam_break_3d import GAUGES, REFERENCE, height_errors
 
-    command = "python experiments/validate_dam_break_3d.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = "python experiments/validate_dam_break_3d.py " + " ".join(
+        argv if argv is not None else sys.argv[1:]
+    )
     scene = jsph.make_scene("dam_break_3d", dx=args.dx, t_end=args.t_end)
-    s = vl.run(scene, "dam_break_3d", f"dx{args.dx:g}", n_frames=args.frames)
+    tag = f"dx{args.dx:g}"
+    if args.reuse:
+        s = vl.previous_run(scene, "dam_break_3d", tag)
+    else:
+        s = vl.run(scene, "dam_break_3d", tag, n_frames=args.frames)
     d = read_diagnostics(s.h5_path)
     ref = read(REFERENCE)
     t_ref = ref["t_s"]
@@ -59,20 +66,47 @@ def main(argv=None):
         h_exp = ref[col][sel]
         h_sim = np.interp(t_ref[sel], d["time"], d[name])
         mae = errs[f"{name}_mean_abs_error_m"]
-        rows.append([name, xg, mae, mae / H0, arrival(t_ref[sel], h_exp), arrival(d["time"], d[name]),
-                     float(h_exp.max()), float(h_sim.max()), float(h_exp[-1]), float(h_sim[-1])])
-    header = ["gauge", "x [m]", "mean abs err [m]", "/ 0.55 m", "arrival exp [s]", "arrival SPH [s]",
-              "max H exp [m]", "max H SPH [m]", f"H exp t={d['time'][-1]:.2f}", f"H SPH t={d['time'][-1]:.2f}"]
-    text = "\n".join([
-        f"### 3D dam break with obstacle (SPHERIC 2), dx = {args.dx:g} m, t <= {d['time'][-1]:.3g} s",
-        "",
-        f"{scene.particles.n} particles ({scene.scheme.n_fluid} fluid), {s.n_steps} steps, "
-        f"{s.wall_time:.0f} s wall ({s.particle_steps_per_s / 1e6:.3f} M particle-steps/s). Heights: top of the "
-        f"fluid within 1.5 dx of the gauge (x_g, y = 0.5) + dx/2; arrival: first time H > {WET} m. "
-        "Experiment sampled every 20 ms.",
-        "",
-        vl.md_table(header, rows),
-    ] + ([f"", f"STOPPED: {s.stopped}"] if s.stopped else []))
+        rows.append(
+            [
+                name,
+                xg,
+                mae,
+                mae / H0,
+                arrival(t_ref[sel], h_exp) if h_exp[0] < WET else "wet at t=0",
+                arrival(d["time"], d[name]) if d[name][0] < WET else "wet at t=0",
+                float(h_exp.max()),
+                float(h_sim.max()),
+                float(h_exp[-1]),
+                float(h_sim[-1]),
+            ]
+        )
+    header = [
+        "gauge",
+        "x [m]",
+        "mean abs err [m]",
+        "/ 0.55 m",
+        "arrival exp [s]",
+        "arrival SPH [s]",
+        "max H exp [m]",
+        "max H SPH [m]",
+        f"H exp t={d['time'][-1]:.2f}",
+        f"H SPH t={d['time'][-1]:.2f}",
+    ]
+    text = "\n".join(
+        [
+            f"### 3D dam break with obstacle (SPHERIC 2), dx = {args.dx:g} m, t <= {d['time'][-1]:.3g} s",
+            "",
+            (
+                f"{scene.particles.n} particles ({scene.scheme.n_fluid} fluid), {s.n_steps} steps, "
+                f"{s.wall_time:.0f} s wall ({s.particle_steps_per_s / 1e6:.3f} M particle-steps/s). Heights: top of the "
+                f"fluid within 1.5 dx of the gauge (x_g, y = 0.5) + dx/2; arrival: first time H > {WET} m. "
+                "Experiment sampled every 20 ms."
+            ),
+            "",
+            vl.md_table(header, rows),
+        ]
+        + (["", f"STOPPED: {s.stopped}"] if s.stopped else [])
+    )
     for row in rows:
         print(" | ".join(vl.fmt(c) for c in row))
     vl.write_table("dam_break_3d", text, command.strip())

@@ -29,10 +29,43 @@ def run(scene, name: str, tag: str, **kw):
     t0 = time.perf_counter()
     kw.setdefault("png", False)
     s = jsph.simulate(scene, out=out, progress=False, **kw)
-    print(f"  [{name} {tag}] {scene.particles.n} particles ({scene.scheme.n_fluid} fluid), {s.n_steps} steps, "
-          f"{time.perf_counter() - t0:.0f} s wall, {s.particle_steps_per_s / 1e6:.3f} M particle-steps/s"
-          + (f"  STOPPED: {s.stopped}" if s.stopped else ""), flush=True)
+    import json
+
+    import h5py
+
+    with h5py.File(s.h5_path, "a") as f:  # so that --reuse can quote the timing
+        f.attrs["validation_timing"] = json.dumps(
+            {"wall_time": s.wall_time, "particle_steps_per_s": s.particle_steps_per_s}
+        )
+    print(
+        f"  [{name} {tag}] {scene.particles.n} particles ({scene.scheme.n_fluid} fluid), {s.n_steps} steps, "
+        f"{time.perf_counter() - t0:.0f} s wall, {s.particle_steps_per_s / 1e6:.3f} M particle-steps/s"
+        + (f"  STOPPED: {s.stopped}" if s.stopped else ""),
+        flush=True,
+    )
     return s
+
+
+def previous_run(scene, name: str, tag: str):
+    """The summary of an earlier ``run`` (same folder), rebuilt from its HDF5 file and its recorded timing."""
+    import json
+    import types
+
+    import h5py
+
+    path = os.path.join(RUNS, name, tag, f"{scene.name}.h5")
+    with h5py.File(path, "r") as f:
+        t = f["time"][:]
+        timing = json.loads(f.attrs.get("validation_timing", "{}"))
+    print(f"  [{name} {tag}] reusing {os.path.relpath(path, ROOT)}")
+    return types.SimpleNamespace(
+        h5_path=path,
+        n_steps=round(float(t[-1]) / scene.dt),
+        wall_time=timing.get("wall_time", float("nan")),
+        particle_steps_per_s=timing.get("particle_steps_per_s", float("nan")),
+        stopped=None,
+        validation=scene.validate(path),
+    )
 
 
 def fitted_order(h, err) -> float:
@@ -64,8 +97,10 @@ def md_table(header, rows) -> str:
 def environment() -> str:
     import jax
 
-    return (f"jax {jax.__version__} ({jax.default_backend()}), Python {platform.python_version()}, "
-            f"{os.cpu_count()} CPU cores, {time.strftime('%Y-%m-%d')}")
+    return (
+        f"jax {jax.__version__} ({jax.default_backend()}), Python {platform.python_version()}, "
+        f"{os.cpu_count()} CPU cores, {time.strftime('%Y-%m-%d')}"
+    )
 
 
 def write_table(name: str, text: str, command: str):

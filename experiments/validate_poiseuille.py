@@ -18,7 +18,6 @@ import argparse
 import sys
 
 import numpy as np
-
 import validate_lib as vl
 
 T_REF = (0.0225, 0.045, 0.1125, 0.225, 1.0)
@@ -27,7 +26,9 @@ T_REF = (0.0225, 0.045, 0.1125, 0.225, 1.0)
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--n", type=int, nargs="+", default=None, help="particles across the channel (default 20 30 40)")
+    ap.add_argument(
+        "--n", type=int, nargs="+", default=None, help="particles across the channel (default 20 30 40)"
+    )
     ap.add_argument("--t-end", type=float, default=None)
     args = ap.parse_args(argv)
     import h5py
@@ -38,13 +39,17 @@ def main(argv=None):
 
     ns = args.n or ([16, 24] if args.quick else [20, 30, 40])
     t_end = args.t_end or (0.25 if args.quick else 1.0)
-    command = "python experiments/validate_poiseuille.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = "python experiments/validate_poiseuille.py " + " ".join(
+        argv if argv is not None else sys.argv[1:]
+    )
     ref = read(P.REFERENCE)
     # 1. the scene's series against the published-parameter CSV
     series_err = 0.0
     for t in T_REF:
         sel = ref["t_s"] == t
-        series_err = max(series_err, float(np.max(np.abs(P.series(ref["y_m"][sel], t) - ref["u_m_per_s"][sel]))))
+        series_err = max(
+            series_err, float(np.max(np.abs(P.series(ref["y_m"][sel], t) - ref["u_m_per_s"][sel])))
+        )
     print(f"scene series vs CSV: max |du| / u_max = {series_err / P.U_MAX:.2e}")
 
     results = []
@@ -64,31 +69,50 @@ def main(argv=None):
                 y = f["particles/position"][k][:nf, 1]
                 u = f["particles/velocity"][k][:nf, 0]
                 e = u - P.series(y, times[k])
-                per_t[t] = dict(t_frame=float(times[k]), max=float(np.abs(e).max() / P.U_MAX),
-                                rms=float(np.sqrt(np.mean(e**2)) / P.U_MAX), y=y, u=u)
-        results.append(dict(n=n, dx=P.L / n, particles=scene.particles.n, steps=s.n_steps, per_t=per_t))
+                per_t[t] = {
+                    "t_frame": float(times[k]),
+                    "max": float(np.abs(e).max() / P.U_MAX),
+                    "rms": float(np.sqrt(np.mean(e**2)) / P.U_MAX),
+                    "y": y,
+                    "u": u,
+                }
+        results.append(
+            {"n": n, "dx": P.L / n, "particles": scene.particles.n, "steps": s.n_steps, "per_t": per_t}
+        )
 
-    header = ["dx", "particles", "steps"] + [f"max err t={t:g}" for t in T_REF if t <= t_end] + \
-        [f"rms err t={t:g}" for t in T_REF if t <= t_end]
+    header = (
+        ["dx", "particles", "steps"]
+        + [f"max err t={t:g}" for t in T_REF if t <= t_end]
+        + [f"rms err t={t:g}" for t in T_REF if t <= t_end]
+    )
     rows = []
     for r in results:
         ts = [t for t in T_REF if t in r["per_t"]]
-        rows.append([f"L/{r['n']}", r["particles"], r["steps"]] + [r["per_t"][t]["max"] for t in ts]
-                    + [r["per_t"][t]["rms"] for t in ts])
+        rows.append(
+            [f"L/{r['n']}", r["particles"], r["steps"]]
+            + [r["per_t"][t]["max"] for t in ts]
+            + [r["per_t"][t]["rms"] for t in ts]
+        )
     if len(results) > 1:
         dxs = [r["dx"] for r in results]
-        rows.append(["order (fit)", "", ""] + [vl.fitted_order(dxs, [row[3 + i] for row in rows])
-                                              for i in range(len(header) - 3)])
-    text = "\n".join([
-        "### Start-up Poiseuille flow (Morris et al. 1997 parameters)",
-        "",
-        "Errors |u_SPH - u_series| / u_max over all fluid particles (u_max = 2.5e-5 m/s), at the output frame "
-        "nearest each reference time (the series is evaluated at that frame's own time).",
-        "",
-        vl.md_table(header, rows),
-        "",
-        f"The scene's 200-term series agrees with the reference CSV to {series_err / P.U_MAX:.1e} u_max.",
-    ])
+        rows.append(
+            ["order (fit)", "", ""]
+            + [vl.fitted_order(dxs, [row[3 + i] for row in rows]) for i in range(len(header) - 3)]
+        )
+    text = "\n".join(
+        [
+            "### Start-up Poiseuille flow (Morris et al. 1997 parameters)",
+            "",
+            (
+                "Errors |u_SPH - u_series| / u_max over all fluid particles (u_max = 2.5e-5 m/s), at the output frame "
+                "nearest each reference time (the series is evaluated at that frame's own time)."
+            ),
+            "",
+            vl.md_table(header, rows),
+            "",
+            f"The scene's 200-term series agrees with the reference CSV to {series_err / P.U_MAX:.1e} u_max.",
+        ]
+    )
     for row in rows:
         print(" | ".join(vl.fmt(c) for c in row))
     vl.write_table("poiseuille", text, command.strip())

@@ -22,7 +22,6 @@ import math
 import sys
 
 import numpy as np
-
 import validate_lib as vl
 
 RE = 100.0
@@ -42,9 +41,18 @@ def one(dx: float, t_end: float, dtype: str, n_frames: int):
     ue = np.stack([u, v], 1)
     l2 = float(np.sqrt(np.mean(np.sum((fr["velocity"] - ue) ** 2, 1)) / np.mean(np.sum(ue**2, 1))))
     val = s.validation
-    return dict(dx=dx, n=scene.particles.n, steps=s.n_steps, time=d["time"], umax=d["umax"] / d["umax"][0],
-                amp=d["amplitude"] / d["amplitude"][0], l2=l2, val=val, rate=s.particle_steps_per_s,
-                stopped=s.stopped)
+    return {
+        "dx": dx,
+        "n": scene.particles.n,
+        "steps": s.n_steps,
+        "time": d["time"],
+        "umax": d["umax"] / d["umax"][0],
+        "amp": d["amplitude"] / d["amplitude"][0],
+        "l2": l2,
+        "val": val,
+        "rate": s.particle_steps_per_s,
+        "stopped": s.stopped,
+    }
 
 
 def main(argv=None):
@@ -56,7 +64,9 @@ def main(argv=None):
     args = ap.parse_args(argv)
     ns = args.n or ([20, 30, 40] if args.quick else [25, 50, 100])
     t_end = args.t_end or (0.5 if args.quick else 1.0)
-    command = "python experiments/validate_taylor_green.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = "python experiments/validate_taylor_green.py " + " ".join(
+        argv if argv is not None else sys.argv[1:]
+    )
     results = [one(1.0 / n, t_end, args.dtype, n_frames=40) for n in ns]
 
     from jsph.reference import read
@@ -65,30 +75,66 @@ def main(argv=None):
     rows = []
     for r in results:
         v = r["val"]
-        rows.append([f"1/{round(1 / r['dx'])}", r["n"], r["steps"], v["umax_rel_error_final"], v["umax_rel_error_max"],
-                     v["amplitude_rel_error_final"], v["amplitude_rel_error_max"], v["decay_rate_fit"],
-                     v["decay_rate_rel_error"], r["l2"]])
+        rows.append(
+            [
+                f"1/{round(1 / r['dx'])}",
+                r["n"],
+                r["steps"],
+                v["umax_rel_error_final"],
+                v["umax_rel_error_max"],
+                v["amplitude_rel_error_final"],
+                v["amplitude_rel_error_max"],
+                v["decay_rate_fit"],
+                v["decay_rate_rel_error"],
+                r["l2"],
+            ]
+        )
     dxs = [r["dx"] for r in results]
-    orders = ["order (fit)", "", "", vl.fitted_order(dxs, [r[3] for r in rows]), vl.fitted_order(dxs, [r[4] for r in rows]),
-              vl.fitted_order(dxs, [r[5] for r in rows]), vl.fitted_order(dxs, [r[6] for r in rows]), "",
-              vl.fitted_order(dxs, [r[8] for r in rows]), vl.fitted_order(dxs, [r[9] for r in rows])]
-    header = ["dx", "particles", "steps", f"u_max err t={t_end:g}", "u_max err max", f"A err t={t_end:g}", "A err max",
-              "fitted b", "b rel err", f"L2 vel err t={t_end:g}"]
+    orders = [
+        "order (fit)",
+        "",
+        "",
+        vl.fitted_order(dxs, [r[3] for r in rows]),
+        vl.fitted_order(dxs, [r[4] for r in rows]),
+        vl.fitted_order(dxs, [r[5] for r in rows]),
+        vl.fitted_order(dxs, [r[6] for r in rows]),
+        "",
+        vl.fitted_order(dxs, [r[8] for r in rows]),
+        vl.fitted_order(dxs, [r[9] for r in rows]),
+    ]
+    header = [
+        "dx",
+        "particles",
+        "steps",
+        f"u_max err t={t_end:g}",
+        "u_max err max",
+        f"A err t={t_end:g}",
+        "A err max",
+        "fitted b",
+        "b rel err",
+        f"L2 vel err t={t_end:g}",
+    ]
     # the reference CSV at its own times (check that the scene's exact decay is the published one)
     t_ref, u_ref = ref["t"], ref["umax_over_U"]
     sel = t_ref <= t_end + 1e-12
     ref_check = float(np.max(np.abs(u_ref[sel] - np.exp(B * t_ref[sel]))))
-    text = "\n".join([
-        f"### Taylor-Green vortex, Re = 100, {args.dtype}, t_end = {t_end:g}",
-        "",
-        "Errors relative to the exact decay exp(-8 pi^2 t / Re) (exact b = "
-        f"{B:.4f}); u_max and A normalised by their sampled values at t = 0.",
-        "",
-        vl.md_table(header, rows + [orders]),
-        "",
-        f"Reference `05_analytic/taylor_green_2d_Re100_decay.csv` agrees with exp(b t) to {ref_check:.1e} "
-        f"at its {int(sel.sum())} times <= {t_end:g}.",
-    ])
+    text = "\n".join(
+        [
+            f"### Taylor-Green vortex, Re = 100, {args.dtype}, t_end = {t_end:g}",
+            "",
+            (
+                "Errors relative to the exact decay exp(-8 pi^2 t / Re) (exact b = "
+                f"{B:.4f}); u_max and A normalised by their sampled values at t = 0."
+            ),
+            "",
+            vl.md_table(header, rows + [orders]),
+            "",
+            (
+                f"Reference `05_analytic/taylor_green_2d_Re100_decay.csv` agrees with exp(b t) to {ref_check:.1e} "
+                f"at its {int(sel.sum())} times <= {t_end:g}."
+            ),
+        ]
+    )
     for r in results:
         print(f"dx=1/{round(1 / r['dx'])}: " + ", ".join(f"{k}={vl.fmt(v)}" for k, v in r["val"].items()))
     print("orders:", orders)
@@ -101,13 +147,18 @@ def main(argv=None):
     ax[0].plot(t_ref[sel], u_ref[sel], "ko", mfc="none", label="reference CSV")
     for r in results:
         lab = f"dx=1/{round(1 / r['dx'])}"
-        line, = ax[0].plot(r["time"], r["umax"], "-", lw=1, label=f"u_max {lab}")
+        (line,) = ax[0].plot(r["time"], r["umax"], "-", lw=1, label=f"u_max {lab}")
         ax[0].plot(r["time"], r["amp"], "--", color=line.get_color(), lw=1, label=f"A {lab}")
     ax[0].set_xlabel("t")
     ax[0].set_ylabel("u_max/u_max(0), A/A(0)")
     ax[0].legend(fontsize=7)
     ax[0].set_title("Taylor-Green decay, Re = 100")
-    for k, lab in ((3, "u_max err (t_end)"), (5, "A err (t_end)"), (8, "decay-rate err"), (9, "L2 velocity err")):
+    for k, lab in (
+        (3, "u_max err (t_end)"),
+        (5, "A err (t_end)"),
+        (8, "decay-rate err"),
+        (9, "L2 velocity err"),
+    ):
         ax[1].loglog(dxs, [row[k] for row in rows], "o-", label=lab)
     ax[1].loglog(dxs, [rows[0][9] * (d / dxs[0]) ** 2 for d in dxs], "k:", label="slope 2")
     ax[1].loglog(dxs, [rows[0][9] * (d / dxs[0]) for d in dxs], "k--", label="slope 1")

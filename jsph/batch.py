@@ -31,7 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .params import Params
-from .rollout import Rollout, RolloutError, RolloutFn, check, is_traced, make_rollout
+from .rollout import Rollout, RolloutError, RolloutFn, check, is_traced, jitted, make_rollout, options_key
 from .state import Particles
 
 AXIS = "batch"
@@ -104,16 +104,18 @@ def grid(params: Params, **values) -> Params:
     return sweep(params, **{k: [c[i] for c in combos] for i, k in enumerate(names)})
 
 
-def take(tree, i: int):
-    """Member ``i`` of a batched result (every leaf indexed on its leading axis)."""
-    return jax.tree_util.tree_map(lambda a: a[i], tree)
+def take(tree, i: int, like=None):
+    """Member ``i`` of a batch: every leaf indexed on its leading axis, or, given the unbatched
+    pytree ``like`` (e.g. ``scene.params``), only the leaves that carry a batch axis."""
+    if like is None:
+        return jax.tree_util.tree_map(lambda a: a[i], tree)
+    return jax.tree_util.tree_map(lambda a, r: a[i] if jnp.ndim(a) == jnp.ndim(r) + 1 else a, tree, like)
 
 
 def _batch_impl(fn: RolloutFn, params, particles, p_axes, q_axes) -> Rollout:
     return jax.vmap(lambda p, q: fn(p, q), in_axes=(p_axes, q_axes), axis_name=AXIS)(params, particles)
 
 
-_batch_jit = eqx.filter_jit(_batch_impl)
 
 
 def make_batch(scene, n_steps: int, *, capacity_h_ratio: float, **rollout_options) -> RolloutFn:
@@ -125,7 +127,7 @@ def make_batch(scene, n_steps: int, *, capacity_h_ratio: float, **rollout_option
 def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = None, *,
               particles_batch: Particles | None = None, save_every: int | None = None, checkpoint_every=None,
               capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5, mesh=None,
-              raise_on_error: bool | None = None) -> Rollout:
+              raise_on_error: bool | None = None, compiler_options: dict | None = None) -> Rollout:
     """Run every member of a batch of parameter sets and/or initial states in one jitted vmap.
 
     params_batch: Params whose batched leaves have a leading [B] axis (default ``scene.params``);
@@ -133,6 +135,7 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
     ``Rollout`` whose leaves have a leading [B] axis (flags per member). mesh: None (one device),
     True (all devices on one axis) or a one-axis ``jax.sharding.Mesh``. ``raise_on_error``
     (default: True for concrete inputs) raises ``RolloutError`` naming the first failing member.
+    compiler_options: XLA options of the jit (see ``make_rollout``).
     """
     params_batch = scene.params if params_batch is None else params_batch
     particles_batch = scene.particles if particles_batch is None else particles_batch
@@ -158,7 +161,9 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
         params_batch, particles_batch = (_pad(params_batch, p_axes, pad), _pad(particles_batch, q_axes, pad))
         params_batch = _shard(params_batch, p_axes, mesh)
         particles_batch = _shard(particles_batch, q_axes, mesh)
-    out = _batch_jit(fn, params_batch, particles_batch, p_axes, q_axes)
+    options = () if traced else options_key(compiler_options)
+    run = jitted(_batch_impl, options, static_argnums=(3, 4))
+    out = run(fn, params_batch, particles_batch, p_axes, q_axes)
     if pad:
         out = jax.tree_util.tree_map(lambda a: a[:b], out)
     if raise_on_error is None:

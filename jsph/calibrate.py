@@ -32,7 +32,7 @@ from .calibration._history import plot_history, save_history
 from .calibration._targets import target_from_spec
 from .integrator import BAD_NAMES
 from .neighbors import describe_overflow
-from .rollout import make_rollout
+from .rollout import jitted, make_rollout
 
 
 @dataclasses.dataclass
@@ -74,15 +74,12 @@ def _loss(x, fn, target, base):
     return target(out, fn.particles), (out.overflow, out.bad)
 
 
-@eqx.filter_jit
-def _loss_and_grad(x, fn, target, base):
-    return jax.value_and_grad(_loss, has_aux=True)(x, fn, target, base)
+_value_and_grad = jax.value_and_grad(_loss, has_aux=True)
 
 
-@eqx.filter_jit
 def loss_of(x, fn, target, base):
     """Jitted loss (and flags) at the constrained values ``x`` (dict name -> array)."""
-    return _loss(x, fn, target, base)
+    return jitted(_loss, fn.compiler_options)(x, fn, target, base)
 
 
 def _to_host(v):
@@ -94,7 +91,7 @@ def calibrate(scene, params_to_fit, target="analytic", *, n_steps: int | None = 
               learning_rate: float = 0.2, optimizer=None, bounds: dict | None = None, init: dict | None = None,
               checkpoint_every=None, capacity_h_ratio: float | None = None, out: str | None = None,
               name: str | None = None, progress: bool = True, tol: float | None = None, callback=None,
-              sweep: tuple | None = None) -> CalibrationResult:
+              sweep: tuple | None = None, compiler_options: dict | None = None) -> CalibrationResult:
     """Fit ``params_to_fit`` (a name, a list of names, or {name: (lo, hi)}) of ``scene`` to ``target``.
 
     target: "analytic", a CSV/HDF5 path (see ``calibration.target_from_spec``), a target object
@@ -105,6 +102,7 @@ def calibrate(scene, params_to_fit, target="analytic", *, n_steps: int | None = 
     init: start values (default: the scene's). tol: stop when every |dz| of an update is < tol.
     callback(row): called on the host after each iteration. out: directory for the history and plot
     (file stem ``name`` or ``calib_<scene>``); sweep: optional (x, loss, param name) drawn in the plot.
+    compiler_options: XLA options of the jitted loss and gradient (see ``make_rollout``).
     """
     import optax
 
@@ -130,7 +128,9 @@ def calibrate(scene, params_to_fit, target="analytic", *, n_steps: int | None = 
     if capacity_h_ratio is None and "h_ratio" in names:
         capacity_h_ratio = bnd["h_ratio"].hi
     fn = make_rollout(scene, n_steps, checkpoint_every=checkpoint_every, capacity_h_ratio=capacity_h_ratio,
-                      save_every=tgt.save_every(n_steps) if hasattr(tgt, "save_every") else None)
+                      save_every=tgt.save_every(n_steps) if hasattr(tgt, "save_every") else None,
+                      compiler_options=compiler_options)
+    loss_and_grad = jitted(_value_and_grad, fn.compiler_options)
     base = scene.params
     init = dict(init or {})
     z = {}
@@ -157,7 +157,7 @@ def calibrate(scene, params_to_fit, target="analytic", *, n_steps: int | None = 
     for it in range(iterations + 1):
         t0 = _time.perf_counter()
         x = constrained(z)
-        (loss, (overflow, bad)), gx = _loss_and_grad(x, fn, tgt, base)
+        (loss, (overflow, bad)), gx = loss_and_grad(x, fn, tgt, base)
         loss = float(loss)
         row = {"iteration": it, "loss": loss, "params": {k: _to_host(v) for k, v in x.items()},
                "grads": {k: _to_host(v) for k, v in gx.items()}, "seconds": _time.perf_counter() - t0}
@@ -182,7 +182,7 @@ def calibrate(scene, params_to_fit, target="analytic", *, n_steps: int | None = 
         z = optax.apply_updates(z, updates)
         if tol is not None and all(float(jnp.max(jnp.abs(u))) < tol for u in updates.values()):
             x = constrained(z)
-            (loss, _), gx = _loss_and_grad(x, fn, tgt, base)
+            (loss, _), gx = loss_and_grad(x, fn, tgt, base)
             rows.append({"iteration": it + 1, "loss": float(loss), "params": {k: _to_host(v) for k, v in x.items()},
                          "grads": {k: _to_host(v) for k, v in gx.items()}, "seconds": 0.0})
             break

@@ -1,4 +1,4 @@
-"""Command line: ``jsph scenes`` and ``jsph run SCENE [options]``.
+"""Command line: ``jsph scenes``, ``jsph run SCENE [options]`` and ``jsph calibrate SCENE --param NAME ...``.
 
 Bad input (unknown scene, bad option, unwritable output, ...) prints one line naming the
 parameter and its valid range to stderr and exits with status 2, without a traceback.
@@ -32,6 +32,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--resume", action="store_true", help="continue from the last frame of DIR/SCENE.h5")
     o = sub.add_parser("options", help="list a scene's options")
     o.add_argument("scene")
+    from .calibration._cli import add_parser as _add_calibrate_parser
+
+    _add_calibrate_parser(sub)
     return ap
 
 
@@ -84,6 +87,10 @@ def main(argv=None) -> int:
             for k, o in scene_options(args.scene).items():
                 print(f"{k:20s} {o.type.__name__:6s} default {o.default!r:12s} {o.help}")
             return 0
+        if args.cmd == "calibrate":
+            from .calibration._cli import run as _run_calibrate
+
+            return _run_calibrate(args, _parser(), _options_from)
         import os
 
         from .scenes import make_scene, scene_module

@@ -74,8 +74,8 @@ def evaluate(scheme: WCSPH, p: Particles, nbrs: NeighborList, params: Params, v,
     if nw > 0:
         view = scheme.view(p, params, pressure, v, v)
         geom_w = scheme.geometry(p.position, h, nbrs.idx, nf, nf + nw)
-        p_w, v_ghost = scheme.wall_update(view, geom_w, params, v[nf:nf + nw])
         mat_w = p.material[nf:nf + nw]
+        p_w, v_ghost = scheme.wall_update(view, geom_w, params, v[nf:nf + nw], params.background_pressure[mat_w])
         rho_w = scheme.eos.density(p_w, params.rho0[mat_w], params.c0[mat_w], params.gamma[mat_w],
                                    params.background_pressure[mat_w])
         pressure = pressure.at[nf:nf + nw].set(p_w)

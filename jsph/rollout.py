@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import functools
 import math
 
 import equinox as eqx
@@ -154,9 +155,10 @@ def _nested(step, state, params, n: int, ks: tuple, remat_step: bool):
 class RolloutFn(eqx.Module):
     """A pure rollout of a fixed number of steps (built by ``make_rollout``).
 
-    ``fn(params, particles=None) -> Rollout`` is jitted (``eqx.filter_jit``) and may be nested in
-    the caller's ``jit``, ``grad``, ``vmap``. Array fields (the default initial particles and the
-    neighbour-list template) are inputs; everything else is static (changing it recompiles).
+    ``fn(params, particles=None) -> Rollout`` is jitted and may be nested in the caller's ``jit``,
+    ``grad``, ``vmap``. Array fields (the default initial particles and the neighbour-list template)
+    are inputs; everything else is static (changing it recompiles). ``compiler_options`` (sorted
+    (key, value) pairs) go to XLA when this call is the outermost jit.
     """
 
     scheme: eqx.Module
@@ -169,9 +171,13 @@ class RolloutFn(eqx.Module):
     save_every: int | None = eqx.field(static=True)
     remat_step: bool = eqx.field(static=True)
     capacity_h_ratio: float = eqx.field(static=True)
+    compiler_options: tuple = eqx.field(static=True, default=())
 
     def __call__(self, params: Params, particles: Particles | None = None) -> Rollout:
-        return _rollout_jit(self, params, self.particles if particles is None else particles)
+        particles = self.particles if particles is None else particles
+        # XLA options apply to the outermost jit only (nested in the caller's jit they are not allowed)
+        options = () if is_traced(params, particles, self) else self.compiler_options
+        return jitted(_rollout_impl, options)(self, params, particles)
 
     def with_search(self, search) -> "RolloutFn":
         """The same rollout with another search object (e.g. the batch-synchronised rebuild)."""
@@ -205,7 +211,15 @@ def _rollout_impl(fn: RolloutFn, params: Params, particles: Particles) -> Rollou
     return Rollout(Frame.of(state), frames, info, overflow.astype(jnp.int32), bad.astype(jnp.int32), first_bad)
 
 
-_rollout_jit = eqx.filter_jit(_rollout_impl)
+@functools.lru_cache(maxsize=None)
+def jitted(fun, compiler_options: tuple = (), static_argnums: tuple = ()):
+    """``jax.jit(fun)`` with XLA ``compiler_options`` (hashable (key, value) pairs), one per combination."""
+    return jax.jit(fun, compiler_options=dict(compiler_options) or None, static_argnums=static_argnums)
+
+
+def options_key(compiler_options: dict | None) -> tuple:
+    """Hashable form of an XLA compiler-options dict, e.g. {"xla_backend_optimization_level": 0}."""
+    return tuple(sorted((compiler_options or {}).items()))
 
 
 def allocate_neighbors(scene, *, capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5,
@@ -230,14 +244,17 @@ def allocate_neighbors(scene, *, capacity_h_ratio: float | None = None, neighbor
 
 def make_rollout(scene, n_steps: int, *, checkpoint_every=None, save_every: int | None = None,
                  remat_step: bool = False, capacity_h_ratio: float | None = None,
-                 neighbor_slack: float = 1.5, nbrs: NeighborList | None = None) -> RolloutFn:
+                 neighbor_slack: float = 1.5, nbrs: NeighborList | None = None,
+                 compiler_options: dict | None = None) -> RolloutFn:
     """Host: the pure rollout of ``n_steps`` steps of ``scene`` (allocates the neighbour list here).
 
     checkpoint_every: None (store every step for reverse mode), k (two-level: n/k checkpointed
     scans of k steps, the project's ``scan_steps``) or a tuple (k1, k2, ...) of nested segment
     lengths; the product must divide n_steps (or save_every). save_every: also return frames every
     ``save_every`` steps (and at t = 0). remat_step: checkpoint each step too. capacity_h_ratio /
-    neighbor_slack: see ``allocate_neighbors``; or pass a ready ``nbrs``.
+    neighbor_slack: see ``allocate_neighbors``; or pass a ready ``nbrs``. compiler_options: XLA
+    options of the jit (e.g. {"xla_backend_optimization_level": 0} compiles ~3x faster and runs
+    slower: for short test runs).
     """
     ks, save_every = _segments(n_steps, checkpoint_every, save_every)
     if nbrs is None:
@@ -245,7 +262,8 @@ def make_rollout(scene, n_steps: int, *, checkpoint_every=None, save_every: int 
     cap = float(np.asarray(scene.params.h_ratio)) if capacity_h_ratio is None else float(capacity_h_ratio)
     return RolloutFn(scheme=scene.scheme, search=scene.search, particles=scene.particles, nbrs=nbrs,
                      dt=float(scene.dt), n_steps=int(n_steps), checkpoint=ks, save_every=save_every,
-                     remat_step=bool(remat_step), capacity_h_ratio=cap)
+                     remat_step=bool(remat_step), capacity_h_ratio=cap,
+                     compiler_options=options_key(compiler_options))
 
 
 _CACHE: dict = {}
@@ -257,6 +275,7 @@ def _cached_rollout(scene, n_steps, **kw) -> RolloutFn:
     hit = _CACHE.get(key)
     if hit is not None and hit[0] is scene.particles and hit[1] is scene.search:
         return hit[2]
+    kw = {**kw, "compiler_options": dict(kw.get("compiler_options") or ())}
     fn = make_rollout(scene, n_steps, **kw)
     if len(_CACHE) > 32:
         _CACHE.clear()
@@ -276,7 +295,7 @@ def is_traced(*trees) -> bool:
 def rollout(scene, params: Params | None = None, n_steps: int | None = None, *, particles: Particles | None = None,
             checkpoint_every=None, save_every: int | None = None, remat_step: bool = False,
             capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5,
-            raise_on_error: bool | None = None) -> Rollout:
+            raise_on_error: bool | None = None, compiler_options: dict | None = None) -> Rollout:
     """Run ``n_steps`` (default: the scene's t_end / dt) steps of ``scene`` with ``params``.
 
     Jittable and differentiable with respect to ``params`` and ``particles`` (a modified initial
@@ -291,7 +310,8 @@ def rollout(scene, params: Params | None = None, n_steps: int | None = None, *, 
     if particles is not None and not traced:
         _check_particles(scene, particles)
     fn = _cached_rollout(scene, n_steps, checkpoint_every=checkpoint_every, save_every=save_every,
-                         remat_step=remat_step, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack)
+                         remat_step=remat_step, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack,
+                         compiler_options=options_key(compiler_options))
     out = fn(params, particles)
     if raise_on_error is None:
         raise_on_error = not traced

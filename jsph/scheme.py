@@ -104,14 +104,14 @@ class WCSPH(eqx.Module):
         return drho
 
     # --- stage 5 ---------------------------------------------------------------------------
-    def wall_update(self, view: ParticleView, geom_w: PairGeometry, params: Params, wall_velocity):
+    def wall_update(self, view: ParticleView, geom_w: PairGeometry, params: Params, wall_velocity, p_background=0.0):
         """(p_w, v_ghost) for the wall rows from their fluid neighbours."""
         nf, nw = self.n_fluid, self.n_wall
         pi = _rows(view, nf, nf + nw)
         pj = gather(view.pad(), geom_w.j)
         sums = pair_sum(wall_sums, pi, pj, geom_w)
         zero_acc = jnp.zeros_like(wall_velocity)
-        return wall_state(sums, params.gravity, zero_acc, wall_velocity, self.wall_bc == "no_slip")
+        return wall_state(sums, params.gravity, zero_acc, wall_velocity, self.wall_bc == "no_slip", p_background)
 
     # --- stage 6 ---------------------------------------------------------------------------
     def acceleration(self, view: ParticleView, geom: PairGeometry, params: Params):

@@ -16,8 +16,8 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
+import numpy as np
+import pytest
 
 #: per-dtype tolerances (one table for the whole suite)
 #:   eps          machine epsilon
@@ -26,10 +26,22 @@ import pytest  # noqa: E402
 #:   momentum     |sum m v (t) - sum m v (0)| / sum m |v| after a short run
 #:   jit          jitted vs op-by-op (``jax.disable_jit``) evaluation of one right-hand side
 TOL = {
-    "float32": dict(eps=float(np.finfo(np.float32).eps), rtol=2e-5, atol=1e-6, sym=1e-6, momentum=1e-5,
-                    jit=2e-5),
-    "float64": dict(eps=float(np.finfo(np.float64).eps), rtol=1e-12, atol=1e-14, sym=1e-14, momentum=1e-13,
-                    jit=1e-12),
+    "float32": {
+        "eps": float(np.finfo(np.float32).eps),
+        "rtol": 2e-5,
+        "atol": 1e-6,
+        "sym": 1e-6,
+        "momentum": 1e-5,
+        "jit": 2e-5,
+    },
+    "float64": {
+        "eps": float(np.finfo(np.float64).eps),
+        "rtol": 1e-12,
+        "atol": 1e-14,
+        "sym": 1e-14,
+        "momentum": 1e-13,
+        "jit": 1e-12,
+    },
 }
 
 
@@ -73,5 +85,7 @@ def reference_available() -> bool:
         return False
 
 
-needs_reference = pytest.mark.skipif(not reference_available() and not os.environ.get("JSPH_REFERENCE"),
-                                     reason="../shared/reference not found (set JSPH_REFERENCE)")
+needs_reference = pytest.mark.skipif(
+    not reference_available() and not os.environ.get("JSPH_REFERENCE"),
+    reason="../shared/reference not found (set JSPH_REFERENCE)",
+)

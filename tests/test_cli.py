@@ -126,14 +126,17 @@ def test_options_unknown_scene(capsys):
 
 
 # ---------------------------------------------------------------- Python API mirrors the CLI
-@pytest.mark.parametrize("opts,words", [
-    (dict(dx=0.5), ["dx", "too coarse"]),
-    (dict(foo=1), ["unknown option", "foo"]),
-    (dict(re="abc"), ["re", "expected float"]),
-    (dict(re=True), ["re", "expected float"]),
-    (dict(dtype="float16"), ["dtype"]),
-    (dict(kernel=3), ["kernel", "expected str"]),
-])
+@pytest.mark.parametrize(
+    "opts,words",
+    [
+        ({"dx": 0.5}, ["dx", "too coarse"]),
+        ({"foo": 1}, ["unknown option", "foo"]),
+        ({"re": "abc"}, ["re", "expected float"]),
+        ({"re": True}, ["re", "expected float"]),
+        ({"dtype": "float16"}, ["dtype"]),
+        ({"kernel": 3}, ["kernel", "expected str"]),
+    ],
+)
 def test_make_scene_raises_value_error(opts, words):
     with pytest.raises(ValueError) as e:
         jsph.make_scene("taylor_green", **opts)
@@ -177,13 +180,22 @@ def _jsph_cmd():
     return [exe] if exe else [sys.executable, "-m", "jsph.cli"]
 
 
-@pytest.mark.parametrize("argv,words", [
-    (["run", "dam_break", "--dx", "0.05"], ["dx", "too coarse"]),
-    (["run", "taylor_green", "--set", "re=abc"], ["re", "expected float"]),
-    (["run", "nope"], ["scene", "nope"]),
-])
+@pytest.mark.parametrize(
+    "argv,words",
+    [
+        (["run", "dam_break", "--dx", "0.05"], ["dx", "too coarse"]),
+        (["run", "taylor_green", "--set", "re=abc"], ["re", "expected float"]),
+        (["run", "nope"], ["scene", "nope"]),
+    ],
+)
 def test_entry_point_bad_input(argv, words, tmp_path):
-    r = subprocess.run(_jsph_cmd() + argv + ["--out", str(tmp_path)], capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        _jsph_cmd() + argv + ["--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert r.returncode == 2
     _one_line_error(r.stderr, words)
 
@@ -191,9 +203,28 @@ def test_entry_point_bad_input(argv, words, tmp_path):
 def test_entry_point_runs_and_prints_summary(tmp_path):
     """The main job's path end to end at a tiny size: h5 + png + summary lines, exit 0."""
     out = tmp_path / "res"
-    r = subprocess.run(_jsph_cmd() + ["run", "taylor_green", "--dx", str(1 / 12), "--t-end", "0.01", "--out", str(out),
-                                      "--frames", "2", "--no-progress", "--dtype", "float64"],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        _jsph_cmd()
+        + [
+            "run",
+            "taylor_green",
+            "--dx",
+            str(1 / 12),
+            "--t-end",
+            "0.01",
+            "--out",
+            str(out),
+            "--frames",
+            "2",
+            "--no-progress",
+            "--dtype",
+            "float64",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert r.returncode == 0, r.stderr
     text = r.stdout
     for w in ("particles", "steps", "wall time", "particle-steps/s", "validation", "umax_rel_error"):

@@ -69,7 +69,7 @@ def _pair_matrices(scheme, p, params):
         geom = scheme.geometry(p.position, p.h, jnp.asarray(idx), 0, n)
         pi = _rows(view, 0, n)
         pj = gather(view.pad(), geom.j)
-        lift = lambda t: jax.vmap(jax.vmap(t, in_axes=(None, 0, 0)), in_axes=(0, 0, 0))(pi, pj, geom)  # noqa: E731
+        lift = lambda t: jax.vmap(jax.vmap(t, in_axes=(None, 0, 0)), in_axes=(0, 0, 0))(pi, pj, geom)
         return {k: lift(t) * p.mass[:, None, None] for k, t in TERMS.items()}
 
     out = {}
@@ -82,7 +82,9 @@ def _pair_matrices(scheme, p, params):
 
 
 @pytest.mark.parametrize("h_average", ["mean", "kernel"])
-@pytest.mark.parametrize("kernel", [CubicSpline(), WendlandC2(), QuinticSpline()], ids=lambda k: type(k).__name__)
+@pytest.mark.parametrize(
+    "kernel", [CubicSpline(), WendlandC2(), QuinticSpline()], ids=lambda k: type(k).__name__
+)
 def test_pair_forces_antisymmetric(dtype, kernel, h_average):
     """m_i a_ij = -m_j a_ji for pressure, artificial and laminar viscosity (variable h, periodic)."""
     p = _random_periodic(dtype)
@@ -161,14 +163,35 @@ def closed_box_scene(*, n_side=14, velocity="vortex", background_pressure=0.0, d
     if velocity == "vortex":  # point-symmetric about (0.5, 0.5): v(1 - x) = -v(x)
         X, Y = fluid[:, 0], fluid[:, 1]
         u = np.stack([-np.sin(np.pi * X) * np.cos(np.pi * Y), np.cos(np.pi * X) * np.sin(np.pi * Y)], 1)
-        u[:, 0] += 0.3 * np.sin(2 * np.pi * X) * np.sin(np.pi * Y) ** 2  # break the mirror symmetries, keep the point one
+        u[:, 0] += (
+            0.3 * np.sin(2 * np.pi * X) * np.sin(np.pi * Y) ** 2
+        )  # break the mirror symmetries, keep the point one
     c0 = 20.0
     box = Box([-1, -1], [2, 2])
-    p, scheme, search, dt_ = assemble(fluid_x=fluid, fluid_dx=dx, wall_x=walls, wall_dx=dx, rho_fluid=1000.0,
-                                      rho_wall=1000.0, box=box, opts=opts, kernel=kernel, h_ratio=h_ratio,
-                                      velocity=u, scheme_kwargs=dict(laminar_viscosity=True))
-    params = Params.create(dim=2, h_ratio=h_ratio, alpha=alpha, c0=c0, rho0=1000.0, viscosity=1.0,
-                           background_pressure=background_pressure, dtype=dt_)
+    p, scheme, search, dt_ = assemble(
+        fluid_x=fluid,
+        fluid_dx=dx,
+        wall_x=walls,
+        wall_dx=dx,
+        rho_fluid=1000.0,
+        rho_wall=1000.0,
+        box=box,
+        opts=opts,
+        kernel=kernel,
+        h_ratio=h_ratio,
+        velocity=u,
+        scheme_kwargs={"laminar_viscosity": True},
+    )
+    params = Params.create(
+        dim=2,
+        h_ratio=h_ratio,
+        alpha=alpha,
+        c0=c0,
+        rho0=1000.0,
+        viscosity=1.0,
+        background_pressure=background_pressure,
+        dtype=dt_,
+    )
     dt = stable_dt(h_min=h_ratio * dx, c0=c0, u_ref=1.0, nu=1e-3)
     return Scene("closed_box", opts, p, params, scheme, dt, 100 * dt, search)
 

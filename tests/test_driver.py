@@ -86,7 +86,9 @@ def test_layout_matches_docs(hydro_run):
         assert f.attrs["scene"] == "hydrostatic"
         assert f.attrs["dt"] == pytest.approx(scene.dt)
         config = json.loads(f.attrs["config"])
-        assert config == json.loads(json.dumps(scene.options)), "config is the full resolved scene configuration"
+        assert config == json.loads(json.dumps(scene.options)), (
+            "config is the full resolved scene configuration"
+        )
         # kinds: 0 fluid first, then 1 wall; n_fluid attr consistent
         kind = f["particles/kind"][0]
         nf = int(f.attrs["n_fluid"])
@@ -116,7 +118,7 @@ def test_summary_fields(hydro_run):
 
 def test_compiled_once_per_run(tmp_path, monkeypatch):
     """Equal chunks -> the scan chunk is traced once for a whole run (no retracing per frame)."""
-    import jsph.run.chunk as chunk
+    from jsph.run import chunk
 
     calls = []
     orig = chunk.kick_drift_kick
@@ -158,9 +160,12 @@ def test_exception_in_diagnostics_leaves_readable_file(tmp_path):
         assert np.all(np.diff(f["time"][:good]) > 0)
 
 
-@pytest.mark.xfail(reason="FrameWriter.write stores /time and /particles of a frame before its diagnostics are "
-                          "computed, so a failing diagnostic leaves /time one frame longer than /diagnostics "
-                          "(docs/_notes/bugs_for_lead.md #2)", strict=False)
+@pytest.mark.xfail(
+    reason="FrameWriter.write stores /time and /particles of a frame before its diagnostics are "
+    "computed, so a failing diagnostic leaves /time one frame longer than /diagnostics "
+    "(docs/_notes/bugs_for_lead.md #2)",
+    strict=False,
+)
 def test_exception_in_diagnostics_leaves_consistent_lengths(tmp_path):
     scene = jsph.make_scene("taylor_green", dx=1 / 12)
 
@@ -170,8 +175,9 @@ def test_exception_in_diagnostics_leaves_consistent_lengths(tmp_path):
         return scene.diagnostics(frame)
 
     with pytest.raises(RuntimeError):
-        run_quiet(dataclasses.replace(scene, diagnostics=diagnostics), str(tmp_path), t_end=4 * scene.dt,
-                  n_frames=2)
+        run_quiet(
+            dataclasses.replace(scene, diagnostics=diagnostics), str(tmp_path), t_end=4 * scene.dt, n_frames=2
+        )
     d = read_diagnostics(str(tmp_path / "taylor_green.h5"))
     assert all(len(v) == len(d["time"]) for v in d.values())
 
@@ -179,8 +185,22 @@ def test_exception_in_diagnostics_leaves_consistent_lengths(tmp_path):
 def test_killed_run_leaves_readable_file(tmp_path):
     """SIGKILL a CLI run after a few frames: the file opens and every complete frame is readable."""
     out = tmp_path / "k"
-    cmd = [sys.executable, "-m", "jsph.cli", "run", "taylor_green", "--dx", str(1 / 16), "--t-end", "50",
-           "--frames", "5000", "--out", str(out), "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "jsph.cli",
+        "run",
+        "taylor_green",
+        "--dx",
+        str(1 / 16),
+        "--t-end",
+        "50",
+        "--frames",
+        "5000",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
     env = {**os.environ, "HDF5_USE_FILE_LOCKING": "FALSE"}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     path = out / "taylor_green.h5"
@@ -194,8 +214,8 @@ def test_killed_run_leaves_readable_file(tmp_path):
             try:
                 with h5py.File(path, "r", locking=False) as f:
                     n_seen = f["time"].shape[0]
-            except Exception:  # caught mid-write: try again
-                continue
+            except (OSError, KeyError):  # caught mid-write: try again
+                pass
             if n_seen >= 4:
                 break
     finally:
@@ -204,8 +224,11 @@ def test_killed_run_leaves_readable_file(tmp_path):
     assert n_seen >= 4, "the run did not write frames in time"
     with h5py.File(path, "r") as f:
         n_t = f["time"].shape[0]
-        good = min([n_t] + [ds.shape[0] for ds in f["particles"].values()] +
-                   [ds.shape[0] for ds in f["diagnostics"].values()])
+        good = min(
+            [n_t]
+            + [ds.shape[0] for ds in f["particles"].values()]
+            + [ds.shape[0] for ds in f["diagnostics"].values()]
+        )
         assert good >= 4
         x = f["particles/position"][:good]
         assert np.all(np.isfinite(x))
@@ -214,15 +237,23 @@ def test_killed_run_leaves_readable_file(tmp_path):
 
 
 # ---------------------------------------------------------------- blow-up
-_BLOWUP = re.compile(r"blow-up at step (\d+) \(t = ([-+\d.eE]+)\): (.+), (\d+) particles affected; "
-                     r"frames up to t = ([-+\d.eE]+) are in (.+)$")
+_BLOWUP = re.compile(
+    r"blow-up at step (\d+) \(t = ([-+\d.eE]+)\): (.+), (\d+) particles affected; "
+    r"frames up to t = ([-+\d.eE]+) are in (.+)$"
+)
 
 
 def _check_blowup(summary, scene, dt):
     assert summary.stopped, "the run should have stopped"
     m = _BLOWUP.match(summary.stopped)
     assert m, summary.stopped
-    step, t, what, count, t_good = int(m.group(1)), float(m.group(2)), m.group(3), int(m.group(4)), float(m.group(5))
+    step, t, what, count, t_good = (
+        int(m.group(1)),
+        float(m.group(2)),
+        m.group(3),
+        int(m.group(4)),
+        float(m.group(5)),
+    )
     assert step >= 1 and count >= 1
     assert t == pytest.approx(step * dt, rel=1e-4)
     assert t_good < t
@@ -242,7 +273,7 @@ def test_blowup_huge_gravity_stops_with_message(tmp_path):
     scene = jsph.make_scene("hydrostatic", dx=1 / 10)
     bad = scene.with_params(gravity=[0.0, -1e4])
     s = run_quiet(bad, str(tmp_path), t_end=200 * scene.dt, n_frames=20)
-    _, what, count, nf = _check_blowup(s, bad, scene.dt)
+    _, _what, count, nf = _check_blowup(s, bad, scene.dt)
     assert count <= nf
     with h5py.File(s.h5_path, "r") as f:
         assert f["time"].shape[0] >= 2, "the frames before the blow-up are kept"
@@ -293,11 +324,18 @@ def reference_tgv(tmp_path_factory):
 
 _INIT_OVERFLOW_BUG = pytest.mark.xfail(
     reason="simulate() evaluates the initial acceleration with the overflowed list that allocate returned "
-           "and keeps it when the chunk is rerun (docs/_notes/bugs_for_lead.md #3)", strict=False)
+    "and keeps it when the chunk is rerun (docs/_notes/bugs_for_lead.md #3)",
+    strict=False,
+)
 
 
-@pytest.mark.parametrize("how", [pytest.param(dict(max_neighbors=3), id="tiny_K", marks=_INIT_OVERFLOW_BUG),
-                                 pytest.param(dict(slack=1.0), id="no_slack")])
+@pytest.mark.parametrize(
+    "how",
+    [
+        pytest.param({"max_neighbors": 3}, id="tiny_K", marks=_INIT_OVERFLOW_BUG),
+        pytest.param({"slack": 1.0}, id="no_slack"),
+    ],
+)
 def test_overflow_recovered_same_result(how, reference_tgv, tmp_path, monkeypatch):
     """K too small from the start (tiny_K), or exactly the initial maximum so that the first count
     increase mid-run overflows (no_slack): the driver reallocates and reruns the chunk; frames are
@@ -336,3 +374,42 @@ def test_overflow_mid_run_by_compression(tmp_path):
         rho = f["particles/density"][:]
     assert rho.max() > 1.1 * rho[0].max(), "the fluid was compressed"
     assert math.isfinite(float(rho.max()))
+
+
+# ---------------------------------------------------------------- resume
+def _resumed(tmp_path):
+    scene = jsph.make_scene("taylor_green", dx=1 / 12)
+    run_quiet(scene, str(tmp_path), t_end=8 * scene.dt, n_frames=4)
+    s = run_quiet(scene, str(tmp_path), t_end=16 * scene.dt, n_frames=8, resume=True)
+    assert s.stopped is None
+    with h5py.File(s.h5_path, "r") as f:
+        t = f["time"][:]
+        x = f["particles/position"][:]
+        n_diag = {k: ds.shape[0] for k, ds in f["diagnostics"].items()}
+    return scene, t, x, n_diag
+
+
+def test_resume_appends_from_last_frame(tmp_path):
+    """``resume=True`` continues from the last frame on disk and appends frames to the same file."""
+    scene, t, x, n_diag = _resumed(tmp_path)
+    assert len(t) >= 9 and set(n_diag.values()) == {len(t)}
+    np.testing.assert_allclose(np.diff(t), 2 * scene.dt, rtol=1e-4)
+    assert np.all(np.isfinite(x))
+    assert t[-1] >= 16 * scene.dt * (1 - 1e-6)
+
+
+@pytest.mark.xfail(
+    reason="resume counts the remaining steps from the float32 time of the last frame, which "
+    "lies just below 8 dt, so it runs one chunk too many (docs/_notes/bugs_for_lead.md G)",
+    strict=False,
+)
+def test_resume_stops_at_t_end(tmp_path):
+    scene, t, _, _ = _resumed(tmp_path)
+    assert len(t) == 9
+    assert t[-1] == pytest.approx(16 * scene.dt, rel=1e-5)
+
+
+def test_resume_without_previous_run_is_an_error(tmp_path):
+    scene = jsph.make_scene("taylor_green", dx=1 / 12)
+    with pytest.raises(ValueError, match="resume"):
+        run_quiet(scene, str(tmp_path), t_end=4 * scene.dt, resume=True)

@@ -29,9 +29,17 @@ _QUINTIC_3D_BUG = abs(QuinticSpline()._sigma(3) - 1.0 / (120.0 * math.pi)) > 1e-
 def _xfail_quintic_3d(cases, ids):
     out = []
     for (k, d), i in zip(cases, ids):
-        marks = [pytest.mark.xfail(_QUINTIC_3D_BUG, strict=True, reason="QuinticSpline sigma_3 = 3/(359 pi), "
-                                   "should be 1/(120 pi) (bugs_for_lead.md)")] if (
-            isinstance(k, QuinticSpline) and d == 3) else []
+        marks = (
+            [
+                pytest.mark.xfail(
+                    _QUINTIC_3D_BUG,
+                    strict=True,
+                    reason="QuinticSpline sigma_3 = 3/(359 pi), should be 1/(120 pi) (bugs_for_lead.md)",
+                )
+            ]
+            if (isinstance(k, QuinticSpline) and d == 3)
+            else []
+        )
         out.append(pytest.param(k, d, id=i, marks=marks))
     return out
 
@@ -72,7 +80,7 @@ def test_lattice_sum_is_one(kernel, dim):
     h = 1.0
     dx = h / (60 if dim == 2 else 24)
     reach = kernel.support * h
-    n = int(math.ceil(reach / dx)) + 1
+    n = math.ceil(reach / dx) + 1
     axis = (np.arange(-n, n + 1) + 0.31) * dx  # offset so no lattice point sits on r = 0 or a breakpoint
     grid = np.meshgrid(*([axis] * dim), indexing="ij")
     r = np.sqrt(sum(g**2 for g in grid)).ravel()
@@ -88,7 +96,9 @@ def test_compact_support_and_positivity(kernel, dim):
     dw = kernel.dw_dr(q * h, h, dim)
     inside = q < kernel.support
     assert bool(jnp.all(w[inside] > 0)), "W must be positive inside the support"
-    assert bool(jnp.all(w[~inside] == 0)) and bool(jnp.all(dw[~inside] == 0)), "W, W' must vanish for q >= support"
+    assert bool(jnp.all(w[~inside] == 0)) and bool(jnp.all(dw[~inside] == 0)), (
+        "W, W' must vanish for q >= support"
+    )
     assert bool(jnp.all(dw <= 0)), "W is non-increasing in r"
     # exactly at the support edge
     assert float(kernel.w(kernel.support * h, h, dim)) == 0.0
@@ -152,10 +162,11 @@ def test_gradients_finite_at_origin_and_support(kernel, dim):
             assert np.isfinite(float(fn(r0)))
             assert np.isfinite(float(jax.grad(fn)(r0)))
             assert np.isfinite(float(jax.grad(jax.grad(fn))(r0)))
-        gh = jax.grad(lambda hh: kernel.w(r0, hh, dim))(h)
+        gh = jax.grad(lambda hh, r0=r0: kernel.w(r0, hh, dim))(h)
         assert np.isfinite(float(gh))
     x0 = jnp.zeros(dim)
     assert np.all(np.asarray(kernel.grad_w(x0, jnp.float64(0.0), h, dim)) == 0.0)
+
     # d/dx of grad_w(x, |x|) at x = 0 through a safe norm (the pair-geometry double-where)
     def gw(xx):
         r2 = jnp.sum(xx * xx)
@@ -173,7 +184,9 @@ def test_kernel_scales_like_h_to_minus_d(kernel, dim):
     """W(r, h) = h^-d W(r/h, 1): the same shape at every h (needed for variable h)."""
     q = jnp.linspace(0.0, kernel.support, 50)
     for h in (0.01, 0.5, 3.0):
-        np.testing.assert_allclose(kernel.w(q * h, h, dim) * h**dim, kernel.w(q, 1.0, dim), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(
+            kernel.w(q * h, h, dim) * h**dim, kernel.w(q, 1.0, dim), rtol=1e-12, atol=1e-15
+        )
 
 
 def test_wendland_has_no_1d_form():

@@ -56,9 +56,9 @@ def _tait_inv(p, rho0, c0, gamma, pb):
 def reference_rhs(x, v, rho, m, h, kind, prm, dt, no_slip=True, periodic_len=None):
     """NumPy loop version of ``evaluate`` (mean h_ij, all terms on). Returns (rho, p, acc)."""
     n, d = x.shape
-    rho0, c0, gamma, pb, alpha, beta, mu, g, delta = (prm[k] for k in
-                                                      ("rho0", "c0", "gamma", "pb", "alpha", "beta", "mu", "g",
-                                                       "delta"))
+    rho0, c0, gamma, pb, alpha, beta, mu, g, delta = (
+        prm[k] for k in ("rho0", "c0", "gamma", "pb", "alpha", "beta", "mu", "g", "delta")
+    )
     fl = kind == FLUID
 
     def disp(i, j):
@@ -157,20 +157,41 @@ def _tank(n_side=8, seed=0):
 @pytest.mark.parametrize("delta", [0.0, 0.1])
 def test_rhs_matches_numpy_loops(delta):
     x, v, rho, m, spacing, kind, nf, nw = _tank()
-    prm = dict(rho0=1000.0, c0=20.0, gamma=7.0, pb=0.0, alpha=0.1, beta=0.2, mu=1.5, g=np.array([0.3, -9.81]),
-               delta=delta)
+    prm = {
+        "rho0": 1000.0,
+        "c0": 20.0,
+        "gamma": 7.0,
+        "pb": 0.0,
+        "alpha": 0.1,
+        "beta": 0.2,
+        "mu": 1.5,
+        "g": np.array([0.3, -9.81]),
+        "delta": delta,
+    }
     h_ratio = 1.23
     h = h_ratio * spacing
     dt = 1e-3
     box = Box([-1, -1], [2, 2])
     kernel = CubicSpline()
-    scheme = WCSPH(box=box, n_fluid=nf, n_wall=nw, kernel=kernel, laminar_viscosity=True,
-                   density_diffusion=delta > 0)
-    params = Params.create(dim=2, h_ratio=h_ratio, alpha=prm["alpha"], beta=prm["beta"], c0=prm["c0"],
-                           rho0=prm["rho0"], gamma=prm["gamma"], viscosity=prm["mu"], gravity=prm["g"],
-                           delta=delta, dtype=jnp.float64)
-    p = Particles.create(x, spacing=spacing, density=rho, mass=m, velocity=v, h_ratio=h_ratio, kind=kind,
-                         dtype=jnp.float64)
+    scheme = WCSPH(
+        box=box, n_fluid=nf, n_wall=nw, kernel=kernel, laminar_viscosity=True, density_diffusion=delta > 0
+    )
+    params = Params.create(
+        dim=2,
+        h_ratio=h_ratio,
+        alpha=prm["alpha"],
+        beta=prm["beta"],
+        c0=prm["c0"],
+        rho0=prm["rho0"],
+        gamma=prm["gamma"],
+        viscosity=prm["mu"],
+        gravity=prm["g"],
+        delta=delta,
+        dtype=jnp.float64,
+    )
+    p = Particles.create(
+        x, spacing=spacing, density=rho, mass=m, velocity=v, h_ratio=h_ratio, kind=kind, dtype=jnp.float64
+    )
     nbrs = AllPairs(box, kappa=2.0).allocate(p.position, p.h)
     p2, acc, _, _ = evaluate(scheme, p, nbrs, params, p.velocity, jnp.float64(dt))
     rho_ref, p_ref, acc_ref = reference_rhs(x, v, rho, m, h, kind, prm, dt)
@@ -194,15 +215,33 @@ def test_rhs_matches_numpy_loops_periodic_free_slip():
     spacing = dx * rng.uniform(0.97, 1.03, n)
     m = spacing**2 * rho
     kind = np.full(n, FLUID)
-    prm = dict(rho0=1.0, c0=10.0, gamma=7.0, pb=1.0, alpha=0.05, beta=0.0, mu=0.01, g=np.zeros(2), delta=0.0)
+    prm = {
+        "rho0": 1.0,
+        "c0": 10.0,
+        "gamma": 7.0,
+        "pb": 1.0,
+        "alpha": 0.05,
+        "beta": 0.0,
+        "mu": 0.01,
+        "g": np.zeros(2),
+        "delta": 0.0,
+    }
     box = Box([0, 0], [1, 1], periodic=(True, True))
     scheme = WCSPH(box=box, n_fluid=n, n_wall=0, laminar_viscosity=True)
-    params = Params.create(dim=2, alpha=prm["alpha"], c0=prm["c0"], rho0=1.0, gamma=7.0, viscosity=prm["mu"],
-                           background_pressure=1.0, dtype=jnp.float64)
+    params = Params.create(
+        dim=2,
+        alpha=prm["alpha"],
+        c0=prm["c0"],
+        rho0=1.0,
+        gamma=7.0,
+        viscosity=prm["mu"],
+        background_pressure=1.0,
+        dtype=jnp.float64,
+    )
     p = Particles.create(x, spacing=spacing, density=rho, mass=m, velocity=v, kind=kind, dtype=jnp.float64)
     nbrs = AllPairs(box, kappa=2.0).allocate(p.position, p.h)
     p2, acc, _, _ = evaluate(scheme, p, nbrs, params, p.velocity, None)
-    rho_ref, p_ref, acc_ref = reference_rhs(x, v, rho, m, 1.23 * spacing, kind, prm, 0.0, periodic_len=1.0)
+    _rho_ref, p_ref, acc_ref = reference_rhs(x, v, rho, m, 1.23 * spacing, kind, prm, 0.0, periodic_len=1.0)
     np.testing.assert_allclose(np.asarray(p2.density), rho, rtol=0)
     np.testing.assert_allclose(np.asarray(p2.pressure), p_ref, rtol=1e-12)
     np.testing.assert_allclose(np.asarray(acc), acc_ref, rtol=1e-9, atol=1e-11 * np.abs(acc_ref).max())

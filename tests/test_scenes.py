@@ -15,8 +15,13 @@ import jsph
 from jsph.scenes import SCENES, scene_module, scene_options
 
 #: coarsest resolution each scene accepts (keeps the smoke runs to seconds)
-COARSE = {"dam_break": 0.05715 / 8, "dam_break_3d": 0.1, "taylor_green": 1 / 12, "poiseuille": 1e-3 / 10,
-          "hydrostatic": 0.1}
+COARSE = {
+    "dam_break": 0.05715 / 8,
+    "dam_break_3d": 0.1,
+    "taylor_green": 1 / 12,
+    "poiseuille": 1e-3 / 10,
+    "hydrostatic": 0.1,
+}
 
 
 def test_every_scene_has_a_smoke_resolution():

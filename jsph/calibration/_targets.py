@@ -13,8 +13,9 @@ it needs (None: the final frame and the per-step ``info`` are enough).
 * ``SeriesTarget(times, values, quantity)`` - a time series (a reference CSV or another run):
   L = mean_k (q(t_k) / s - values_k)^2 / mean_k values_k^2, q interpolated linearly in time from
   the per-step info; quantity "kinetic_energy_ratio" (s = E_0), "kinetic_energy", "max_speed_ratio".
-* ``FieldTarget(frame, fields)`` - the final frame of another simulation with the same particles:
-  L = sum_f |q_f - q_f^target|^2 / |q_f^target|^2 over the fluid rows.
+* ``FieldTarget`` (``field_target(rollout, scene, fields)``) - the final frame of another simulation
+  of the same particles: L = sum_f |q_f - q_f^target|^2 / |q_f^target|^2 over the fluid rows, and for
+  positions mean_i |x_i - x_i^target|^2 / dx^2 (minimum image, so periodic wrapping is no jump).
 * ``target_from_spec("analytic" | "FILE.csv[:column]" | "FILE.h5", scene)`` for the CLI.
 """
 
@@ -136,10 +137,13 @@ class SeriesTarget(AbstractTarget):
 
 
 class FieldTarget(AbstractTarget):
-    """Final-frame fields of another simulation of the same particles (fluid rows)."""
+    """Final-frame fields of another simulation of the same particles (fluid rows); positions are
+    compared by their minimum-image displacement and normalised by the particle spacing."""
 
     reference: dict
     n_fluid: int = eqx.field(static=True)
+    box: eqx.Module
+    spacing: float = eqx.field(static=True)
 
     def __call__(self, out, p0):
         nf, fr = self.n_fluid, out.final
@@ -147,7 +151,11 @@ class FieldTarget(AbstractTarget):
         for name, ref in self.reference.items():
             q = getattr(fr, name)[:nf]
             ref = jnp.asarray(ref, q.dtype)[:nf]
-            total = total + jnp.sum((q - ref) ** 2) / jnp.maximum(jnp.sum(ref**2), 1e-300)
+            if name == "position":
+                d = self.box.displacement(q, ref) / self.spacing
+                total = total + jnp.mean(jnp.sum(d * d, axis=-1))
+            else:
+                total = total + jnp.sum((q - ref) ** 2) / jnp.maximum(jnp.sum(ref**2), 1e-300)
         return total
 
 
@@ -158,8 +166,10 @@ def field_target(result_or_frame, scene, fields=("velocity",)) -> FieldTarget:
         if getattr(frame, f).shape != getattr(scene.particles, f).shape:
             raise ValueError(f"target: field {f} has shape {getattr(frame, f).shape}, the scene's is "
                              f"{getattr(scene.particles, f).shape}")
+    spacing = float(np.mean(np.asarray(scene.particles.spacing)))
     return FieldTarget(f"final {', '.join(fields)} of another simulation",
-                       {f: np.asarray(getattr(frame, f)) for f in fields}, scene.scheme.n_fluid)
+                       {f: np.asarray(getattr(frame, f)) for f in fields}, scene.scheme.n_fluid, scene.scheme.box,
+                       spacing)
 
 
 def _quantity_of(column: str) -> str:

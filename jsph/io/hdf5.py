@@ -41,7 +41,7 @@ class FrameWriter:
         self.path = path
         if resume:
             self.f = h5py.File(path, "a")
-            self.n = int(self.f["time"].shape[0])
+            self.n = int(self.f["time"].shape[0])  # committed frames; a torn frame after them is overwritten
             return
         self.f = h5py.File(path, "w")
         self.f.attrs["config"] = json.dumps(_jsonable(scene.options), sort_keys=True)
@@ -55,7 +55,14 @@ class FrameWriter:
         self.n = 0
 
     def write(self, particles, time: float, diagnostics=None):
+        """Append one frame. Diagnostics are computed before the file is touched, and /time is
+        written last: it is the commit marker, readers use len(/time) frames."""
         frame = {k: np.asarray(getattr(particles, k)) for k in FIELDS}
+        fluid = frame["kind"] == 0
+        diag = {"kinetic_energy": float(0.5 * np.sum(frame["mass"][fluid] * np.sum(frame["velocity"][fluid] ** 2, axis=1))),
+                "total_mass": float(np.sum(frame["mass"].astype(np.float64)))}
+        if diagnostics is not None:
+            diag.update(diagnostics({**frame, "time": time}))
         g = self.f["particles"]
         for k, a in frame.items():
             if k not in g:
@@ -64,19 +71,15 @@ class FrameWriter:
             ds = g[k]
             ds.resize(self.n + 1, axis=0)
             ds[self.n] = a
-        self.f["time"].resize(self.n + 1, axis=0)
-        self.f["time"][self.n] = time
-        diag = {"kinetic_energy": float(0.5 * np.sum(frame["mass"][frame["kind"] == 0]
-                                                    * np.sum(frame["velocity"][frame["kind"] == 0] ** 2, axis=1))),
-                "total_mass": float(np.sum(frame["mass"].astype(np.float64)))}
-        if diagnostics is not None:
-            diag.update(diagnostics({**frame, "time": time}))
         dg = self.f["diagnostics"]
         for k, v in diag.items():
             if k not in dg:
                 dg.create_dataset(k, shape=(self.n,), maxshape=(None,), dtype="f8", fillvalue=np.nan)
             dg[k].resize(self.n + 1, axis=0)
             dg[k][self.n] = v
+        self.f.flush()
+        self.f["time"].resize(self.n + 1, axis=0)
+        self.f["time"][self.n] = time
         self.n += 1
         self.f.flush()
 
@@ -95,8 +98,12 @@ class FrameWriter:
 def read_frame(path: str, index: int = -1) -> dict:
     """One frame as a dict of NumPy arrays (plus 'time')."""
     with h5py.File(path, "r") as f:
-        out = {k: f["particles"][k][index] for k in f["particles"]}
-        out["time"] = float(f["time"][index])
+        n = f["time"].shape[0]
+        i = index + n if index < 0 else index
+        if not 0 <= i < n:
+            raise IndexError(f"frame {index} out of range: {path!r} has {n} frames")
+        out = {k: f["particles"][k][i] for k in f["particles"]}
+        out["time"] = float(f["time"][i])
     return out
 
 
@@ -114,8 +121,9 @@ def last_good_state(path: str, particles):
         if n_file != particles.n:
             raise ValueError(f"resume: {path!r} has {n_file} particles, the scene has {particles.n}; "
                              "use the same scene options as the original run")
-        fields = {k: f["particles"][k][-1] for k in ("position", "velocity", "density", "pressure", "h")}
-        time = float(f["time"][-1])
+        last = f["time"].shape[0] - 1  # the last committed frame (see FrameWriter.write)
+        fields = {k: f["particles"][k][last] for k in ("position", "velocity", "density", "pressure", "h")}
+        time = float(f["time"][last])
     names = tuple(fields)
     values = tuple(jnp.asarray(fields[k], getattr(particles, k).dtype) for k in names)
     return eqx.tree_at(lambda p: tuple(getattr(p, k) for k in names), particles, values), time
@@ -123,7 +131,8 @@ def last_good_state(path: str, particles):
 
 def read_diagnostics(path: str) -> dict:
     with h5py.File(path, "r") as f:
-        out = {k: f["diagnostics"][k][:] for k in f["diagnostics"]}
+        n = f["time"].shape[0]
+        out = {k: f["diagnostics"][k][:n] for k in f["diagnostics"]}
         out["time"] = f["time"][:]
     return out
 

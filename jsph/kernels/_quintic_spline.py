@@ -1,7 +1,8 @@
 """M6 quintic spline (Morris et al. 1997), support 3h.
 
 f(q) = (3-q)^5 - 6 (2-q)^5 + 15 (1-q)^5, each bracket taken only where positive.
-sigma_1 = 1/120, sigma_2 = 7/(478 pi), sigma_3 = 3/(359 pi).
+sigma_1 = 1/120, sigma_2 = 7/(478 pi), sigma_3 = 1/(120 pi) (the often-quoted 3/(359 pi) is a misprint:
+4 pi int f(q) q^2 dq = 120 pi).
 default_h_ratio = 1.23 * 2/3 so that the support radius 3h equals the cubic spline's 2h at 1.23 dx.
 """
 
@@ -28,4 +29,4 @@ class QuinticSpline(AbstractKernel):
         return -5.0 * q3**4 + 30.0 * q2**4 - 75.0 * q1**4
 
     def _sigma(self, dim: int) -> float:
-        return {1: 1.0 / 120.0, 2: 7.0 / (478.0 * math.pi), 3: 3.0 / (359.0 * math.pi)}[dim]
+        return {1: 1.0 / 120.0, 2: 7.0 / (478.0 * math.pi), 3: 1.0 / (120.0 * math.pi)}[dim]

@@ -7,6 +7,7 @@ from ._adt import BalancedADT
 from ._all_pairs import AllPairs
 from ._base import AbstractNeighborSearch
 from ._improved_linked_list import ImprovedLinkedList
+from ._linked_list import LinkedList
 from ._list import (
     OVERFLOW_CELL,
     OVERFLOW_CELL_SIZE,
@@ -17,7 +18,15 @@ from ._list import (
     describe_overflow,
 )
 
-METHODS = {"all_pairs": AllPairs, "improved_linked_list": ImprovedLinkedList, "adt": BalancedADT}
+METHODS = {
+    "all_pairs": AllPairs,
+    "linked_list": LinkedList,
+    "improved_linked_list": ImprovedLinkedList,
+    "adt": BalancedADT,
+}
+
+
+from .find_pairs import find_pairs  # noqa: E402  (uses METHODS)
 
 
 def make_search(method: str, box, **kwargs) -> AbstractNeighborSearch:
@@ -27,6 +36,6 @@ def make_search(method: str, box, **kwargs) -> AbstractNeighborSearch:
     return METHODS[method](box, **kwargs)
 
 
-__all__ = ["AbstractNeighborSearch", "AllPairs", "BalancedADT", "ImprovedLinkedList", "NeighborList", "METHODS",
-           "make_search", "describe_overflow", "OVERFLOW_CELL", "OVERFLOW_CELL_SIZE", "OVERFLOW_NEIGHBORS",
+__all__ = ["AbstractNeighborSearch", "AllPairs", "BalancedADT", "ImprovedLinkedList", "LinkedList", "NeighborList",
+           "METHODS", "find_pairs", "make_search", "describe_overflow", "OVERFLOW_CELL", "OVERFLOW_CELL_SIZE", "OVERFLOW_NEIGHBORS",
            "OVERFLOW_STACK", "VARIABLE_H"]

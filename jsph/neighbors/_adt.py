@@ -39,13 +39,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._base import AbstractNeighborSearch
-from ._bits import bit_length, compact_rows, pack_bits, packed_argsort, popcount, prefix_sum, quantised_keys, select_bits
+from ._bits import bit_length, compact_rows, pack_bits, popcount, prefix_sum, quantised_keys
+from ._blocks import block_compact, block_counts, block_tables, block_words
 from ._improved_linked_list import _check_common
 from ._list import OVERFLOW_STACK
-
-#: pair tests per chunk of query leaves in the particle stage (bounds memory for 10^6 particles)
-_PAIR_BUDGET = 1 << 21
-
 
 def tree_layout(n: int, leaf_size: int) -> tuple[int, int, int]:
     """(levels L, leaf slots S, padded size P = S 2^L) for n particles (static)."""
@@ -76,7 +73,7 @@ class BalancedADT(AbstractNeighborSearch):
     # ---- capacities ------------------------------------------------------------------------
     def _initial_capacity(self, position, h):
         levels, _, _ = tree_layout(position.shape[0], self.leaf_size)
-        guess = {1: 4, 2: 16, 3: 48}[self.box.dim]
+        guess = {1: 4, 2: 16, 3: 64}[self.box.dim]
         return (max(1, min(guess, 2**levels)),)
 
     def _grow(self, capacity, overflow, position, h, info):
@@ -88,8 +85,10 @@ class BalancedADT(AbstractNeighborSearch):
         return (min(f, 2**levels),)
 
     def _fit(self, capacity, info, slack):
+        """Frontier = the widest one measured + ~10 %, rounded up to a multiple of 4 (the pair
+        stage costs ~F per particle; the rounding limits recompilation)."""
         need = max(1, info[0])
-        return (need + max(1, int(round(0.1 * need))),)
+        return (-(-(need + max(1, int(round(0.1 * need)))) // 4) * 4,)
 
     # ---- stage 1 ---------------------------------------------------------------------------
     def _pairs(self, position, h, capacity):
@@ -103,13 +102,13 @@ class BalancedADT(AbstractNeighborSearch):
         f_cap = min(f_cap, 2**levels)
         x = self.box.wrap(position)
         perm = self._build_tree(x, levels, s, p)
-        leaf_x, leaf_h, leaf_id = self._leaf_tables(x, h, perm, levels, s)
+        leaf_x, leaf_h, leaf_id = block_tables(x, h, perm.reshape(2**levels, s), n)
         lo, hi, hm = self._node_boxes(leaf_x, leaf_h, leaf_id, levels, n)
         nbr_leaf, overflow, need = self._traverse(lo, hi, hm, levels, f_cap)
-        words = self._leaf_pairs(leaf_x, leaf_h, leaf_id, nbr_leaf, s, n)  # [P, F]
+        words = block_words(self, leaf_x, leaf_h, leaf_id, nbr_leaf, s, n)  # [P, F]
         slot_of = jnp.zeros((p,), jnp.int32).at[perm].set(jnp.arange(p, dtype=jnp.int32),
                                                             unique_indices=True)[:n]
-        counts = jnp.sum(popcount(words), axis=1)[slot_of]
+        counts = block_counts(words, slot_of)
         overflow = overflow | self._periodic_bits(h)
         data = (words, nbr_leaf, leaf_id, slot_of)
         return data, counts, overflow, (need,)
@@ -117,12 +116,17 @@ class BalancedADT(AbstractNeighborSearch):
     def _build_tree(self, x, levels: int, s: int, p: int):
         """perm [P]: particle ids (dummies >= N) in tree order (leaf k owns slots [kS, (k+1)S)).
 
-        State per axis a: ``key[a]`` [P], the quantised coordinate of the particle at position p
-        of the axis-a order (sorted inside every node segment), and ``cross[a][b]`` [P], where that
-        particle sits in the axis-b order. With these, "goes left" is known in every order without
-        a gather (left = lower half of its node along the node's axis), and one stable partition
-        (popcount prefix sums) plus one row scatter per axis moves each order to the next level.
-        The levels are unrolled: an XLA-CPU while loop runs this body ~2.5x slower.
+        State per axis a: ``keys[a]`` [P], the quantised coordinate of the particle at position
+        p of the axis-a order (sorted inside every node segment), and ``cross[a][b]`` [P], where
+        that particle sits in the axis-b order. "Goes left" (lower half of its node along the
+        node's longest axis) is then known in every order without a gather; a stable partition
+        (popcount prefix sums over 32-bit flag words) and one row scatter per axis move every
+        order to the next level.
+
+        The loop is pipelined: iteration l applies the partition of level l-1, whose flag words
+        arrive as loop-carried (materialised) arrays, then computes the words of level l. Reading
+        the words of the same iteration instead lets XLA-CPU fuse their 32-element reductions into
+        every gather, which runs ~3x slower.
         """
         n, d = x.shape
         ib = bit_length(p)
@@ -148,32 +152,40 @@ class BalancedADT(AbstractNeighborSearch):
         nn_max = 2 ** (levels - 1)  # nodes of the deepest level that still splits
         node_k = jnp.arange(nn_max, dtype=jnp.int32)
 
-        def level(lev, state):
-            order0, keys, cross = state
-            shift = levels - lev  # seg = s << shift slots per node (dynamic: shifts only, no
-            seg = jnp.left_shift(jnp.int32(s), shift)  # division by a traced value)
-            half = seg // 2
+        def split_of(lev):
+            shift = levels - lev  # seg = s << shift slots per node (shifts only: no division
+            return _Split(s, shift, jnp.left_shift(jnp.int32(s), shift) // 2)  # by a traced value)
+
+        def flags(lev, keys, cross):
+            """Flag words (and exclusive word prefixes) of level lev, per axis: [d, P/32] each."""
+            split = split_of(lev)
+            seg = 2 * split.half
             # longest axis of each node, from its first and last valid member on every axis
             first = jnp.minimum(node_k * seg, p - 1)
             last = jnp.clip(first + jnp.clip(n - first, 1, seg) - 1, 0, p - 1)
             ext = jnp.stack([(keys[a][last] - keys[a][first]).astype(spans[a].dtype) * spans[a]
                              for a in range(d)], axis=-1)
             axis_n = jnp.argmax(ext, axis=-1).astype(jnp.int32)
-            split = _Split(s, shift, half)
             ax_p = axis_n[jnp.minimum(split.node(pos), nn_max - 1)]
-            # left = lower half of the node along its axis, read in each order via the cross maps
-            parts = []
+            words, prefix = [], []
             for a in range(d):
                 f = split.lower(pos)
                 for b, c in zip(others[a], cross[a]):
                     f = jnp.where(ax_p == b, split.lower(c), f)
-                parts.append(_Partition(f, split))
+                w, wp = _flag_words(f)
+                words.append(w)
+                prefix.append(wp)
+            return jnp.stack(words), jnp.stack(prefix)
+
+        def move(lev, order0, keys, cross, words, prefix):
+            split = split_of(lev)
             new_keys, new_cross = [], []
             for a in range(d):
-                cols = [keys[a]] + [parts[b].new_position(c) for b, c in zip(others[a], cross[a])]
+                cols = [keys[a]] + [_new_position(words[b], prefix[b], split, c)
+                                    for b, c in zip(others[a], cross[a])]
                 if a == 0:
                     cols.append(order0)
-                out = jnp.zeros((p, len(cols)), jnp.int32).at[parts[a].new_position(pos)].set(
+                out = jnp.zeros((p, len(cols)), jnp.int32).at[_new_position(words[a], prefix[a], split, pos)].set(
                     jnp.stack(cols, axis=-1), unique_indices=True)
                 new_keys.append(out[:, 0])
                 new_cross.append([out[:, 1 + i] for i in range(len(others[a]))])
@@ -181,39 +193,45 @@ class BalancedADT(AbstractNeighborSearch):
                     order0 = out[:, -1]
             return order0, new_keys, new_cross
 
-        order0, _, _ = jax.lax.fori_loop(0, levels, level, (orders[0], keys, cross))
-        return order0
+        def level(lev, state):
+            lev = jnp.asarray(lev, jnp.int32)
+            order0, keys, cross, words, prefix = state
+            order0, keys, cross = move(jnp.maximum(lev - 1, 0), order0, keys, cross, words, prefix)
+            words, prefix = flags(jnp.minimum(lev, levels - 1), keys, cross)
+            return order0, keys, cross, words, prefix
 
-    def _leaf_tables(self, x, h, perm, levels: int, s: int):
-        """Leaf tables padded to SJ = 8, 16 or 32 slots (vectorisable), plus one empty leaf:
-        x [nl+1, SJ, d], h [nl+1, SJ], id [nl+1, SJ] (pad id N, pad x 0, pad h 0)."""
-        n, d = x.shape
-        nl = 2**levels
-        sj = _slot_width(s)
-        ids = jnp.pad(perm.reshape(nl, s), ((0, 1), (0, sj - s)), constant_values=n)
-        ids = jnp.where(ids < n, ids, n)
-        valid = ids < n
-        pc = jnp.minimum(ids, n - 1)
-        leaf_x = jnp.where(valid[..., None], x[pc], 0)
-        leaf_h = jnp.where(valid, h[pc], 0)
-        return leaf_x, leaf_h, ids
+        # iteration 0 applies an identity partition (lower halves of the root already first),
+        # the last one only computes flags: one copy of the body, two cheap extra passes
+        ident = _flag_words(split_of(0).lower(pos))
+        ident = (jnp.broadcast_to(ident[0], (d,) + ident[0].shape), jnp.broadcast_to(ident[1], (d,) + ident[1].shape))
+        state = jax.lax.fori_loop(0, levels + 1, level, (orders[0], keys, cross) + ident)
+        return state[0]
 
     def _node_boxes(self, leaf_x, leaf_h, leaf_id, levels: int, n: int):
-        """Per-level node boxes lo, hi [2^l + 1, d] and h_max [2^l + 1], bottom-up (exact); the
-        last row of every level is a sentinel box that never matches."""
+        """Node boxes in heap layout (node k of level l at 2^l - 1 + k): lo, hi [H+1, d] and
+        h_max [H+1], H = 2^(L+1) - 1, bottom-up from the leaves (exact); the last row is a
+        sentinel box that never matches."""
         d = leaf_x.shape[-1]
+        nl = 2**levels
         vm = (leaf_id < n)[:-1]
         inf = jnp.asarray(jnp.inf, leaf_x.dtype)
-        lo = [jnp.min(jnp.where(vm[..., None], leaf_x[:-1], inf), axis=1)]
-        hi = [jnp.max(jnp.where(vm[..., None], leaf_x[:-1], -inf), axis=1)]
-        hm = [jnp.max(leaf_h[:-1], axis=1)]
-        for _ in range(levels):
-            lo.insert(0, lo[0].reshape(-1, 2, d).min(axis=1))
-            hi.insert(0, hi[0].reshape(-1, 2, d).max(axis=1))
-            hm.insert(0, hm[0].reshape(-1, 2).max(axis=1))
-        lo = [jnp.concatenate([a, jnp.full((1, d), inf)]) for a in lo]
-        hi = [jnp.concatenate([a, jnp.full((1, d), -inf)]) for a in hi]
-        hm = [jnp.concatenate([a, jnp.zeros((1,), a.dtype)]) for a in hm]
+        n_int = nl - 1
+        lo = jnp.concatenate([jnp.full((n_int, d), inf), jnp.min(jnp.where(vm[..., None], leaf_x[:-1], inf), axis=1),
+                              jnp.full((1, d), inf)])
+        hi = jnp.concatenate([jnp.full((n_int, d), -inf), jnp.max(jnp.where(vm[..., None], leaf_x[:-1], -inf), axis=1),
+                              jnp.full((1, d), -inf)])
+        hm = jnp.concatenate([jnp.zeros((n_int,), leaf_h.dtype), jnp.max(leaf_h[:-1], axis=1),
+                              jnp.zeros((1,), leaf_h.dtype)])
+        if n_int:
+            c1 = 2 * jnp.arange(n_int, dtype=jnp.int32) + 1
+
+            def up(_, c):  # one sweep fills one more level (levels sweeps in all)
+                lo, hi, hm = c
+                return (lo.at[:n_int].set(jnp.minimum(lo[c1], lo[c1 + 1])),
+                        hi.at[:n_int].set(jnp.maximum(hi[c1], hi[c1 + 1])),
+                        hm.at[:n_int].set(jnp.maximum(hm[c1], hm[c1 + 1])))
+
+            lo, hi, hm = jax.lax.fori_loop(0, levels, up, (lo, hi, hm))
         return lo, hi, hm
 
     def _reach(self, h_a, h_b):
@@ -232,84 +250,56 @@ class BalancedADT(AbstractNeighborSearch):
         return jnp.sum(gap * gap, axis=-1)
 
     def _traverse(self, lo, hi, hm, levels: int, f_cap: int):
-        """Dual-tree, level-synchronous search: leaves near each leaf, [nl, F] (pad nl), the
-        overflow bits and the widest frontier seen.
+        """Level-synchronous search: leaves near each leaf, [nl, F] (pad nl), the overflow bits
+        and the widest frontier seen.
 
-        At level l every node Q carries the list of level-l nodes whose box can hold a neighbour
-        of a particle of Q. A child of Q takes the children of Q's list as candidates and keeps
-        those near its own box. The work is ~4 F nl box tests in all (2^l queries at level l).
+        Every query node Q carries the list (frontier, at most F) of the nodes of its own level
+        whose box can hold a neighbour of a particle of Q. Down to level ``lq`` = L - 3 the
+        queries are the level-lq nodes, each with its own top-down frontier from the root (a
+        fixed-shape loop);
+        below, the search is dual: a child of Q takes the children of Q's list as candidates and
+        keeps those near its own box, so the three busiest levels cost ~2 F 2^l box tests each.
         """
+        sentinel = lo.shape[0] - 1
 
-        def keep(lev, q, nodes):  # q [Q] query node ids, nodes [Q, W] candidate node ids
-            r = self._reach(hm[lev][q][:, None], hm[lev][nodes])
-            d2 = self._box_dist2(lo[lev][q][:, None], hi[lev][q][:, None], lo[lev][nodes], hi[lev][nodes])
-            return d2 <= r * r
+        def near(q, nodes):  # heap ids: q [Q] queries, nodes [Q, W] candidates -> keep [Q, W]
+            r = self._reach(hm[q][:, None], hm[nodes])
+            return self._box_dist2(lo[q][:, None], hi[q][:, None], lo[nodes], hi[nodes]) <= r * r
 
-        l0 = min(levels, int(math.floor(math.log2(f_cap))))
-        nq = 2**l0
-        q = jnp.arange(nq, dtype=jnp.int32)
-        cand = jnp.broadcast_to(q, (nq, nq))
-        front, cnt = compact_rows(keep(l0, q, cand), cand, f_cap, nq)
-        need = jnp.max(cnt)
-        overflow = jnp.int32(0)
-        for lev in range(l0, levels):
-            nq = 2 ** (lev + 1)
-            ch = jnp.stack([2 * front, 2 * front + 1], axis=-1).reshape(front.shape[0], -1)
-            ch = jnp.minimum(ch, nq)  # children of the sentinel: the next sentinel
-            cand = jnp.repeat(ch, 2, axis=0)  # both children of a query share the candidates
-            front, cnt = compact_rows(keep(lev + 1, jnp.arange(nq, dtype=jnp.int32), cand), cand, f_cap, nq)
-            c_max = jnp.max(cnt)
+        def refine(q, cand):
+            front, cnt = compact_rows(near(q, cand), cand, f_cap, sentinel)
+            return front, jnp.max(cnt)
+
+        def children(front):
+            ch = jnp.stack([2 * front + 1, 2 * front + 2], axis=-1).reshape(front.shape[0], -1)
+            return jnp.where(ch > sentinel, sentinel, ch)  # children of the sentinel
+
+        lq = max(0, levels - 3)
+        q = jnp.arange(2**lq - 1, 2 ** (lq + 1) - 1, dtype=jnp.int32)  # level-lq queries
+        front = jnp.full((q.shape[0], f_cap), sentinel, jnp.int32).at[:, 0].set(0)  # the root
+
+        def down(_, c):
+            front, need = c
+            front, c_max = refine(q, children(front))
+            return front, jnp.maximum(need, c_max)
+
+        front, need = jax.lax.fori_loop(0, lq, down, (front, jnp.int32(1)))
+        overflow = jnp.where(need > f_cap, OVERFLOW_STACK, 0)
+        for lev in range(lq, levels):
+            q = jnp.arange(2 ** (lev + 1) - 1, 2 ** (lev + 2) - 1, dtype=jnp.int32)
+            cand = jnp.repeat(children(front), 2, axis=0)  # both children of Q share candidates
+            front, c_max = refine(q, cand)
             need = jnp.maximum(need, c_max)
-            overflow = overflow | jnp.where(c_max > f_cap, OVERFLOW_STACK, 0)
-        return front, overflow.astype(jnp.int32), need.astype(jnp.int32)
-
-    def _leaf_pairs(self, leaf_x, leaf_h, leaf_id, nbr_leaf, s: int, n: int):
-        """One bit word per (slot, neighbour leaf): bit t set when particle t of that leaf is a
-        neighbour of the slot's particle. [P, F] uint32 (P = nl * S rows in tree order)."""
-        nl, f = nbr_leaf.shape
-        sj = leaf_x.shape[1]
-        qc = max(1, min(nl, _PAIR_BUDGET // max(1, s * sj * f)))
-        qc = 1 << (qc.bit_length() - 1)  # power of two: divides nl
-        chunks = jnp.arange(nl, dtype=jnp.int32).reshape(nl // qc, qc)
-
-        def chunk(q):
-            xi, hi, idi = leaf_x[q, :s], leaf_h[q, :s], leaf_id[q, :s]  # [qc, S, ...]
-            nb = nbr_leaf[q]  # [qc, F]
-            xj, hj, idj = leaf_x[nb], leaf_h[nb], leaf_id[nb]  # [qc, F, SJ, ...]
-            dv = self.box.displacement(xi[:, :, None, None, :], xj[:, None])
-            r2 = jnp.sum(dv * dv, axis=-1)  # [qc, S, F, SJ]
-            cut = self.cutoff(hi[:, :, None, None], hj[:, None]) + self.skin
-            ok = (r2 < cut * cut) & (idj[:, None] < n) & (idj[:, None] != idi[:, :, None, None])
-            ok = ok & (idi < n)[:, :, None, None]
-            return pack_bits(ok)  # [qc, S, F]
-
-        words = jax.lax.map(chunk, chunks)
-        return words.reshape(nl * s, f)
+        overflow = overflow | jnp.where(need > f_cap, OVERFLOW_STACK, 0)
+        first_leaf = 2**levels - 1
+        leaves = jnp.where(front == sentinel, 2**levels, front - first_leaf)
+        return leaves, overflow.astype(jnp.int32), need.astype(jnp.int32)
 
     # ---- stage 2 ---------------------------------------------------------------------------
     def _compact(self, data, position, h, capacity, k):
         words, nbr_leaf, leaf_id, slot_of = data
-        n = slot_of.shape[0]
-        if n == 0:
-            return jnp.zeros((0, k), jnp.int32)
-        nl, f = nbr_leaf.shape
-        sj = leaf_id.shape[1]
-        s = words.shape[0] // nl
-        per = 32 // sj  # neighbour leaves per 32-bit word
-        rows = words[slot_of]  # [N, F] in particle order
-        fp = -(-f // per) * per
-        rows = jnp.pad(rows, ((0, 0), (0, fp - f)))
-        shifts = jnp.arange(per, dtype=jnp.uint32) * sj
-        packed = jnp.sum(jnp.left_shift(rows.reshape(n, fp // per, per), shifts), axis=-1, dtype=jnp.uint32)
-        mk, bit, valid, _ = select_bits(packed, k)
-        col = mk * per + bit // sj
-        leaf = jnp.take_along_axis(nbr_leaf[slot_of // s], jnp.minimum(col, f - 1), axis=1)
-        return jnp.where(valid, leaf_id.reshape(-1)[leaf * sj + bit % sj], n).astype(jnp.int32)
-
-
-def _slot_width(s: int) -> int:
-    """Leaf slots padded to a power of two >= 8 (XLA-CPU vectorises those ~5x better)."""
-    return max(8, 1 << (max(1, s) - 1).bit_length())
+        s = words.shape[0] // max(1, nbr_leaf.shape[0])
+        return block_compact(words, nbr_leaf, leaf_id, slot_of, s, k)
 
 
 class _Split:
@@ -326,30 +316,22 @@ class _Split:
         return q - self.node(q) * (2 * self.half) < self.half
 
 
-class _Partition:
-    """Stable partition inside each node segment, ``half`` of the slots flagged in every
-    segment: flagged elements first, then the rest, order kept.
+def _flag_words(f):
+    """f [P] bool -> (words [P/32] uint32, exclusive prefix count per word [P/32] int32)."""
+    p = f.shape[0]
+    w = pack_bits(jnp.pad(f, (0, -(-p // 32) * 32 - p)).reshape(-1, 32))
+    c = popcount(w)
+    return w, prefix_sum(c) - c
 
-    Only the flag words and their exclusive prefix counts are materialised ([P/32] each);
-    ``new_position(q)`` evaluates the destination of any slots q from them. (A gather from a
-    [P]-sized intermediate makes XLA-CPU fuse the whole producer into the gather, unvectorised,
-    ~10x slower.)
-    """
 
-    def __init__(self, f, split: _Split):
-        p = f.shape[0]
-        p32 = -(-p // 32) * 32
-        self.w = pack_bits(jnp.pad(f, (0, p32 - p)).reshape(-1, 32))
-        c = popcount(self.w)
-        self.wp = prefix_sum(c) - c  # exclusive prefix count per word
-        self.split = split
-
-    def new_position(self, q):
-        word, bit = self.w[q >> 5], (q & 31).astype(jnp.uint32)
-        flagged = (jnp.right_shift(word, bit) & 1) == 1
-        g = self.wp[q >> 5] + popcount(word & (jnp.left_shift(jnp.uint32(1), bit) - 1))
-        half = self.split.half
-        node = self.split.node(q)
-        excl = g - node * half  # flagged before q in its segment (each earlier one holds ``half``)
-        local = q - node * (2 * half)
-        return node * (2 * half) + jnp.where(flagged, excl, half + local - excl)
+def _new_position(w, wp, split: _Split, q):
+    """Destination of slots q under the stable partition given by the flag words: inside each
+    node segment (``half`` flagged slots in every one) the flagged slots first, order kept."""
+    word, bit = w[q >> 5], (q & 31).astype(jnp.uint32)
+    flagged = (jnp.right_shift(word, bit) & 1) == 1
+    g = wp[q >> 5] + popcount(word & (jnp.left_shift(jnp.uint32(1), bit) - 1))
+    half = split.half
+    node = split.node(q)
+    excl = g - node * half  # flagged slots before q in its segment (each earlier one holds half)
+    local = q - node * (2 * half)
+    return node * (2 * half) + jnp.where(flagged, excl, half + local - excl)

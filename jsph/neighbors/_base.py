@@ -33,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..space import Box
+from ._bits import compact_rows
 from ._list import OVERFLOW_CELL_SIZE, OVERFLOW_NEIGHBORS, VARIABLE_H, NeighborList, describe_overflow
 
 #: elements (rows x candidates) processed per block when filtering candidates
@@ -75,17 +76,22 @@ class AbstractNeighborSearch(eqx.Module):
         hij = 0.5 * (hi + hj) if self.pair_h == "mean" else jnp.maximum(hi, hj)
         return self.kappa * hij
 
-    def allocate(self, position, h, *, slack: float = 1.25, max_neighbors: int | None = None) -> NeighborList:
+    def allocate(self, position, h, *, slack: float = 1.25, max_neighbors: int | None = None,
+                 k_multiple: int = 1, fit: bool = True, _capacity: tuple | None = None) -> NeighborList:
         """Host: size the capacities from the data, build, and grow until nothing overflows.
 
-        K = ceil(slack * max neighbour count) unless ``max_neighbors`` is given; the method's
-        own capacities are trimmed to the measured need times ``slack``.
+        K = ceil(slack * max neighbour count), rounded up to a multiple of ``k_multiple`` (fewer
+        distinct shapes, fewer compilations), unless ``max_neighbors`` is given; the method's own
+        capacities are trimmed to the measured need (``_fit``) unless ``fit`` is False (then they
+        only grow from the initial guess: one compilation less).
         """
         position, h, pos_np, h_np = self._host_inputs(position, h)
-        capacity = self._initial_capacity(pos_np, h_np)
-        capacity, data, counts = self._stage1_until_fits(position, h, pos_np, h_np, capacity, slack, fit=True)
+        capacity = self._initial_capacity(pos_np, h_np) if _capacity is None else _capacity
+        capacity, data, counts = self._stage1_until_fits(position, h, pos_np, h_np, capacity, slack, fit=fit)
         c_max = int(np.max(counts, initial=0))
         k = max_neighbors or max(1, int(math.ceil(c_max * slack)))
+        if max_neighbors is None and k_multiple > 1:
+            k = -(-k // k_multiple) * k_multiple
         return self._stage2(data, position, h, capacity, k, c_max)
 
     def reallocate(self, position, h, nbrs: NeighborList, *, slack: float = 1.5) -> NeighborList:
@@ -264,9 +270,7 @@ def _filter_blocks(search: AbstractCandidateSearch, aux, position, h, capacity, 
         keep = (cand < n) & (cand != rows_c[:, None]) & (r2 < cut * cut) & valid_row[:, None]
         if k is None:
             return jnp.sum(keep, axis=1, dtype=jnp.int32)
-        slot = jnp.where(keep, jnp.cumsum(keep, axis=1) - 1, k)
-        out = jnp.full((b, k + 1), n, jnp.int32)
-        return out.at[jnp.arange(b)[:, None], jnp.minimum(slot, k)].set(cand.astype(jnp.int32))[:, :k]
+        return compact_rows(keep, cand.astype(jnp.int32), k, n)[0]
 
     out = jax.lax.map(one_block, rows_all)
     return out.reshape((n_blocks * b,) + out.shape[2:])[:n]

@@ -49,34 +49,32 @@ _SCAN_BLOCK = 64
 
 
 def prefix_sum(c):
-    """Inclusive prefix sum of a 1-D int32 array of counts (total < 2^24), via blocked
-    triangular matmuls: XLA-CPU's ``cumsum`` costs ~8 ns/element and compiles slowly."""
-    m = c.shape[0]
-    if m <= 1:
-        return c.astype(jnp.int32)
-    b = min(_SCAN_BLOCK, m)
-    nb = -(-m // b)
-    x = jnp.pad(c.astype(jnp.float32), (0, nb * b - m)).reshape(nb, b)
+    """Inclusive prefix sum of a 1-D int32 array of counts (total < 2^24)."""
+    return _prefix_rows(c[None, :])[0] if c.shape[0] > 1 else c.astype(jnp.int32)
+
+
+def _prefix_rows(c):
+    """Inclusive prefix sum along the last axis of [R, W] counts (row totals < 2^24): unrolled
+    adds for W <= 64, else blocked triangular matmuls (exact in float32 below 2^24; XLA-CPU's
+    ``cumsum`` costs ~8 ns/element and compiles slowly)."""
+    r, w = c.shape
+    if w <= 64:
+        cols, acc = [], None
+        for m in range(w):
+            acc = c[:, m] if acc is None else acc + c[:, m]
+            cols.append(acc)
+        return jnp.stack(cols, axis=-1).astype(jnp.int32)
+    b = _SCAN_BLOCK
+    nb = -(-w // b)
+    x = jnp.pad(c.astype(jnp.float32), ((0, 0), (0, nb * b - w))).reshape(r, nb, b)
     tri = jnp.asarray(np.triu(np.ones((b, b), np.float32)))
-    within = jnp.dot(x, tri, precision=lax.Precision.HIGHEST)
-    if nb > 1:
-        tot = within[:, -1].astype(jnp.int32)
-        offs = prefix_sum(tot) - tot
-        within = within + offs[:, None].astype(jnp.float32)
-    return within.reshape(-1)[:m].astype(jnp.int32)
+    within = jnp.einsum("rnb,bc->rnc", x, tri, precision=lax.Precision.HIGHEST)
+    tot = within[:, :, -1].astype(jnp.int32)
+    offs = _prefix_rows(tot) - tot
+    return (within + offs[:, :, None].astype(jnp.float32)).reshape(r, nb * b)[:, :w].astype(jnp.int32)
 
 
-def _prefix_sum_small(c):
-    """Inclusive prefix sum along the last axis of a [R, W] array (unrolled adds for small W)."""
-    w = c.shape[-1]
-    if w > 64:
-        tri = jnp.asarray(np.triu(np.ones((w, w), np.float32)))
-        return jnp.dot(c.astype(jnp.float32), tri, precision=lax.Precision.HIGHEST).astype(jnp.int32)
-    cols, acc = [], None
-    for m in range(w):
-        acc = c[..., m] if acc is None else acc + c[..., m]
-        cols.append(acc)
-    return jnp.stack(cols, axis=-1)
+_prefix_sum_small = _prefix_rows
 
 
 def select_bits(words, k: int, bits_per_word: int = 32):
@@ -165,3 +163,26 @@ def quantised_keys(c, valid, key_bits: int):
     u = jnp.where(valid, (c - lo) / span, 0)
     q = jnp.clip(jnp.floor(u * top), 0, top).astype(jnp.uint32)
     return jnp.where(valid, q, jnp.uint32(top + 1)), span / top
+
+
+def radix_argsort(key, key_max: int):
+    """Stable argsort of int32 keys in [0, key_max) by LSD radix over packed uint32 sorts.
+
+    Each pass sorts ``digit << index_bits | position`` (XLA-CPU's single-operand fast path),
+    with as many digit bits as the index leaves free; most cell grids need one or two passes.
+    """
+    n = key.shape[0]
+    ib = bit_length(n)
+    db = 32 - ib
+    if db < 4:
+        raise ValueError(f"radix_argsort: too many elements ({n}) for 32-bit packed keys")
+    kb = bit_length(key_max)
+    pos = jnp.arange(n, dtype=jnp.uint32)
+    mask = jnp.uint32((1 << ib) - 1)
+    order = None
+    for shift in range(0, kb, db):
+        k = key if order is None else key[order]
+        digit = jnp.right_shift(k.astype(jnp.uint32), jnp.uint32(shift)) & jnp.uint32((1 << db) - 1)
+        src = (lax.sort(jnp.left_shift(digit, jnp.uint32(ib)) | pos) & mask).astype(jnp.int32)
+        order = src if order is None else order[src]
+    return jnp.arange(n, dtype=jnp.int32) if order is None else order

@@ -48,7 +48,7 @@ def cell_coords(box: Box, position, shape, edge):
 
 def linear_id(c, shape):
     strides = np.cumprod((1,) + tuple(shape[:-1])).astype(np.int32)
-    return jnp.sum(c * jnp.asarray(strides), axis=-1)
+    return jnp.sum(c * jnp.asarray(strides), axis=-1, dtype=jnp.int32)
 
 
 def sort_into_cells(box: Box, position, h, cell_capacity: int, shape, edge, max_cutoff):

@@ -93,16 +93,21 @@ def simulate(scene, out: str = "results", *, t_end: float | None = None, n_frame
         if not os.path.exists(h5_path):
             raise ValueError(f"resume: no previous run at {h5_path!r}")
         p0, t_start = last_good_state(h5_path, p0)
-        remaining = max(0, int(math.ceil((t_end - t_start) / dt - 1e-9)))
+        n_done = int(round(t_start / dt))  # count steps, not (float32) time
+        remaining = max(0, int(math.ceil(t_end / dt - 1e-9)) - n_done)
         n_total = chunk * int(math.ceil(remaining / chunk))  # same frame spacing as the original run
     h0 = scheme.smoothing_length(p0, params)
     nbrs = search.allocate(p0.position, h0)
+    n_realloc = 0
+    while int(nbrs.overflow):  # never evaluate the initial state with a truncated list
+        nbrs = search.reallocate(p0.position, h0, nbrs)
+        n_realloc += 1
     state = init_state(scheme, search, dt, p0, nbrs, params, t_start)
     writer = FrameWriter(h5_path, scene, resume=resume)
     if not resume:
         writer.write(state.particles, float(state.time), scene.diagnostics)
     bar = _progress(progress, t_end)
-    n_realloc, n_builds, steps_done, compute = 0, 0, 0, 0.0
+    n_builds, steps_done, compute = 0, 0, 0.0
     stopped = None
     try:
         while steps_done < n_total:
@@ -113,7 +118,7 @@ def simulate(scene, out: str = "results", *, t_end: float | None = None, n_frame
                 new, infos = run_chunk(scheme, search, dt, start, params, n)
                 overflow = int(new.nbrs.overflow)
                 compute += _time.perf_counter() - t0
-                if overflow == 0:
+                if overflow == 0 or _blew_up_first(infos):
                     break
                 n_realloc += 1
                 nb = search.reallocate(start.particles.position, start.particles.h,
@@ -156,6 +161,13 @@ def simulate(scene, out: str = "results", *, t_end: float | None = None, n_frame
     return RunSummary(scene.name, p0.n, scene.scheme.n_fluid, steps_done, float(state.time), wall, compute,
                       p0.n * steps_done / max(compute, 1e-9), n_realloc, n_builds, h5_path, png_path,
                       validation, stopped)
+
+
+def _blew_up_first(infos) -> bool:
+    """A blow-up flagged before (or without) the first neighbour overflow: report it, do not reallocate."""
+    bad = np.asarray(infos.bad) != 0
+    ovf = np.asarray(infos.overflow) != 0
+    return bool(bad.any()) and (not ovf.any() or int(np.argmax(bad)) <= int(np.argmax(ovf)))
 
 
 def _check_finite(p):

@@ -42,8 +42,9 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import jsph  # noqa: E402
-from _vh_loop import run  # noqa: E402
+from _vh_loop import run
+
+import jsph
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 G, A = 9.81, 0.05715
@@ -178,7 +179,7 @@ def add_reference_error(rows):
     Tg = np.linspace(0.4, T_MAX, 40)
     zr = np.interp(Tg, ref["T"], ref["Z"])
     for r in rows:
-        if r["stopped"] or r is ref:
+        if r["stopped"] or r is ref or r["n"] > ref["n"]:  # finer than the reference: no error against it
             r["error_vs_finest"] = float("nan")
         else:
             r["error_vs_finest"] = float(np.sqrt(np.mean((np.interp(Tg, r["T"], r["Z"]) - zr) ** 2)))
@@ -198,8 +199,7 @@ def write_outputs(rows, scene_name, out, quick, tag=""):
         w.writerows(rows)
     with open(base_t + ".md", "w") as f:
         f.write("| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n")
-        for r in rows:
-            f.write("| " + " | ".join(_fmt(r.get(c, "")) for c in cols) + " |\n")
+        f.writelines("| " + " | ".join(_fmt(r.get(c, "")) for c in cols) + " |\n" for r in rows)
 
     import matplotlib
 
@@ -221,7 +221,9 @@ def write_outputs(rows, scene_name, out, quick, tag=""):
             for r in pts:
                 ax.annotate(f"{r['n']}", (r[xk], r["error"]), fontsize=6, xytext=(3, 3), textcoords="offset points")
         if npan == 3:
-            q = [r for r in pts if not math.isnan(r.get("error_vs_finest", float("nan")))]
+            n_ref = max(r["n"] for r in rows if r["model"] == "uniform")
+            # points finer than the reference run have no error against it: left out
+            q = [r for r in pts if not math.isnan(r.get("error_vs_finest", float("nan"))) and r["n"] <= n_ref]
             axes[2].plot([r["step_time"] for r in q], [r["error_vs_finest"] for r in q], marker=m, color=c,
                          label=model)
     axes[0].set_xlabel("time-stepping wall time [s] (2-core CPU, compile excluded)")
@@ -232,8 +234,11 @@ def write_outputs(rows, scene_name, out, quick, tag=""):
         axes[2].set_xlabel("time-stepping wall time [s]")
         axes[2].set_ylabel("rms Z/a difference from the finest uniform run")
         axes[2].set_yscale("log")
+    from matplotlib.ticker import NullFormatter
+
     for ax in axes:
         ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
     fig.suptitle(f"{scene_name}: speed vs accuracy (labels: n = L/dx_min)", fontsize=10)
@@ -266,7 +271,10 @@ def main(argv=None):
     if args.replot:
         suffix = ("_quick" if args.quick else "") + args.tag
         rows = read_table(os.path.join(args.out, "tables", f"vh_cost_accuracy_{args.scene}{suffix}.csv"))
+        n_ref = max(r["n"] for r in rows if r["model"] == "uniform")
         for r in rows:
+            if r["n"] > n_ref:
+                r["error_vs_finest"] = float("nan")
             r.pop("ratio_at_matched_error", None)
             r.pop("ratio_at_matched_error_vs_finest", None)
         add_matched_ratios(rows)

@@ -22,8 +22,8 @@ R = 1 (uniform lattice, every h equal) is run once per scene as the baseline.
           / (rho0 g H), dam-break surge front mean error vs Martin & Moyce (1952) for T <= 1.5.
 
 The Taylor-Green vortex runs without particle shifting: shifting is itself a stabiliser that
-would mask the difference (and its normalisation W(dx_i, h_i) is zero, giving inf, when a
-constant h is smaller than dx_i / 2 for the coarse particles: see docs/_notes/bugs_for_lead.md).
+would mask the difference (and, before the lead's fix d6cce2d, its normalisation W(dx_i, h_i)
+was zero, giving inf, when a constant h is smaller than dx_i / 2 for the coarse particles).
 Adaptive h is run on the tank only (time budget).
 
 The graded models are fine at every face of the fluid block (the scenes' default region of
@@ -52,9 +52,10 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import jsph  # noqa: E402
-from _vh_loop import run  # noqa: E402
-from jsph.physics.pairs import pair_geometry  # noqa: E402
+from _vh_loop import run
+
+import jsph
+from jsph.physics.pairs import pair_geometry
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RATIOS = (1.5, 2.0, 5.0, 10.0)
@@ -177,8 +178,7 @@ def write_table(rows, path_base):
             "noise0", "noise", "disorder", "energy", "error"]
     with open(path_base + ".md", "w") as f:
         f.write("| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n")
-        for r in rows:
-            f.write("| " + " | ".join(_fmt(r[c]) for c in cols) + " |\n")
+        f.writelines("| " + " | ".join(_fmt(r[c]) for c in cols) + " |\n" for r in rows)
 
 
 def _fmt(v):

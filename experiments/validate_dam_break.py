@@ -2,6 +2,7 @@
 
     python experiments/validate_dam_break.py              # dx = a/15, a/25, a/40 (~6-12 min on 2 cores)
     python experiments/validate_dam_break.py --quick      # dx = a/10, a/15
+    python experiments/validate_dam_break.py --reuse      # table + figure from the last runs' files
 
 Scene defaults (``jsph/scenes/dam_break.py``): column a x 2a, a = 2.25 in = 0.05715 m, tank 5a,
 c0 = 10 sqrt(2 g 2a), alpha = 0.02, delta-SPH 0.1, no-slip Adami walls, hydrostatic start.
@@ -33,6 +34,7 @@ def main(argv=None):
     ap.add_argument(
         "--n", type=int, nargs="+", default=None, help="particles across the column (default 15 25 40)"
     )
+    ap.add_argument("--reuse", action="store_true", help="rebuild table and figure from the last runs' files")
     args = ap.parse_args(argv)
     import jsph
     from jsph.io.hdf5 import read_diagnostics
@@ -46,7 +48,10 @@ def main(argv=None):
     results = []
     for n in ns:
         scene = jsph.make_scene("dam_break", dx=A / n)
-        s = vl.run(scene, "dam_break", f"n{n}", n_frames=64)
+        if args.reuse:
+            s = vl.previous_run(scene, "dam_break", f"n{n}")
+        else:
+            s = vl.run(scene, "dam_break", f"n{n}", n_frames=64)
         d = read_diagnostics(s.h5_path)
         err = surge_front_error(d["T"], d["front_Z_over_a"], t_max=3.0)
         results.append(
@@ -65,11 +70,11 @@ def main(argv=None):
         "dx",
         "particles (fluid)",
         "steps",
-        "mean |err| primary",
-        "max |err| primary",
+        "mean abs err primary",
+        "max abs err primary",
         "signed mean primary",
-        "mean |err| alt",
-        "max |err| alt",
+        "mean abs err alt",
+        "max abs err alt",
         "signed mean alt",
     ]
     rows = [

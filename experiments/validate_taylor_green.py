@@ -2,6 +2,7 @@
 
     python experiments/validate_taylor_green.py                 # dx = 1/25, 1/50, 1/100 to t = 1 (~5-10 min)
     python experiments/validate_taylor_green.py --quick         # dx = 1/20, 1/30, 1/40 to t = 0.5
+    python experiments/validate_taylor_green.py --sensitivity   # what the error depends on (dx = 1/40, ~5 min)
 
 Reference: ``../shared/reference/05_analytic/taylor_green_2d_Re100_decay.csv`` (exact decay of
 max|u| / U). Scene defaults (``jsph/scenes/taylor_green.py``): c0 = 10 U, background pressure
@@ -55,9 +56,47 @@ def one(dx: float, t_end: float, dtype: str, n_frames: int):
     }
 
 
+def sensitivity(command: str):
+    """Decay error at dx = 1/40, t = 0.5 for variants of the scheme: what sets the TGV error."""
+    import jsph
+
+    def scene(**kw):
+        return jsph.make_scene("taylor_green", dx=1 / 40, t_end=0.5, **kw)
+
+    base = scene()
+    variants = [
+        ("default (shifting C = U dt / h, p_b = rho U^2, c0 = 10 U, float32)", base),
+        ("shifting x0.25", base.with_params(shifting=base.params.shifting * 0.25)),
+        ("shifting x0.5", base.with_params(shifting=base.params.shifting * 0.5)),
+        ("shifting x2", base.with_params(shifting=base.params.shifting * 2)),
+        ("shifting x4", base.with_params(shifting=base.params.shifting * 4)),
+        ("no shifting", scene(shifting=False)),
+        ("background pressure x4", base.with_params(background_pressure=base.params.background_pressure * 4)),
+        ("c0 = 20 U", scene(c0=20.0)),
+        ("float64", scene(dtype="float64")),
+    ]
+    rows = []
+    for k, (label, sc) in enumerate(variants):
+        s = vl.run(sc, "taylor_green_sensitivity", f"v{k}", n_frames=10)
+        v = s.validation
+        rows.append(
+            [label, v["umax_rel_error_final"], v["amplitude_rel_error_final"], v["decay_rate_rel_error"]]
+        )
+        print(" | ".join(vl.fmt(c) for c in rows[-1]), flush=True)
+    text = "\n".join(
+        [
+            "### Taylor-Green: what the decay error depends on (dx = 1/40, t = 0.5)",
+            "",
+            vl.md_table(["variant", "u_max err t=0.5", "A err t=0.5", "decay-rate err"], rows),
+        ]
+    )
+    vl.write_table("taylor_green_sensitivity", text, command.strip())
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="dx = 1/20, 1/30, 1/40 to t = 0.5")
+    ap.add_argument("--sensitivity", action="store_true", help="variants at dx = 1/40 (a second table)")
     ap.add_argument("--n", type=int, nargs="+", default=None, help="particles per side (default 25 50 100)")
     ap.add_argument("--t-end", type=float, default=None)
     ap.add_argument("--dtype", default="float32")
@@ -67,6 +106,8 @@ def main(argv=None):
     command = "python experiments/validate_taylor_green.py " + " ".join(
         argv if argv is not None else sys.argv[1:]
     )
+    if args.sensitivity:
+        return sensitivity(command)
     results = [one(1.0 / n, t_end, args.dtype, n_frames=40) for n in ns]
 
     from jsph.reference import read

@@ -112,8 +112,48 @@ def take(tree, i: int, like=None):
     return jax.tree_util.tree_map(lambda a, r: a[i] if jnp.ndim(a) == jnp.ndim(r) + 1 else a, tree, like)
 
 
-def _batch_impl(fn: RolloutFn, params, particles, p_axes, q_axes) -> Rollout:
-    return jax.vmap(lambda p, q: fn(p, q), in_axes=(p_axes, q_axes), axis_name=AXIS)(params, particles)
+def _batch_impl(fn: RolloutFn, params, particles, p_axes, q_axes, chunk=None) -> Rollout:
+    """vmap over the batch, or (``chunk`` = c) ``lax.map`` over groups of c members, each group vmapped."""
+    run = jax.vmap(lambda p, q: fn(p, q), in_axes=(p_axes, q_axes), axis_name=AXIS)
+    if chunk is None:
+        return run(params, particles)
+    b = _batch_size(params, p_axes, particles, q_axes)
+    groups = -(-b // chunk)
+    pad = groups * chunk - b
+    grouped = lambda a: _pad_leaf(a, pad).reshape((groups, chunk) + a.shape[1:])  # noqa: E731
+    xs = ([grouped(a) for a in _batched_leaves(params, p_axes)],
+          [grouped(a) for a in _batched_leaves(particles, q_axes)])
+
+    def group(x):
+        return run(_with_batched(params, p_axes, x[0]), _with_batched(particles, q_axes, x[1]))
+
+    out = jax.lax.map(group, xs)
+    return jax.tree_util.tree_map(lambda a: a.reshape((groups * chunk,) + a.shape[2:])[:b], out)
+
+
+def _axis_leaves(axes):
+    return jax.tree_util.tree_leaves(axes, is_leaf=lambda x: x is None)
+
+
+def _batched_leaves(tree, axes) -> list:
+    return [a for a, ax in zip(jax.tree_util.tree_leaves(tree), _axis_leaves(axes)) if ax is not None]
+
+
+def _with_batched(tree, axes, batched):
+    leaves, tdef = jax.tree_util.tree_flatten(tree)
+    it = iter(batched)
+    return jax.tree_util.tree_unflatten(tdef, [a if ax is None else next(it) for a, ax in zip(leaves, _axis_leaves(axes))])
+
+
+def _batch_size(params, p_axes, particles, q_axes) -> int:
+    leaves = _batched_leaves(params, p_axes) + _batched_leaves(particles, q_axes)
+    if not leaves:
+        raise ValueError("batch: nothing is batched")
+    return leaves[0].shape[0]
+
+
+def _pad_leaf(a, pad: int):
+    return a if not pad else jnp.concatenate([a, jnp.repeat(a[-1:], pad, 0)], 0)
 
 
 
@@ -127,7 +167,8 @@ def make_batch(scene, n_steps: int, *, capacity_h_ratio: float, **rollout_option
 def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = None, *,
               particles_batch: Particles | None = None, save_every: int | None = None, checkpoint_every=None,
               capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5, mesh=None,
-              raise_on_error: bool | None = None, compiler_options: dict | None = None) -> Rollout:
+              raise_on_error: bool | None = None, compiler_options: dict | None = None,
+              chunk: int | None = None) -> Rollout:
     """Run every member of a batch of parameter sets and/or initial states in one jitted vmap.
 
     params_batch: Params whose batched leaves have a leading [B] axis (default ``scene.params``);
@@ -135,7 +176,10 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
     ``Rollout`` whose leaves have a leading [B] axis (flags per member). mesh: None (one device),
     True (all devices on one axis) or a one-axis ``jax.sharding.Mesh``. ``raise_on_error``
     (default: True for concrete inputs) raises ``RolloutError`` naming the first failing member.
-    compiler_options: XLA options of the jit (see ``make_rollout``).
+    compiler_options: XLA options of the jit (see ``make_rollout``). chunk: None vmaps the whole
+    batch; c runs groups of c vmapped members one after another (``lax.map``) inside the same jit,
+    which keeps the working set of a group in cache (on CPU, c = 1 is as fast as separate runs and
+    full vmap can be slower; see docs/gradients.md). Not combined with ``mesh``.
     """
     params_batch = scene.params if params_batch is None else params_batch
     particles_batch = scene.particles if particles_batch is None else particles_batch
@@ -153,6 +197,10 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
                             else float(np.max(np.asarray(params_batch.h_ratio))))
     fn = make_batch(scene, n_steps, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack,
                     save_every=save_every, checkpoint_every=checkpoint_every)
+    if chunk is not None and (not isinstance(chunk, int) or chunk < 1):
+        raise ValueError(f"chunk: must be None or an integer >= 1, got {chunk!r}")
+    if chunk is not None and mesh not in (None, False):
+        raise ValueError("chunk: not supported together with mesh (the map would gather the sharded axis)")
     pad = 0
     if mesh is not None and mesh is not False:
         mesh = _mesh(mesh)
@@ -162,8 +210,8 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
         params_batch = _shard(params_batch, p_axes, mesh)
         particles_batch = _shard(particles_batch, q_axes, mesh)
     options = () if traced else options_key(compiler_options)
-    run = jitted(_batch_impl, options, static_argnums=(3, 4))
-    out = run(fn, params_batch, particles_batch, p_axes, q_axes)
+    run = jitted(_batch_impl, options, static_argnums=(3, 4, 5))
+    out = run(fn, params_batch, particles_batch, p_axes, q_axes, chunk)
     if pad:
         out = jax.tree_util.tree_map(lambda a: a[:b], out)
     if raise_on_error is None:

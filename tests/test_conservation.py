@@ -95,6 +95,7 @@ def test_pair_forces_antisymmetric(dtype, kernel, h_average):
         scale = np.abs(f).max()
         assert scale > 0, term
         err = np.abs(f + np.transpose(f, (1, 0, 2))).max() / scale
+        print(f"pair antisymmetry [{dtype} {type(kernel).__name__} {h_average} {term}]: {err:.1e}")
         assert err < tol(dtype)["sym"] * 10, (term, err)
         # what the solver adds up: the total pair force vanishes
         total = np.abs(f.sum(axis=(0, 1))).max() / np.abs(f).sum(axis=(0, 1)).max()
@@ -127,24 +128,21 @@ def test_momentum_round_off_periodic_tgv_float64(outdir):
     run_quiet(scene, outdir, t_end=t_end, n_frames=5)
     mom, scale, m = _momentum(f"{outdir}/taylor_green.h5")
     rel = np.abs(mom - mom[0]).max() / scale[0]
+    print(f"TGV float64 momentum: |P(t) - P(0)| / sum m|v| = {rel:.2e} over 150 steps")
     assert rel < tol("float64")["momentum"], rel
     assert np.all(m == m[0]), "masses never change"
 
 
 def test_momentum_float32_tgv(outdir):
-    """The same in float32: conserved to float32 round-off (1e-5 relative over 150 steps)."""
+    """The same in float32: conserved to float32 round-off (1e-5 relative over 150 steps). x64 is on
+    for the test session, and the float32 run must still be float32 throughout."""
     scene = _tgv(1 / 20, dtype="float32")
-    run_quiet(scene, outdir, t_end=150 * scene.dt, n_frames=3)
-    mom, scale, _ = _momentum(f"{outdir}/taylor_green.h5")
-    assert np.abs(mom - mom[0]).max() / scale[0] < tol("float32")["momentum"]
-
-
-def test_float32_run_stays_float32(outdir):
-    """x64 is on for the test session; a float32 scene must still produce float32 state."""
-    scene = jsph.make_scene("taylor_green", dx=1 / 12, dtype="float32")
     assert scene.particles.position.dtype == jnp.float32
     assert all(leaf.dtype == jnp.float32 for leaf in jax.tree_util.tree_leaves(scene.params))
-    run_quiet(scene, outdir, t_end=3 * scene.dt, n_frames=1)
+    run_quiet(scene, outdir, t_end=150 * scene.dt, n_frames=3)
+    mom, scale, _ = _momentum(f"{outdir}/taylor_green.h5")
+    print(f"TGV float32 momentum: {np.abs(mom - mom[0]).max() / scale[0]:.2e} over 150 steps")
+    assert np.abs(mom - mom[0]).max() / scale[0] < tol("float32")["momentum"]
     with h5py.File(f"{outdir}/taylor_green.h5", "r") as f:
         for k in ("position", "velocity", "density", "pressure", "mass", "h"):
             assert f["particles"][k].dtype == np.float32, k
@@ -206,10 +204,14 @@ def test_closed_box_rest_under_uniform_pressure_stays_at_rest(outdir):
         x0, x1 = f["particles/position"][0], f["particles/position"][-1]
         rho = f["particles/density"][-1]
     # a pressure force of order p_b / (rho dx) = 140 m/s^2 cancels to this level
+    print(
+        f"closed box at rest, p_b = 1e4 Pa, 100 steps: max|v| = {np.abs(v).max():.1e} m/s, "
+        f"max|dx| = {np.abs(x1 - x0).max():.1e} m"
+    )
     assert np.abs(v).max() < 1e-10, np.abs(v).max()
     assert np.abs(x1 - x0).max() < 1e-12
-    nf = scene.scheme.n_fluid
-    np.testing.assert_allclose(rho[:nf], 1000.0, rtol=1e-12)
+    # fluid, and walls (those without fluid neighbours take the background pressure, hence rho0)
+    np.testing.assert_allclose(rho, 1000.0, rtol=1e-12)
 
 
 def test_closed_box_point_symmetric_vortex_keeps_zero_momentum(outdir):
@@ -218,6 +220,7 @@ def test_closed_box_point_symmetric_vortex_keeps_zero_momentum(outdir):
     scene = closed_box_scene()
     run_quiet(scene, outdir, t_end=200 * scene.dt, n_frames=4)
     mom, scale, m = _momentum(f"{outdir}/closed_box.h5")
+    print(f"closed box vortex, 200 steps: max |sum m v| / sum m|v| = {np.abs(mom).max() / scale[0]:.1e}")
     assert np.abs(mom).max() / scale[0] < 1e-12, np.abs(mom).max() / scale[0]
     assert np.all(m == m[0])
     with h5py.File(f"{outdir}/closed_box.h5", "r") as f:

@@ -160,13 +160,8 @@ def test_exception_in_diagnostics_leaves_readable_file(tmp_path):
         assert np.all(np.diff(f["time"][:good]) > 0)
 
 
-@pytest.mark.xfail(
-    reason="FrameWriter.write stores /time and /particles of a frame before its diagnostics are "
-    "computed, so a failing diagnostic leaves /time one frame longer than /diagnostics "
-    "(docs/_notes/bugs_for_lead.md #2)",
-    strict=False,
-)
 def test_exception_in_diagnostics_leaves_consistent_lengths(tmp_path):
+    """A diagnostic that fails on a frame leaves no trace of that frame: every dataset has F entries."""
     scene = jsph.make_scene("taylor_green", dx=1 / 12)
 
     def diagnostics(frame):
@@ -322,17 +317,10 @@ def reference_tgv(tmp_path_factory):
     return scene, s
 
 
-_INIT_OVERFLOW_BUG = pytest.mark.xfail(
-    reason="simulate() evaluates the initial acceleration with the overflowed list that allocate returned "
-    "and keeps it when the chunk is rerun (docs/_notes/bugs_for_lead.md #3)",
-    strict=False,
-)
-
-
 @pytest.mark.parametrize(
     "how",
     [
-        pytest.param({"max_neighbors": 3}, id="tiny_K", marks=_INIT_OVERFLOW_BUG),
+        pytest.param({"max_neighbors": 3}, id="tiny_K"),
         pytest.param({"slack": 1.0}, id="no_slack"),
     ],
 )
@@ -348,6 +336,10 @@ def test_overflow_recovered_same_result(how, reference_tgv, tmp_path, monkeypatc
     a, ta = _final(s.h5_path)
     b, tb = _final(ref.h5_path)
     np.testing.assert_array_equal(ta, tb)
+    print(
+        f"overflow {how}: {s.n_reallocations} reallocation(s); max |diff| vs never-overflowed run: "
+        + ", ".join(f"{k} {np.abs(a[k] - b[k]).max():.1e}" for k in a)
+    )
     for k in a:
         # K differs, so the pair sums are added in another order: round-off only
         np.testing.assert_allclose(a[k], b[k], rtol=1e-11, atol=1e-11, err_msg=k)
@@ -398,12 +390,8 @@ def test_resume_appends_from_last_frame(tmp_path):
     assert t[-1] >= 16 * scene.dt * (1 - 1e-6)
 
 
-@pytest.mark.xfail(
-    reason="resume counts the remaining steps from the float32 time of the last frame, which "
-    "lies just below 8 dt, so it runs one chunk too many (docs/_notes/bugs_for_lead.md G)",
-    strict=False,
-)
 def test_resume_stops_at_t_end(tmp_path):
+    """The resumed run counts steps, not float32 time: it ends exactly at t_end (no extra chunk)."""
     scene, t, _, _ = _resumed(tmp_path)
     assert len(t) == 9
     assert t[-1] == pytest.approx(16 * scene.dt, rel=1e-5)

@@ -56,6 +56,7 @@ def test_rhs_jit_equals_no_jit(big_tgv):
     t = tol("float32")["jit"]
     for name, a, b in zip(("density", "pressure", "acceleration", "shift"), jitted, eager):
         assert np.all(np.isfinite(np.asarray(a))), name
+        print(f"jit vs no-jit RHS, 22.5k particles, {name}: {_rel(a, b):.1e}")
         assert _rel(a, b) < t, (name, _rel(a, b))
     # not a vacuous comparison: the acceleration is O(10) and varies across the box
     assert np.abs(np.asarray(jitted[2])).max() > 1.0
@@ -74,6 +75,7 @@ def test_step_jit_equals_no_jit(big_tgv):
         a, b = getattr(s_jit.particles, name), getattr(s_eager.particles, name)
         if name == "position":  # compare displacements, not absolute positions
             a, b = a - state.particles.position, b - state.particles.position
+        print(f"jit vs no-jit step, {name}: {_rel(a, b):.1e}")
         assert _rel(a, b) < t * 10, (name, _rel(a, b))
     np.testing.assert_array_equal(np.asarray(s_jit.nbrs.idx), np.asarray(s_eager.nbrs.idx))
     assert float(info_jit.kinetic_energy) == pytest.approx(float(info_eager.kinetic_energy), rel=t)

@@ -19,32 +19,7 @@ KERNELS = [CubicSpline(), WendlandC2(), QuinticSpline()]
 CASES = [(k, d) for k in KERNELS for d in (1, 2, 3) if not (isinstance(k, WendlandC2) and d == 1)]
 IDS = [f"{type(k).__name__}-{d}d" for k, d in CASES]
 
-# QuinticSpline's 3D normalisation is 3/(359 pi) in jsph/kernels/_quintic_spline.py; the integral
-# of the M6 shape gives 1/(120 pi) = 3/(360 pi) (the 359 is a misprint found in parts of the SPH
-# literature), so the 3D quintic kernel integrates to 1.0028. Reported in docs/_notes/bugs_for_lead.md;
-# the mark lifts itself once the constant is fixed.
-_QUINTIC_3D_BUG = abs(QuinticSpline()._sigma(3) - 1.0 / (120.0 * math.pi)) > 1e-15
-
-
-def _xfail_quintic_3d(cases, ids):
-    out = []
-    for (k, d), i in zip(cases, ids):
-        marks = (
-            [
-                pytest.mark.xfail(
-                    _QUINTIC_3D_BUG,
-                    strict=True,
-                    reason="QuinticSpline sigma_3 = 3/(359 pi), should be 1/(120 pi) (bugs_for_lead.md)",
-                )
-            ]
-            if (isinstance(k, QuinticSpline) and d == 3)
-            else []
-        )
-        out.append(pytest.param(k, d, id=i, marks=marks))
-    return out
-
-
-NORM_CASES = _xfail_quintic_3d(CASES, IDS)
+CASES_2D_3D = [pytest.param(k, d, id=i) for (k, d), i in zip(CASES, IDS, strict=True) if d > 1]
 
 
 def _shell(dim):
@@ -52,7 +27,7 @@ def _shell(dim):
     return {1: 2.0, 2: 2.0 * math.pi, 3: 4.0 * math.pi}[dim]
 
 
-@pytest.mark.parametrize("kernel,dim", NORM_CASES)
+@pytest.mark.parametrize("kernel,dim", CASES, ids=IDS)
 def test_radial_integral_is_one(kernel, dim):
     """int_{R^d} W dV = S_d int_0^{kappa h} W(r) r^(d-1) dr = 1 to round-off.
 
@@ -67,10 +42,11 @@ def test_radial_integral_is_one(kernel, dim):
         r = 0.5 * (b - a) * xg + 0.5 * (a + b)
         w = np.asarray(kernel.w(jnp.asarray(r), jnp.float64(h), dim))
         total += 0.5 * (b - a) * np.sum(wg * w * r ** (dim - 1))
+    print(f"radial integral - 1 [{type(kernel).__name__} {dim}d]: {_shell(dim) * total - 1.0:.2e}")
     assert abs(_shell(dim) * total - 1.0) < 1e-12
 
 
-@pytest.mark.parametrize("kernel,dim", [c for c in NORM_CASES if c.values[1] > 1])
+@pytest.mark.parametrize("kernel,dim", CASES_2D_3D)
 def test_lattice_sum_is_one(kernel, dim):
     """Cartesian sum of W over a fine offset lattice: sum_k W(|x_k - x0|) dx^d = 1 within 1e-6 (2D, 3D).
 
@@ -85,6 +61,7 @@ def test_lattice_sum_is_one(kernel, dim):
     grid = np.meshgrid(*([axis] * dim), indexing="ij")
     r = np.sqrt(sum(g**2 for g in grid)).ravel()
     w = np.asarray(kernel.w(jnp.asarray(r), jnp.float64(h), dim))
+    print(f"lattice sum - 1 [{type(kernel).__name__} {dim}d]: {w.sum() * dx**dim - 1.0:.2e}")
     assert abs(w.sum() * dx**dim - 1.0) < 1e-6
 
 

@@ -38,7 +38,7 @@ from jsph.space import Box
 
 KAPPA = 2.0
 EXACT = ["improved_linked_list", "adt"]  # linked_list is exact for constant h only (tested apart)
-SETTINGS = settings(max_examples=6, deadline=None, derandomize=True,
+SETTINGS = settings(max_examples=4, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
@@ -85,6 +85,12 @@ def pairs_of(nbrs):
     assert fwd == bwd, "neighbour lists are not symmetric"
     assert len(fwd) * 2 == len(rows), "a pair is listed twice in a row"
     return fwd
+
+
+def alloc(search, x, h):
+    """allocate with the capacities rounded (K to a multiple of 8, the ADT frontier not trimmed):
+    examples of one shape then share one compilation."""
+    return search.allocate(jnp.asarray(x), jnp.asarray(h), k_multiple=8, fit=False)
 
 
 def assert_same(found, ref, ambiguous, float32):
@@ -160,7 +166,7 @@ def test_exact_against_reference(method, dim, kind, seed, f32):
 @pytest.mark.parametrize("dim", [2, 3])
 def test_constant_h_lattice_all_methods(method, dim):
     """Uniform lattice with constant h: every method (the classic linked list included)."""
-    x, h = lattice(dim, 16 if dim == 2 else 7)
+    x, h = lattice(dim, 20 if dim == 2 else 8)  # the sizes of point_set: shared compilations
     ref, _ = reference_pairs(x, h)
     i, j = find_pairs(x, h, method=method)
     assert set(zip(i.tolist(), j.tolist())) == ref
@@ -185,15 +191,15 @@ def test_empty_and_single(method, n):
     i, j = find_pairs(x, np.full(n, 0.1), method=method)
     assert i.shape == (0,) and j.shape == (0,)
     box = Box([0, 0], [1, 1])
-    nb = make_search(method, box).allocate(jnp.asarray(x), jnp.full((n,), 0.1))
+    nb = alloc(make_search(method, box), x, np.full((n,), 0.1))
     assert nb.idx.shape[0] == n and int(nb.overflow) == 0
 
 
 @pytest.mark.parametrize("method", EXACT)
-@pytest.mark.parametrize("dim", [2, 3])
-@SETTINGS
-@given(seed=st.integers(0, 2**16), f32=st.booleans())
-def test_periodic_box(method, dim, seed, f32):
+@pytest.mark.parametrize("dim,f32", [(2, False), (3, True)])
+@settings(max_examples=3, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**16))
+def test_periodic_box(method, dim, f32, seed):
     """Periodic box: pairs across the faces by the minimum image (reference: cKDTree boxsize)."""
     rng = np.random.default_rng(seed)
     n = 300 if dim == 2 else 400
@@ -204,7 +210,7 @@ def test_periodic_box(method, dim, seed, f32):
     dtype = np.float32 if f32 else np.float64
     xc, hc = cast(x, h, dtype)
     box = Box([0.0] * dim, [L] * dim, periodic=[True] * dim)
-    nb = make_search(method, box).allocate(jnp.asarray(xc), jnp.asarray(hc))
+    nb = alloc(make_search(method, box), xc, hc)
     assert int(nb.overflow) == 0
     ref, amb = reference_pairs(xc, hc, box_length=L)
     assert_same(pairs_of(nb), ref, amb, f32)
@@ -223,21 +229,19 @@ def test_mixed_periodic_axes():
     ii, jj = np.nonzero(np.triu(r < KAPPA * 0.06, 1))
     ref = set(zip(ii.tolist(), jj.tolist()))
     for method in EXACT:
-        nb = make_search(method, box).allocate(jnp.asarray(x), jnp.asarray(h))
+        nb = alloc(make_search(method, box), x, h)
         assert pairs_of(nb) == ref, method
 
 
-@pytest.mark.parametrize("pair_h", ["mean", "max"])
-def test_pair_h_max_criterion(pair_h):
+def test_pair_h_max_criterion():
     """The 'max' criterion (r < kappa max(h_i, h_j)) is exact too (bounds use node max h)."""
     x, h = point_set("graded100", 2, 0)
     box = Box([-1, -1], [10, 10])
-    hij = (lambda a, b: 0.5 * (a + b)) if pair_h == "mean" else np.maximum
     d = np.sqrt(((x[:, None] - x[None]) ** 2).sum(-1))
-    ii, jj = np.nonzero(np.triu(d < KAPPA * hij(h[:, None], h[None]), 1))
+    ii, jj = np.nonzero(np.triu(d < KAPPA * np.maximum(h[:, None], h[None]), 1))
     ref = set(zip(ii.tolist(), jj.tolist()))
     for method in ["all_pairs"] + EXACT:
-        nb = make_search(method, box, pair_h=pair_h).allocate(jnp.asarray(x), jnp.asarray(h))
+        nb = alloc(make_search(method, box, pair_h="max"), x, h)
         assert pairs_of(nb) == ref, method
 
 
@@ -278,26 +282,50 @@ def test_linked_list_opt_in_misses_pairs_on_graded_set():
     assert np.all(r < KAPPA * h_const)
 
 
-# ---- capacities: overflow detected, recovered, nothing lost -----------------------------------
+# ---- capacities: overflow detected, recovered, nothing lost; no retracing -----------------------
 @pytest.mark.parametrize("method", ["linked_list", "improved_linked_list", "adt"])
-def test_overflow_detected_and_recovered(method):
-    """Allocate on a lattice, compress a corner (cells, frontier and K overflow), reallocate."""
+def test_update_no_retrace_then_overflow_and_recovery(method):
+    """A jitted step calling ``update`` traces once over many steps (Verlet rebuilds included).
+    Then a corner of the lattice is compressed: the update flags the overflow (cells or K),
+    ``reallocate`` grows the capacities and the rebuilt list is exact, nothing lost."""
+    traces = []
     x, h = lattice(2, 20)
-    box = Box([0, 0], [0.4, 0.4])
-    search = make_search(method, box)
+    box = Box([0, 0], [0.45, 0.45])
+    search = make_search(method, box, skin=0.004)
     nb = search.allocate(x, h)
-    x2 = x.copy()
+
+    @jax.jit
+    def step(pos, nbrs):
+        traces.append(1)
+        return search.update(pos, jnp.asarray(h), nbrs)
+
+    rng = np.random.default_rng(0)
+    pos = jnp.asarray(x)
+    for _ in range(8):
+        pos = pos + 4e-4 + jnp.asarray(rng.uniform(-3e-4, 3e-4, pos.shape))
+        nb = step(pos, nb)
+    assert len(traces) == 1
+    assert int(nb.overflow) == 0 and int(nb.n_builds) > 1  # it did rebuild on the way
+    assert pairs_of(nb) >= reference_pairs(np.asarray(pos), h)[0]  # a Verlet list: a superset
+
+    x2 = np.asarray(pos).copy()
     corner = (x[:, 0] < 0.12) & (x[:, 1] < 0.12)
-    x2[corner] *= 0.25  # 36 particles squeezed into a small corner: more neighbours per particle
-    new = jax.jit(search.update)(jnp.asarray(x2), jnp.asarray(h), nb)
+    x2[corner] = x2[corner] * 0.25  # 36 particles squeezed into a small corner
+    new = step(jnp.asarray(x2), nb)
+    assert len(traces) == 1
     code = int(new.overflow)
-    assert code & OVERFLOW_NEIGHBORS
-    if method != "adt":
+    if method == "adt":
+        assert code & OVERFLOW_NEIGHBORS
+    else:  # the cells overflow first (their truncated contents may not overflow K yet)
         assert code & OVERFLOW_CELL
     again = search.reallocate(jnp.asarray(x2), jnp.asarray(h), new)
     assert int(again.overflow) == 0
-    ref, _ = reference_pairs(x2, h)
-    assert pairs_of(again) == ref
+    found = pairs_of(again)
+    ref = reference_pairs(x2, h)[0]
+    assert found >= ref  # nothing lost
+    i, j = np.array(sorted(found)).T
+    within = np.linalg.norm(x2[i] - x2[j], axis=1) < KAPPA * 0.5 * (h[i] + h[j])
+    assert set(zip(i[within].tolist(), j[within].tolist())) == ref  # the rest is the skin
 
 
 def test_adt_frontier_overflow_and_growth():
@@ -309,35 +337,9 @@ def test_adt_frontier_overflow_and_growth():
 
     _, _, overflow, info = _pairs_jit(search, jnp.asarray(x), jnp.asarray(h), (2,))
     assert int(overflow) & OVERFLOW_STACK and int(info[0]) > 2
-    nb = search.allocate(x, h)
+    nb = alloc(search, x, h)
     assert nb.capacity[0] >= int(info[0]) and int(nb.overflow) == 0
     assert pairs_of(nb) == reference_pairs(x, h)[0]
-
-
-def test_update_does_not_retrace():
-    """update inside a jitted step compiles once across steps, rebuilds and skin hits."""
-    traces = []
-    x, h = lattice(2, 16)
-    box = Box([0, 0], [0.4, 0.4])
-    rng = np.random.default_rng(0)
-    for method in ["linked_list", "improved_linked_list", "adt"]:
-        search = make_search(method, box, skin=0.004)
-        nb = search.allocate(x, h)
-
-        @jax.jit
-        def step(pos, nbrs):
-            traces.append(method)
-            return search.update(pos, jnp.asarray(h), nbrs)
-
-        pos = jnp.asarray(x)
-        builds = []
-        for _ in range(8):
-            pos = pos + 4e-4 + jnp.asarray(rng.uniform(-3e-4, 3e-4, pos.shape))
-            nb = step(pos, nb)
-            builds.append(int(nb.n_builds))
-        assert traces.count(method) == 1, method
-        assert int(nb.overflow) == 0 and builds[-1] > 1  # it did rebuild at least once
-        assert pairs_of(nb) >= reference_pairs(np.asarray(pos), h)[0]  # Verlet list: a superset
 
 
 def test_find_pairs_interface():

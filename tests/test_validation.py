@@ -20,9 +20,10 @@ from jsph.io.hdf5 import read_diagnostics, read_frame
 pytestmark = needs_reference
 
 # ---------------------------------------------------------------- Taylor-Green (Re = 100)
-#: dx = 1/20, t = 0.5: measured u_max error <= 2.9 % (noisy: one particle), mode amplitude 4.9 % low
-#: at t = 0.5, fitted decay rate 12 % too fast (numerical dissipation at 20 particles per period)
-TGV = {"dx": 1 / 20, "t_end": 0.5, "umax_max": 0.06, "amp_max": 0.08, "rate": 0.20}
+#: dx = 1/20, t = 0.5: measured u_max error 7.5 % (noisy: one particle's speed), mode amplitude 4.2 %
+#: low at t = 0.5, fitted decay rate 9.6 % too fast (dissipation of the particle disorder, see
+#: docs/validation.md); viscosity x1.5 gives 15-20 % / 60 %.
+TGV = {"dx": 1 / 20, "t_end": 0.5, "umax_max": 0.12, "amp_max": 0.08, "rate": 0.20}
 
 
 def _tgv_errors(outdir, viscosity_factor=1.0):

@@ -38,13 +38,14 @@ better by more than 10x there.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
-import dataclasses
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import tol
 
 import jsph
 from jsph.geometry import BoxSurface, graded_fill
@@ -56,8 +57,6 @@ from jsph.physics.viscosity import artificial_viscosity, laminar_viscosity
 from jsph.run.chunk import init_state, run_chunk
 from jsph.space import Box
 
-from conftest import tol
-
 RATIOS = (2.0, 5.0, 10.0)
 AVERAGES = ("mean", "kernel")
 KERNEL = CubicSpline()
@@ -67,7 +66,7 @@ L_BOX, DX_MIN, GROWTH = 2.0, 0.02, 1.2
 BOUND = dict(S0=0.05, S0_rms=0.02, S1=0.14, grad=0.15)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def graded_set(ratio: float):
     """(position [N, 2], spacing [N]) of the periodic graded test set."""
     g = graded_fill([0.0, 0.0], [L_BOX, L_BOX], dx_min=DX_MIN, ratio=ratio,
@@ -98,7 +97,7 @@ def periodic_pairs(x, h, box_length: float, h_average: str):
     return idx
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def moments(ratio: float, h_mode: str, h_average: str):
     """Kernel moments of a periodic graded set (float64), pair quantities from
     ``jsph.physics.pairs.pair_geometry``. Returns NumPy arrays S0 [N], S1 [N, 2], B [N, 2, 2], h [N]."""
@@ -169,7 +168,7 @@ def _pair_forces(ratio: float, h_average: str, seed: int = 0):
     rng = np.random.default_rng(seed)
     h = H_RATIO * s * (1.0 + 0.1 * rng.random(n))  # not even a smooth function of x
     box = Box([0.0, 0.0], [1.0, 1.0], periodic=(True, True))
-    f64 = lambda a: jnp.asarray(a, jnp.float64)  # noqa: E731
+    f64 = lambda a: jnp.asarray(a, jnp.float64)
     idx = periodic_pairs(x, h, 1.0, h_average)
     geom = pair_geometry(KERNEL, box, f64(x), f64(h), jnp.asarray(idx), h_average=h_average)
     rho = 1000.0 * (1.0 + 0.02 * rng.standard_normal(n))
@@ -184,7 +183,7 @@ def _pair_forces(ratio: float, h_average: str, seed: int = 0):
         return (pressure_acceleration(a, b, q) + artificial_viscosity(a, b, q, 0.1, 0.1)
                 + laminar_viscosity(a, b, q))
 
-    bcast = lambda a: jnp.broadcast_to(a, geom.j.shape + a.shape[2:])  # noqa: E731
+    bcast = lambda a: jnp.broadcast_to(a, geom.j.shape + a.shape[2:])
     acc = jax.vmap(jax.vmap(term))(jax.tree_util.tree_map(bcast, pi), pj, geom)  # [n, K, 2]
     acc = acc * geom.mask[..., None]
     F = np.zeros((n + 1, n + 1, 2))
@@ -225,7 +224,7 @@ def _run_steps(scene, n_steps: int):
 @pytest.mark.parametrize("h_mode,h_average", [("fixed", "mean"), ("adaptive", "kernel")])
 def test_graded_tgv_conserves_mass_and_momentum(h_mode, h_average):
     """Periodic graded Taylor-Green (R = 2, no walls, no gravity), float64, 20 steps: the cells tile
-    the box (sum V = 1), m_i = rho_i(0) V_i, so total mass is sum rho_i(0) V_i to round-off and never
+    the box (sum V = 1), m_i = rho0 V_i, so total mass is rho0 * area to round-off and never
     changes; total momentum stays at its initial value to round-off relative to sum m |v|."""
     scene = jsph.make_scene("taylor_green", dx=1 / 24, graded=2.0, growth=1.2, h_mode=h_mode, h_average=h_average,
                             dtype="float64")
@@ -236,9 +235,9 @@ def test_graded_tgv_conserves_mass_and_momentum(h_mode, h_average):
     s0, s1 = _run_steps(scene, 20)
     m = np.asarray(s1.particles.mass)
     np.testing.assert_allclose(np.sum(sp**2), 1.0, rtol=1e-14)
-    np.testing.assert_allclose(m.sum(), np.sum(np.asarray(p.density) * sp**2), rtol=1e-14)
+    np.testing.assert_allclose(m.sum(), 1.0, rtol=1e-14)  # rho0 = 1, area 1
     np.testing.assert_array_equal(m, np.asarray(s0.particles.mass))
-    mom = lambda s: np.sum(m[:, None] * np.asarray(s.particles.velocity), axis=0)  # noqa: E731
+    mom = lambda s: np.sum(m[:, None] * np.asarray(s.particles.velocity), axis=0)
     scale = np.sum(m * np.linalg.norm(np.asarray(s0.particles.velocity), axis=1))
     drift = np.abs(mom(s1) - mom(s0)).max() / scale
     assert drift < tol("float64")["momentum"]
@@ -257,9 +256,8 @@ def _final(scene, n_steps=15):
 def test_uniform_scene_same_for_every_h_mode_and_average():
     """graded = 1 (all h equal): constant vs fixed h and mean vs kernel average give the same run
     (float64, 15 steps of a walled hydrostatic tank: walls, EOS, delta-SPH, artificial viscosity).
-    Not bitwise: the constant h differs from the fixed one by ~2 ulp (see below) and the two
-    averages compile to differently fused code, so the runs agree to ``tol["jit"]`` (1e-12,
-    measured 4e-14 in pressure relative to rho0 g H)."""
+    Not asserted bitwise: the two averages compile to differently fused code, so the runs agree to
+    ``tol["jit"]`` (1e-12; measured 4e-14 in pressure relative to rho0 g H)."""
     kw = dict(dx=1 / 12, graded=1.0, dtype="float64", t_end=0.05)
     # physical scales of the tank (H = 1 m, rho0 = 1000, g = 9.81): errors relative to these
     g, rho0 = 9.81, 1000.0
@@ -273,13 +271,13 @@ def test_uniform_scene_same_for_every_h_mode_and_average():
 
 
 def test_uniform_h_constant_equals_fixed():
-    """On a uniform lattice the constant-h value (h_ratio * mean spacing) equals every particle's
-    fixed h to a few ulp (measured 2.5 ulp: the float64 mean of 400 equal spacings is not exact)."""
+    """On a uniform lattice the constant h equals every particle's fixed h bit for bit (the
+    constant mode takes the common spacing when all are equal; a float64 mean is ~2.5 ulp off)."""
     scene = jsph.make_scene("taylor_green", dx=1 / 20, dtype="float64")
     sch_c = dataclasses.replace(scene.scheme, h_mode="constant")
     hf = np.asarray(scene.scheme.smoothing_length(scene.particles, scene.params))
     hc = np.asarray(sch_c.smoothing_length(scene.particles, scene.params))
-    np.testing.assert_allclose(hc, hf, rtol=8 * tol("float64")["eps"], atol=0)
+    np.testing.assert_array_equal(hc, hf)
 
 
 def test_cli_shortcuts_map_onto_scene_options():

@@ -254,7 +254,8 @@ class BalancedADT(AbstractNeighborSearch):
         and the widest frontier seen.
 
         Every query node Q carries the list (frontier, at most F) of the nodes of its own level
-        whose box can hold a neighbour of a particle of Q. Down to level ``lq`` = L - 3 the
+        whose box can hold a neighbour of a particle of Q. Down to level ``lq`` (L - 3 for L >= 10,
+        L for L <= 7: small trees compile faster without the unrolled levels) the
         queries are the level-lq nodes, each with its own top-down frontier from the root (a
         fixed-shape loop);
         below, the search is dual: a child of Q takes the children of Q's list as candidates and
@@ -274,7 +275,7 @@ class BalancedADT(AbstractNeighborSearch):
             ch = jnp.stack([2 * front + 1, 2 * front + 2], axis=-1).reshape(front.shape[0], -1)
             return jnp.where(ch > sentinel, sentinel, ch)  # children of the sentinel
 
-        lq = max(0, levels - 3)
+        lq = max(0, levels - min(3, max(0, levels - 7)))  # dual levels only where they pay off
         q = jnp.arange(2**lq - 1, 2 ** (lq + 1) - 1, dtype=jnp.int32)  # level-lq queries
         front = jnp.full((q.shape[0], f_cap), sentinel, jnp.int32).at[:, 0].set(0)  # the root
 

@@ -1,7 +1,7 @@
 """A fixed-capacity uniform cell grid over the box (shared by the linked-list searches).
 
-Particles are sorted by linear cell id (``argsort``); each cell's slice of the sorted order is
-found with ``searchsorted``. A query visits the 3^d cells around a particle's cell and reads at
+Particles are sorted by linear cell id (``_bits.radix_argsort``); each cell's slice of the sorted
+order comes from a histogram and its prefix sum. A query visits the 3^d cells around a particle's cell and reads at
 most ``cell_capacity`` particles per cell; more sets OVERFLOW_CELL. On open axes particles outside
 the box are clamped into the edge cells, which keeps the search exact (the edge cell is at least
 one cut-off wide); on periodic axes the cells tile the period exactly and wrap.
@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..space import Box
+from ._bits import prefix_sum, radix_argsort
 from ._list import OVERFLOW_CELL, OVERFLOW_CELL_SIZE
 
 
@@ -52,15 +53,14 @@ def linear_id(c, shape):
 
 
 def sort_into_cells(box: Box, position, h, cell_capacity: int, shape, edge, max_cutoff):
-    """Jittable: (order, start, count, coords, overflow) of the cell grid."""
+    """Jittable: (order, start, count, coords, overflow) of the cell grid (order: particles by
+    cell, via ``radix_argsort``; start/count per cell from a histogram)."""
     coords = cell_coords(box, position, shape, edge)
     cid = linear_id(coords, shape)
-    order = jnp.argsort(cid).astype(jnp.int32)
-    sorted_id = cid[order]
     n_cells = int(np.prod(shape))
-    cells = jnp.arange(n_cells, dtype=cid.dtype)
-    start = jnp.searchsorted(sorted_id, cells, side="left").astype(jnp.int32)
-    count = jnp.searchsorted(sorted_id, cells, side="right").astype(jnp.int32) - start
+    order = radix_argsort(cid, n_cells)
+    count = jnp.zeros((n_cells,), jnp.int32).at[cid].add(1)
+    start = prefix_sum(count) - count
     overflow = jnp.where(jnp.max(count, initial=0) > cell_capacity, OVERFLOW_CELL, 0)
     overflow |= jnp.where(max_cutoff > min(edge), OVERFLOW_CELL_SIZE, 0)
     return order, start, count, coords, overflow.astype(jnp.int32)

@@ -7,8 +7,9 @@ The 16 members differ in viscosity (Re from 80 to 120), so every member has the 
 capacity and the sequential baseline runs the very same compiled rollout 16 times (compiled once,
 warm). Batched: ``jsph.run_batch`` on one device, and sharded over ``--devices`` host devices
 (``XLA_FLAGS=--xla_force_host_platform_device_count``; a subprocess, because the device count is
-fixed when JAX starts). Best of ``--reps``; sequential and batched alternate so load from other jobs
-hits both. Writes docs/tables/batch_throughput.{csv,md}.
+fixed when JAX starts), and in groups of ``--chunk`` members (``run_batch(chunk=...)``). Best of
+``--reps``; the variants alternate so load from other jobs hits all of them. Velocity differences to the
+sequential runs are reported after 20 steps and at the end. Writes docs/tables/batch_throughput.{csv,md}.
 """
 
 from __future__ import annotations
@@ -31,46 +32,52 @@ def worker(a):
     scene = jsph.make_scene("taylor_green", dx=a.dx)
     re = np.linspace(80.0, 120.0, a.batch)
     pb = sweep(scene.params, viscosity=float(scene.params.rho0[0]) / re)
-    fn = jsph.make_rollout(scene, a.steps)
+    se = 20 if a.steps % 20 == 0 else None
+    fn = jsph.make_rollout(scene, a.steps, save_every=se)
     members = [jsph.batch.take(pb, i, scene.params) for i in range(a.batch)]
-    mesh = True if jax.device_count() > 1 else None
+    sharded = jax.device_count() > 1
 
     def sequential():
         outs = [fn(p) for p in members]
         jax.block_until_ready(outs)
         return outs
 
-    def batched():
-        out = run_batch(scene, pb, a.steps, mesh=mesh, raise_on_error=False)
+    def batched(chunk=None):
+        out = run_batch(scene, pb, a.steps, mesh=True if sharded else None, raise_on_error=False, chunk=chunk,
+                        save_every=se)
         jax.block_until_ready(out)
         return out
 
-    t0 = time.perf_counter()
-    seq = sequential()
-    t_seq_first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    bat = batched()
-    t_bat_first = time.perf_counter() - t0
-    # the same results (round-off: the batch rebuilds its lists whenever any member needs it)
-    err = max(float(np.max(np.abs(np.asarray(bat.final.velocity[i]) - np.asarray(seq[i].final.velocity))))
-              for i in range(a.batch))
-    t_seq, t_bat = float("inf"), float("inf")
+    variants = {"sequential": sequential, ("vmap sharded" if sharded else "vmap"): batched}
+    if not sharded:
+        variants[f"chunk {a.chunk}"] = lambda: batched(a.chunk)
+    first, best, outs = {}, {}, {}
+    for name, f in variants.items():
+        t0 = time.perf_counter()
+        outs[name] = f()
+        first[name] = time.perf_counter() - t0
     for _ in range(a.reps):
-        t0 = time.perf_counter()
-        sequential()
-        t_seq = min(t_seq, time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        batched()
-        t_bat = min(t_bat, time.perf_counter() - t0)
+        for name, f in variants.items():
+            t0 = time.perf_counter()
+            f()
+            best[name] = min(best.get(name, float("inf")), time.perf_counter() - t0)
+    seq = outs["sequential"]
     ps = scene.n_particles * a.steps * a.batch
-    res = {"devices": jax.device_count(), "batch": a.batch, "n_particles": scene.n_particles, "steps": a.steps,
-           "K": int(fn.nbrs.max_neighbors), "sequential_s": round(t_seq, 3), "batched_s": round(t_bat, 3),
-           "speedup": round(t_seq / t_bat, 2), "sequential_Mps": round(ps / t_seq / 1e6, 3),
-           "batched_Mps": round(ps / t_bat / 1e6, 3), "first_call_sequential_s": round(t_seq_first, 1),
-           "first_call_batched_s": round(t_bat_first, 1), "max_velocity_difference": err,
-           "rebuilds_batched": int(np.asarray(bat.info.rebuilt[0]).sum()),
-           "rebuilds_member0_alone": int(np.asarray(seq[0].info.rebuilt).sum()), "load": os.getloadavg()[0]}
-    print("RESULT " + json.dumps(res), flush=True)
+    rows = []
+    for name in variants:
+        row = {"devices": jax.device_count(), "variant": name, "batch": a.batch, "n_particles": scene.n_particles,
+               "steps": a.steps, "K": int(fn.nbrs.max_neighbors), "seconds": round(best[name], 3),
+               "speedup_vs_sequential": round(best["sequential"] / best[name], 2),
+               "M_particle_steps_per_s": round(ps / best[name] / 1e6, 3), "first_call_s": round(first[name], 1),
+               "load": round(os.getloadavg()[0], 1)}
+        if name != "sequential":
+            o = outs[name]
+            dv = [np.max(np.abs(np.asarray(o.frames.velocity[i]) - np.asarray(seq[i].frames.velocity)), axis=(1, 2))
+                  for i in range(a.batch)]
+            row["max_dv_step20"] = float(max(d[1] for d in dv))
+            row["max_dv_final"] = float(max(d[-1] for d in dv))
+        rows.append(row)
+    print("RESULT " + json.dumps(rows), flush=True)
 
 
 def main():
@@ -79,6 +86,7 @@ def main():
     ap.add_argument("--dx", type=float, default=1 / 45)
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--reps", type=int, default=2)
+    ap.add_argument("--chunk", type=int, default=4)
     ap.add_argument("--devices", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--out", default="docs/tables/batch_throughput")
     ap.add_argument("--worker", action="store_true")
@@ -89,28 +97,31 @@ def main():
     for d in a.devices:
         env = {**os.environ, "XLA_FLAGS": f"--xla_force_host_platform_device_count={d}"}
         cmd = [sys.executable, __file__, "--worker", "--batch", str(a.batch), "--dx", str(a.dx), "--steps",
-               str(a.steps), "--reps", str(a.reps)]
-        r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+               str(a.steps), "--reps", str(a.reps), "--chunk", str(a.chunk)]
+        r = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
         line = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]
         if r.returncode or not line:
             print(r.stderr[-4000:], file=sys.stderr)
             raise SystemExit(f"worker with {d} devices failed")
-        rows.append(json.loads(line[0][7:]))
-        print(rows[-1], flush=True)
+        rows += json.loads(line[0][7:])
+        for row in json.loads(line[0][7:]):
+            print(row, flush=True)
     os.makedirs(os.path.dirname(a.out), exist_ok=True)
-    cols = list(rows[0])
+    cols = list(dict.fromkeys(k for r in rows for k in r))
     with open(a.out + ".csv", "w") as f:
         f.write(",".join(cols) + "\n")
         for r in rows:
-            f.write(",".join(str(r[c]) for c in cols) + "\n")
+            f.write(",".join(str(r.get(c, "")) for c in cols) + "\n")
     with open(a.out + ".md", "w") as f:
         f.write(f"{a.batch} Taylor-Green runs of {rows[0]['n_particles']} particles (K = {rows[0]['K']}), "
-                f"{a.steps} steps, float32, viscosity varied; 2-core shared CPU.\n\n")
-        f.write("| host devices | 16 sequential [s] | batched [s] | speed-up | sequential [M particle-steps/s] | "
-                "batched [M particle-steps/s] | max |dv| batched vs sequential |\n|---|---|---|---|---|---|---|\n")
+                f"{a.steps} steps, float32, viscosity varied; 2-core CPU shared with other jobs (load average "
+                f"{rows[-1]['load']}); best of {a.reps}; command: `python experiments/bench_batch.py`.\n\n")
+        f.write("| host devices | variant | seconds for all 16 | speed-up vs sequential | M particle-steps/s | "
+                "first call [s] | max abs dv vs sequential, step 20 | final |\n|---|---|---|---|---|---|---|---|\n")
         for r in rows:
-            f.write(f"| {r['devices']} | {r['sequential_s']} | {r['batched_s']} | {r['speedup']} | "
-                    f"{r['sequential_Mps']} | {r['batched_Mps']} | {r['max_velocity_difference']:.2e} |\n")
+            f.write(f"| {r['devices']} | {r['variant']} | {r['seconds']} | {r['speedup_vs_sequential']} | "
+                    f"{r['M_particle_steps_per_s']} | {r['first_call_s']} | {r.get('max_dv_step20', '-')} | "
+                    f"{r.get('max_dv_final', '-')} |\n")
     print("wrote", a.out + ".csv", a.out + ".md")
 
 

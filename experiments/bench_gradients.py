@@ -128,7 +128,7 @@ def main():
         cmd = [sys.executable, __file__, "--worker", str(n), "--dx", str(a.dx), "--dtype", a.dtype,
                "--reps", str(a.reps if n < 5000 else max(1, a.reps - 1)), "--max-run-gb", str(a.max_run_gb)]
         t0 = time.perf_counter()
-        r = subprocess.run(cmd, capture_output=True, text=True)
+        r = subprocess.run(cmd, capture_output=True, text=True, check=False)
         line = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]
         if r.returncode or not line:
             print(r.stderr[-4000:], file=sys.stderr)

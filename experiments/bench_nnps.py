@@ -113,6 +113,9 @@ def worker(case: str, method: str, reps: int):
     out["capacity"] = list(nbrs.capacity)
     out["K"] = nbrs.max_neighbors
     build = jax.jit(search.build)
+    slow = method in ("linked_list", "improved_linked_list") and nbrs.capacity[0] > 32
+    if slow:  # generic cell path on a crowded grid: one timed call (each one takes minutes)
+        reps = 1
     out["total_s"] = _timeit(build, (x, h, nbrs), reps)
     idx = np.asarray(build(x, h, nbrs).idx)
     out["neighbours_per_particle"] = float((idx < n).sum() / n)

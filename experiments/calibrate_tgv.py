@@ -70,8 +70,7 @@ def main():
           f"(loss {loss[k]:.4e}), parabola {h_sweep:.4f}; flagged: {hs[~ok].tolist()}")
     with open(os.path.join(a.tables, "calib_tgv_sweep.csv"), "w") as f:
         f.write("h_ratio,loss,overflow,bad\n")
-        for h, lo, o, b in zip(hs, loss, np.asarray(out.overflow), np.asarray(out.bad)):
-            f.write(f"{h},{lo},{int(o)},{int(b)}\n")
+        f.writelines(f"{h},{lo},{int(o)},{int(b)}\n" for h, lo, o, b in zip(hs, loss, np.asarray(out.overflow), np.asarray(out.bad)))
 
     # --- gradient-based calibration from each start -------------------------------------------
     runs = []
@@ -91,9 +90,8 @@ def main():
     with open(stem + ".csv", "w") as f:
         f.write("start,iteration,h_ratio,loss,grad_h_ratio,seconds\n")
         for h0, res, _ in runs:
-            for r in res.history:
-                f.write(f"{h0},{r['iteration']},{r['params']['h_ratio']},{r['loss']},{r['grads']['h_ratio']},"
-                        f"{r['seconds']:.3f}\n")
+            f.writelines(f"{h0},{r['iteration']},{r['params']['h_ratio']},{r['loss']},{r['grads']['h_ratio']},"
+                        f"{r['seconds']:.3f}\n" for r in res.history)
 
     # --- figure ---------------------------------------------------------------------------------
     import matplotlib

@@ -17,9 +17,9 @@ from .state import BODY, FLUID, WALL, Particles  # noqa: E402
 
 __all__ = ["Box", "CubicSpline", "FLUID", "WALL", "BODY", "Params", "Particles", "QuinticSpline", "SCENES",
            "SimState", "StepInfo", "WCSPH", "WendlandC2", "kick_drift_kick", "make_scene", "simulate"]
-from .batch import grid, run_batch, sweep  # noqa: E402
-from .calibrate import CalibrationResult, calibrate  # noqa: E402
-from .rollout import Frame, Rollout, RolloutError, make_rollout, rollout  # noqa: E402
+from .batch import grid, run_batch, sweep
+from .calibrate import CalibrationResult, calibrate
+from .rollout import Frame, Rollout, RolloutError, make_rollout, rollout
 
 __all__ += ["CalibrationResult", "Frame", "Rollout", "RolloutError", "calibrate", "grid", "make_rollout", "rollout",
             "run_batch", "sweep"]

@@ -120,7 +120,7 @@ def _batch_impl(fn: RolloutFn, params, particles, p_axes, q_axes, chunk=None) ->
     b = _batch_size(params, p_axes, particles, q_axes)
     groups = -(-b // chunk)
     pad = groups * chunk - b
-    grouped = lambda a: _pad_leaf(a, pad).reshape((groups, chunk) + a.shape[1:])  # noqa: E731
+    grouped = lambda a: _pad_leaf(a, pad).reshape((groups, chunk) + a.shape[1:])
     xs = ([grouped(a) for a in _batched_leaves(params, p_axes)],
           [grouped(a) for a in _batched_leaves(particles, q_axes)])
 

@@ -78,7 +78,7 @@ class Frame(eqx.Module):
     time: jnp.ndarray
 
     @classmethod
-    def of(cls, state: SimState) -> "Frame":
+    def of(cls, state: SimState) -> Frame:
         p = state.particles
         return cls(p.position, p.velocity, p.density, p.pressure, p.mass, p.h, p.material, p.kind, state.time)
 
@@ -179,7 +179,7 @@ class RolloutFn(eqx.Module):
         options = () if is_traced(params, particles, self) else self.compiler_options
         return jitted(_rollout_impl, options)(self, params, particles)
 
-    def with_search(self, search) -> "RolloutFn":
+    def with_search(self, search) -> RolloutFn:
         """The same rollout with another search object (e.g. the batch-synchronised rebuild)."""
         return dataclasses.replace(self, search=search)
 
@@ -211,7 +211,7 @@ def _rollout_impl(fn: RolloutFn, params: Params, particles: Particles) -> Rollou
     return Rollout(Frame.of(state), frames, info, overflow.astype(jnp.int32), bad.astype(jnp.int32), first_bad)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def jitted(fun, compiler_options: tuple = (), static_argnums: tuple = ()):
     """``jax.jit(fun)`` with XLA ``compiler_options`` (hashable (key, value) pairs), one per combination."""
     return jax.jit(fun, compiler_options=dict(compiler_options) or None, static_argnums=static_argnums)
@@ -237,9 +237,11 @@ def allocate_neighbors(scene, *, capacity_h_ratio: float | None = None, neighbor
         raise ValueError(f"capacity_h_ratio: must be > 0, got {capacity_h_ratio!r}")
     if not neighbor_slack >= 1.0:
         raise ValueError(f"neighbor_slack: must be >= 1, got {neighbor_slack!r}")
-    params = eqx.tree_at(lambda q: q.h_ratio, scene.params, jnp.asarray(ratio, scene.params.h_ratio.dtype))
-    h = scene.scheme.smoothing_length(p, params)
-    return scene.search.allocate(p.position, h, slack=neighbor_slack)
+    # host work even when called while the caller's jit is tracing (concrete scene arrays only)
+    with jax.ensure_compile_time_eval():
+        params = eqx.tree_at(lambda q: q.h_ratio, scene.params, jnp.asarray(ratio, scene.params.h_ratio.dtype))
+        h = scene.scheme.smoothing_length(p, params)
+        return scene.search.allocate(p.position, h, slack=neighbor_slack)
 
 
 def make_rollout(scene, n_steps: int, *, checkpoint_every=None, save_every: int | None = None,
@@ -324,19 +326,26 @@ def rollout(scene, params: Params | None = None, n_steps: int | None = None, *, 
 
 
 def check(out: Rollout, fn: RolloutFn | None = None):
-    """Host: raise ``RolloutError`` if ``out`` (concrete, unbatched) has an error flag set."""
+    """Host: raise ``RolloutError`` if ``out`` (concrete, unbatched) has an error flag set.
+
+    A blow-up at or before the first neighbour overflow is reported as the blow-up (the overflow is
+    then its consequence: particles clumping); otherwise the overflow.
+    """
     overflow, bad = int(out.overflow), int(out.bad)
-    if overflow:
-        cap = f"h_ratio <= {fn.capacity_h_ratio:.4g}" if fn is not None else "the scene's h_ratio"
-        raise RolloutError(f"neighbour capacity overflow ({describe_overflow(overflow)}): the lists were allocated "
-                           f"for {cap}; pass a larger capacity_h_ratio or neighbor_slack (nothing was truncated "
-                           f"silently: this result is invalid)")
-    if bad:
-        k = int(out.first_bad_step)
+    ovf_steps = np.flatnonzero(np.asarray(out.info.overflow) != 0)
+    first_ovf = int(ovf_steps[0]) + 1 if ovf_steps.size else (0 if not overflow else 1)
+    k = int(out.first_bad_step)
+    if bad and (not overflow or k <= first_ovf):
         names = ", ".join(name for bitv, name in BAD_NAMES.items() if bad & bitv)
         t = float(out.info.time[k - 1]) if k > 0 else float("nan")
+        extra = f" (then also a neighbour overflow: {describe_overflow(overflow)})" if overflow else ""
         raise RolloutError(f"blow-up at step {k} (t = {t:.6g}): {names}, {int(out.info.n_bad[k - 1])} particles "
-                           f"affected")
+                           f"affected{extra}")
+    if overflow:
+        cap = f"h_ratio <= {fn.capacity_h_ratio:.4g}" if fn is not None else "the scene's h_ratio"
+        raise RolloutError(f"neighbour capacity overflow ({describe_overflow(overflow)}) at step {first_ovf}: the "
+                           f"lists were allocated for {cap}; pass a larger capacity_h_ratio or neighbor_slack "
+                           f"(nothing was truncated silently: this result is invalid)")
 
 
 def _check_particles(scene, particles: Particles):
@@ -351,5 +360,15 @@ def _check_particles(scene, particles: Particles):
             raise ValueError(f"particles.{name}: contains NaN or inf")
 
 
-__all__ = ["Frame", "Rollout", "RolloutError", "RolloutFn", "TRACE_COUNT", "allocate_neighbors", "check",
-           "is_traced", "make_rollout", "rollout"]
+__all__ = [
+    "TRACE_COUNT",
+    "Frame",
+    "Rollout",
+    "RolloutError",
+    "RolloutFn",
+    "allocate_neighbors",
+    "check",
+    "is_traced",
+    "make_rollout",
+    "rollout",
+]

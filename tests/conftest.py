@@ -21,23 +21,19 @@ import pytest
 
 #: per-dtype tolerances (one table for the whole suite)
 #:   eps          machine epsilon
-#:   rtol, atol   elementwise comparisons of quantities of order one
 #:   sym          pair antisymmetry |F_ij + F_ji| / max|F| (pair sums evaluated twice, in both rows)
 #:   momentum     |sum m v (t) - sum m v (0)| / sum m |v| after a short run
-#:   jit          jitted vs op-by-op (``jax.disable_jit``) evaluation of one right-hand side
+#:   jit          jitted vs op-by-op (``jax.disable_jit``) evaluation, relative to the field's max
+#:                (measured 1e-7..8e-6 in float32 on 22.5k particles; a miscompile gives O(1))
 TOL = {
     "float32": {
         "eps": float(np.finfo(np.float32).eps),
-        "rtol": 2e-5,
-        "atol": 1e-6,
         "sym": 1e-6,
         "momentum": 1e-5,
-        "jit": 2e-5,
+        "jit": 5e-5,
     },
     "float64": {
         "eps": float(np.finfo(np.float64).eps),
-        "rtol": 1e-12,
-        "atol": 1e-14,
         "sym": 1e-14,
         "momentum": 1e-13,
         "jit": 1e-12,

@@ -7,7 +7,6 @@ import sys
 import textwrap
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -41,7 +40,8 @@ def test_sweep_grid_and_axes(scene):
 
 def test_batch_equals_unbatched_runs_and_flags_members(scene):
     """Three members differing in h_ratio AND initial velocity; the third exceeds the capacity
-    (allocated for h_ratio <= 1.3): it alone is flagged, and a non-traced call names it."""
+    (allocated for h_ratio <= 1.3): it alone is flagged, and a non-traced call names it. The chunked
+    form (lax.map over groups) gives the same members."""
     hs = [1.1, 1.23, 1.6]
     scales = [1.0, 0.8, 1.2]
     pb = sweep(scene.params, h_ratio=hs)
@@ -67,6 +67,15 @@ def test_batch_equals_unbatched_runs_and_flags_members(scene):
     with pytest.raises(RolloutError, match="batch member 2: neighbour capacity overflow"):
         run_batch(scene, pb, N_STEPS, particles_batch=qb, capacity_h_ratio=1.3, compiler_options=FAST_COMPILE,
                   save_every=6)
+    # groups of 2 vmapped members one after another (lax.map; 3 members -> one padded group)
+    out_c = run_batch(scene, pb, N_STEPS, particles_batch=qb, capacity_h_ratio=1.3, raise_on_error=False,
+                      compiler_options=FAST_COMPILE, save_every=6, chunk=2)
+    np.testing.assert_array_equal(np.asarray(out_c.overflow), np.asarray(out.overflow))
+    for i in range(2):
+        np.testing.assert_allclose(np.asarray(out_c.final.position[i]), np.asarray(out.final.position[i]),
+                                   rtol=RTOL[jnp.float64], atol=1e-12)
+        np.testing.assert_allclose(np.asarray(out_c.frames.velocity[i]), np.asarray(out.frames.velocity[i]),
+                                   rtol=RTOL[jnp.float64], atol=1e-12)
 
 
 SHARDED = textwrap.dedent("""
@@ -87,6 +96,7 @@ SHARDED = textwrap.dedent("""
 
 def test_sharded_batch_equals_unsharded():
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2", "JAX_PLATFORMS": "cpu"}
-    r = subprocess.run([sys.executable, "-c", SHARDED], env=env, capture_output=True, text=True, timeout=600)
+    r = subprocess.run([sys.executable, "-c", SHARDED], env=env, capture_output=True, text=True, timeout=600,
+                       check=False)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "sharded over 2 devices: equal" in r.stdout

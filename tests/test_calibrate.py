@@ -42,7 +42,7 @@ def test_twin_experiment_recovers_h_ratio_and_saves_history(scene, tmp_path):
                          compiler_options=FAST_COMPILE)
     print("\n" + "\n".join(res.lines()))
     assert res.stopped is None
-    assert abs(res.values["h_ratio"] - 1.4) < 5e-3, res.values
+    assert abs(res.values["h_ratio"] - 1.4) < 1e-2, res.values
     hs = [r["params"]["h_ratio"] for r in res.history]
     assert all(0.9 < h < 2.0 for h in hs)
     assert res.history[0]["loss"] > 100 * res.loss

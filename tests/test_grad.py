@@ -23,9 +23,9 @@ FAST_COMPILE = {"xla_backend_optimization_level": 0}
 #: plateau of a step scan (docs/gradients.md): larger steps straddle the kinks of Monaghan's
 #: viscosity switch (v_ij . x_ij = 0), smaller ones drown in the round-off of the pressure sums.
 CASES = {
-    "taylor_green": (dict(dx=1 / 16, alpha=0.05), {"h_ratio": 1e-6, "alpha": 1e-4, "velocity": 1e-6}, 1.0),
-    "hydrostatic": (dict(dx=1 / 12), {"h_ratio": 1e-6, "alpha": 1e-4, "velocity": 1e-7}, math.sqrt(9.81)),
-    "poiseuille": (dict(dx=1e-3 / 8), {"h_ratio": 1e-4, "viscosity": 1e-4, "velocity": 1e-6}, 2.5e-5),
+    "taylor_green": ({"dx": 1 / 16, "alpha": 0.05}, {"h_ratio": 1e-6, "alpha": 1e-4, "velocity": 1e-6}, 1.0),
+    "hydrostatic": ({"dx": 1 / 12}, {"h_ratio": 1e-6, "alpha": 1e-4, "velocity": 1e-7}, math.sqrt(9.81)),
+    "poiseuille": ({"dx": 1e-3 / 8}, {"h_ratio": 1e-4, "viscosity": 1e-4, "velocity": 1e-6}, 2.5e-5),
 }
 
 

@@ -71,11 +71,16 @@ def test_step_jit_equals_no_jit(big_tgv):
     with jax.disable_jit():
         s_eager, info_eager = step(state, scene.params)
     t = tol("float32")["jit"]
-    for name in ("position", "velocity", "density", "pressure"):
+    # positions: one step moves a particle by dt |v| ~ 2e-4, so only float32 rounding of x (~6e-8)
+    # can differ; the sensitive checks are the velocity (dt a) and the density/pressure updates
+    dx_max = float(
+        np.abs(np.asarray(s_jit.particles.position) - np.asarray(s_eager.particles.position)).max()
+    )
+    print(f"jit vs no-jit step, position: max |dx| = {dx_max:.1e}")
+    assert dx_max < 8 * tol("float32")["eps"]
+    for name in ("velocity", "density", "pressure"):
         a, b = getattr(s_jit.particles, name), getattr(s_eager.particles, name)
-        if name == "position":  # compare displacements, not absolute positions
-            a, b = a - state.particles.position, b - state.particles.position
         print(f"jit vs no-jit step, {name}: {_rel(a, b):.1e}")
-        assert _rel(a, b) < t * 10, (name, _rel(a, b))
+        assert _rel(a, b) < t, (name, _rel(a, b))
     np.testing.assert_array_equal(np.asarray(s_jit.nbrs.idx), np.asarray(s_eager.nbrs.idx))
     assert float(info_jit.kinetic_energy) == pytest.approx(float(info_eager.kinetic_energy), rel=t)

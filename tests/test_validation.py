@@ -104,8 +104,9 @@ def test_poiseuille_series_matches_reference_csv():
 
 
 # ---------------------------------------------------------------- hydrostatic tank
-#: dx = H/15, t = 0.5 s: measured interior RMS 0.44 %, max speed 3.5e-4 sqrt(gH)
-HYD = {"dx": 1 / 15, "t_end": 0.5, "rms": 0.015, "max_err": 0.05, "speed": 0.01, "rms_avg": 0.01}
+#: dx = H/15, t = 0.5 s: measured interior RMS 0.41 % (last frame), max 0.53 % over all fluid
+#: particles, RMS 0.40 % time-averaged over t >= 0.25 s, max speed 4.5e-4 sqrt(gH)
+HYD = {"dx": 1 / 15, "t_end": 0.5, "rms": 0.015, "max_err": 0.02, "speed": 0.003, "rms_avg": 0.01}
 
 
 def test_hydrostatic_pressure_profile(tmp_path):
@@ -150,8 +151,8 @@ def test_hydrostatic_pressure_profile(tmp_path):
 
 
 # ---------------------------------------------------------------- 2D dam break vs Martin & Moyce (1952)
-#: dx = a/10, T <= 3: measured signed mean +7 % (primary) / +8.5 % (alt), max 9.5 % / 13 %
-DB = {"n": 10, "lead_min": -0.02, "lead_max": 0.20, "max_err": 0.25}
+#: dx = a/10, T <= 3: measured signed mean +7.1 % (primary) / +8.4 % (alt), max 9.5 % / 12.8 %
+DB = {"n": 10, "lead_min": -0.02, "lead_max": 0.20, "max_err": 0.20}
 
 
 def test_dam_break_surge_front(tmp_path):

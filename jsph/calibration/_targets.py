@@ -52,12 +52,12 @@ class AnalyticTarget(AbstractTarget):
     interior: np.ndarray | None = None
 
     @classmethod
-    def for_scene(cls, scene) -> "AnalyticTarget":
+    def for_scene(cls, scene) -> AnalyticTarget:
         name, opts, nf = scene.name, scene.options, scene.scheme.n_fluid
         if name == "taylor_green":
             return cls("taylor_green: kinetic-energy decay vs exp(-16 pi^2 t/Re)", name, nf, (float(opts["re"]),))
         if name == "hydrostatic":
-            from ..scenes.hydrostatic import G, RHO0
+            from ..scenes.hydrostatic import RHO0, G
 
             y0 = np.asarray(scene.particles.position[:nf, 1])
             H, dx = float(opts["depth"]), float(opts["dx"])
@@ -65,7 +65,7 @@ class AnalyticTarget(AbstractTarget):
                                    scene.particles.position.dtype)
             return cls("hydrostatic: final pressure vs rho0 g (H - y)", name, nf, (H, G, RHO0), interior)
         if name == "poiseuille":
-            from ..scenes.poiseuille import F, L, NU, U_MAX
+            from ..scenes.poiseuille import NU, U_MAX, F, L
 
             return cls("poiseuille: final u(y) vs the start-up series", name, nf, (F, L, NU, U_MAX))
         raise ValueError(f"--target analytic: no analytic solution for scene {name!r} "
@@ -127,7 +127,7 @@ class SeriesTarget(AbstractTarget):
         ref = jnp.asarray(self.values, t.dtype)
         return jnp.mean((sim - ref) ** 2) / jnp.mean(ref**2)
 
-    def within(self, t_end: float) -> "SeriesTarget":
+    def within(self, t_end: float) -> SeriesTarget:
         """Only the points with t <= t_end (the rollout cannot be compared beyond its end)."""
         keep = np.asarray(self.times) <= t_end * (1 + 1e-9)
         if not keep.any():

@@ -1,0 +1,36 @@
+"""jsph.rollout: errors are data under jit and raise clearly when the call is not traced."""
+
+import equinox as eqx
+import jax
+import numpy as np
+import pytest
+
+import jsph
+from jsph.rollout import RolloutError
+
+FAST_COMPILE = {"xla_backend_optimization_level": 0}
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return jsph.make_scene("taylor_green", dx=1 / 10, dtype="float64")
+
+
+def test_overflow_and_blowup_are_flags_under_jit_and_errors_outside(scene):
+    small = dict(capacity_h_ratio=1.0, neighbor_slack=1.0, compiler_options=FAST_COMPILE)  # too small for 1.23
+    out = jax.jit(lambda p: jsph.rollout(scene, p, 6, **small), compiler_options=FAST_COMPILE)(scene.params)
+    assert int(out.overflow) != 0  # returned, not raised
+    with pytest.raises(RolloutError, match=r"neighbour capacity overflow .*h_ratio <= 1"):
+        jsph.rollout(scene, scene.params, 6, **small)
+    ok = dict(compiler_options=FAST_COMPILE)
+    fast = eqx.tree_at(lambda p: p.velocity, scene.particles, 200.0 * scene.particles.velocity)
+    out = jsph.rollout(scene, scene.params, 6, particles=fast, raise_on_error=False, **ok)
+    assert int(out.bad) != 0 and int(out.first_bad_step) >= 1
+    with pytest.raises(RolloutError, match=r"blow-up at step \d+ \(t = "):
+        jsph.rollout(scene, scene.params, 6, particles=fast, **ok)
+    good = jsph.rollout(scene, scene.params, 6, **ok)
+    assert bool(good.ok) and good.info.kinetic_energy.shape == (6,)
+    np.testing.assert_allclose(float(good.final.time), 6 * scene.dt, rtol=1e-12)
+    with pytest.raises(ValueError, match="particles.position: expected shape"):
+        jsph.rollout(scene, scene.params, 6, particles=eqx.tree_at(lambda p: p.position, scene.particles,
+                                                                   scene.particles.position[:, :1]), **ok)

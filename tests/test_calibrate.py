@@ -33,7 +33,8 @@ def test_bounds_round_trip_and_defaults():
 
 
 def test_twin_experiment_recovers_h_ratio_and_saves_history(scene, tmp_path):
-    """Target = the final velocities and positions of a run with h_ratio = 1.4; start at 1.23."""
+    """Target = the final velocities and positions of a run with h_ratio = 1.4; start at 1.23. Then a
+    huge learning rate: the iterates stay in [0.9, 2.0]."""
     truth = jsph.make_rollout(scene, 20, capacity_h_ratio=2.0, compiler_options=FAST_COMPILE)(
         scene.with_params(h_ratio=1.4).params)
     assert int(truth.overflow) == 0
@@ -54,14 +55,9 @@ def test_twin_experiment_recovers_h_ratio_and_saves_history(scene, tmp_path):
         rows = list(csv.DictReader(f))
     assert {"iteration", "loss", "h_ratio", "grad_h_ratio"} <= set(rows[0])
     assert os.path.getsize(res.paths["png"]) > 1000
-
-
-def test_parameters_stay_in_range_with_a_huge_step(scene):
-    truth = jsph.make_rollout(scene, 20, capacity_h_ratio=2.0, compiler_options=FAST_COMPILE)(
-        scene.with_params(h_ratio=1.9).params)
-    tgt = field_target(truth, scene, fields=("velocity", "position"))
+    # a huge step cannot leave the range (sigmoid reparametrisation); same compiled loss
     res = jsph.calibrate(scene, "h_ratio", tgt, n_steps=20, iterations=3, learning_rate=20.0, progress=False,
-                         compiler_options=FAST_COMPILE)
+                         init={"h_ratio": 1.9}, compiler_options=FAST_COMPILE)
     assert all(0.9 <= r["params"]["h_ratio"] <= 2.0 for r in res.history)
 
 

@@ -1,5 +1,7 @@
 """Gradients through rollouts (float64): central finite differences, finite gradients at padded
-neighbour slots, isolated and coincident particles, checkpointing, and no retracing."""
+neighbour slots, isolated and coincident particles, checkpointing, and no retracing.
+
+Each test compiles what it needs (pytest-xdist may run the tests of this module on different workers)."""
 
 import math
 
@@ -32,7 +34,7 @@ CASES = {
 class Case:
     """A scene with its rollout, a smooth functional of the final state and its jitted gradient."""
 
-    def __init__(self, name):
+    def __init__(self, name, with_value_and_grad=True):
         opts, self.fd_params, self.u_scale = CASES[name]
         self.scene = jsph.make_scene(name, dtype="float64", **opts)
         s = self.scene
@@ -53,7 +55,7 @@ class Case:
         v[:nf] += 0.02 * self.u_scale * rng.normal(size=v[:nf].shape)
         self.p_test = eqx.tree_at(lambda p: (p.position, p.velocity), p0, (jnp.asarray(x), jnp.asarray(v)))
         # one compilation per scene: value, gradient and the rollout itself (aux)
-        self.value_and_grad = value_and_grad(self.fn, self)
+        self.value_and_grad = value_and_grad(self.fn, self) if with_value_and_grad else None
 
     def loss(self, params, particles):
         return float(self.value_and_grad(params, particles)[0][0])
@@ -95,7 +97,7 @@ def _shift(params, name, delta):
 
 
 @pytest.mark.parametrize("name", list(CASES))
-def test_gradients_match_central_differences(name):
+def test_gradients_match_central_differences_and_are_finite(name):
     c = case(name)
     s = c.scene
     params, p0 = s.params, c.p_test
@@ -124,23 +126,24 @@ def test_gradients_match_central_differences(name):
     for k, (ad, fd, rel) in errors.items():
         assert abs(fd) > 1e-8, f"{k}: derivative too small to test ({fd})"
         assert rel <= FD_RTOL[jnp.float64], f"{name} d/d{k}: AD {ad} vs FD {fd} (rel {rel:.2e})"
+    _check_finite_gradients_degenerate(c)
 
 
-def test_gradients_finite_for_padded_isolated_and_coincident_particles():
-    """Padded neighbour slots everywhere, one isolated fluid particle (all slots padded), two
-    coincident fluid particles (r_ij = 0) and walls: every gradient is finite."""
-    c = case("hydrostatic")
+def _check_finite_gradients_degenerate(c: Case):
+    """Padded neighbour slots in every row, two coincident fluid particles (r_ij = 0) and, where the box
+    has empty space, an isolated fluid particle (all slots padded): every gradient is finite."""
     s = c.scene
     p0 = s.particles
     x = np.asarray(p0.position).copy()
     x[1] = x[0]  # coincident pair
-    lo, hi = np.array(s.scheme.box.lo), np.array(s.scheme.box.hi)
-    x[2] = lo + 0.9 * (hi - lo)  # far from every other particle
+    if s.scheme.n_wall:  # walled scenes have empty space in the box: put particle 2 far from everything
+        lo, hi = np.array(s.scheme.box.lo), np.array(s.scheme.box.hi)
+        x[2] = lo + 0.95 * (hi - lo)
     p = eqx.tree_at(lambda q: q.position, p0, jnp.asarray(x))
     (_, out), (g_params, g_particles) = c.value_and_grad(s.params, p)
     assert int(out.overflow) == 0 and int(out.bad) == 0
-    nbrs_counts = np.sum(np.asarray(c.fn.nbrs.mask), axis=1)
-    assert nbrs_counts.max() < c.fn.nbrs.max_neighbors  # every row has padded slots
+    counts = np.sum(np.asarray(c.fn.nbrs.mask), axis=1)
+    assert counts.max() < c.fn.nbrs.max_neighbors  # every row has padded slots
     for leaf in jax.tree_util.tree_leaves((g_params, g_particles)):
         if jnp.issubdtype(leaf.dtype, jnp.floating):
             assert bool(jnp.all(jnp.isfinite(leaf)))
@@ -154,9 +157,9 @@ def _floating(tree):
 def test_nested_checkpointed_gradients_equal_plain():
     """Recursive checkpointing (segments of 2 steps grouped by 3, every step rematerialised, frames
     every 6 steps) gives the plain scan's gradients and the right frames."""
-    c = case("taylor_green")
+    c = Case("taylor_green", with_value_and_grad=False)  # self-contained (pytest-xdist may split the module)
     s = c.scene
-    (_, ref), g_ref = c.value_and_grad(s.params, s.particles)
+    (_, ref), g_ref = value_and_grad(c.fn, c)(s.params, s.particles)
     fn = make_rollout(s, N_STEPS, checkpoint_every=(2, 3), remat_step=True, save_every=6)
     (_, out), g = value_and_grad(fn, c)(s.params, s.particles)
     for a, b in zip(_floating(g_ref), _floating(g)):

@@ -17,12 +17,12 @@ def scene():
 
 
 def test_overflow_and_blowup_are_flags_under_jit_and_errors_outside(scene):
-    small = dict(capacity_h_ratio=1.0, neighbor_slack=1.0, compiler_options=FAST_COMPILE)  # too small for 1.23
+    small = {"capacity_h_ratio": 1.0, "neighbor_slack": 1.0, "compiler_options": FAST_COMPILE}  # too small for 1.23
     out = jax.jit(lambda p: jsph.rollout(scene, p, 6, **small), compiler_options=FAST_COMPILE)(scene.params)
     assert int(out.overflow) != 0  # returned, not raised
     with pytest.raises(RolloutError, match=r"neighbour capacity overflow .*h_ratio <= 1"):
         jsph.rollout(scene, scene.params, 6, **small)
-    ok = dict(compiler_options=FAST_COMPILE)
+    ok = {"compiler_options": FAST_COMPILE}
     fast = eqx.tree_at(lambda p: p.velocity, scene.particles, 200.0 * scene.particles.velocity)
     out = jsph.rollout(scene, scene.params, 6, particles=fast, raise_on_error=False, **ok)
     assert int(out.bad) != 0 and int(out.first_bad_step) >= 1

@@ -64,7 +64,7 @@ class BalancedADT(AbstractNeighborSearch):
     def __init__(self, box, *, kappa: float = 2.0, skin: float = 0.0, pair_h: str = "mean",
                  leaf_size: int | None = None):
         _check_common(kappa, skin, pair_h)
-        leaf_size = (16 if box.dim <= 2 else 32) if leaf_size is None else int(leaf_size)
+        leaf_size = 32 if leaf_size is None else int(leaf_size)
         if not 2 <= leaf_size <= 32:  # one 32-bit word per (particle, leaf)
             raise ValueError(f"leaf_size: must be in 2..32 (one 32-bit word per leaf), got {leaf_size}")
         self.box, self.kappa, self.skin, self.pair_h = box, float(kappa), float(skin), pair_h
@@ -185,7 +185,7 @@ class BalancedADT(AbstractNeighborSearch):
                                     for b, c in zip(others[a], cross[a])]
                 if a == 0:
                     cols.append(order0)
-                out = jnp.zeros((p, len(cols)), jnp.int32).at[_new_position(words[a], prefix[a], split, pos)].set(
+                out = jnp.zeros((p, len(cols)), jnp.int32).at[_new_position_own(words[a], prefix[a], split, p)].set(
                     jnp.stack(cols, axis=-1), unique_indices=True)
                 new_keys.append(out[:, 0])
                 new_cross.append([out[:, 1 + i] for i in range(len(others[a]))])
@@ -323,6 +323,20 @@ def _flag_words(f):
     w = pack_bits(jnp.pad(f, (0, -(-p // 32) * 32 - p)).reshape(-1, 32))
     c = popcount(w)
     return w, prefix_sum(c) - c
+
+
+def _new_position_own(w, wp, split: _Split, p: int):
+    """``_new_position`` of every slot 0..P-1, vectorised over [P/32, 32] (no gathers)."""
+    t = jnp.arange(32, dtype=jnp.uint32)
+    word = w[:, None]
+    flagged = (jnp.right_shift(word, t) & 1) == 1
+    g = wp[:, None] + popcount(word & (jnp.left_shift(jnp.uint32(1), t) - 1))
+    q = jnp.arange(w.shape[0] * 32, dtype=jnp.int32).reshape(-1, 32)
+    half = split.half
+    node = split.node(q)
+    excl = g - node * half
+    local = q - node * (2 * half)
+    return (node * (2 * half) + jnp.where(flagged, excl, half + local - excl)).reshape(-1)[:p]
 
 
 def _new_position(w, wp, split: _Split, q):

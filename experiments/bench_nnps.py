@@ -279,7 +279,9 @@ def methods_for(case):
     if kind.startswith("sweep") and n_side <= 100:
         ms.append("all_pairs")
     if kind == "model2" and n_side > 300:
-        ms.remove("improved_linked_list")  # ~10^10 candidate tests per stage: minutes per call
+        # ~10^10 candidate tests per stage: minutes per call (measured at 300 x 300 instead)
+        ms.remove("improved_linked_list")
+        ms.remove("linked_list")
     if kind == "model1_3d":
         ms.remove("improved_linked_list")
     return ms

@@ -38,7 +38,7 @@ from jsph.space import Box
 
 KAPPA = 2.0
 EXACT = ["improved_linked_list", "adt"]  # linked_list is exact for constant h only (tested apart)
-SETTINGS = settings(max_examples=4, deadline=None, derandomize=True,
+SETTINGS = settings(max_examples=3, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
@@ -147,9 +147,10 @@ def cast(x, h, dtype):
 # ---- exactness ----------------------------------------------------------------------------------
 @pytest.mark.parametrize("method", EXACT)
 @pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("f32", [False, True])
 @SETTINGS
-@given(kind=st.sampled_from(KINDS), seed=st.integers(0, 2**16), f32=st.booleans())
-def test_exact_against_reference(method, dim, kind, seed, f32):
+@given(kind=st.sampled_from(KINDS), seed=st.integers(0, 2**16))
+def test_exact_against_reference(method, dim, f32, kind, seed):
     x, h = point_set(kind, dim, seed)
     dtype = np.float32 if f32 else np.float64
     xc, hc = cast(x, h, dtype)

@@ -90,18 +90,20 @@ def select_bits(words, k: int, bits_per_word: int = 32):
     total = inc[:, -1] if w else jnp.zeros((r,), jnp.int32)
     exc = inc - c
     s = jnp.arange(k, dtype=jnp.int32)
-    if w <= 24:
-        # the word holding slot s is the last word whose exclusive prefix is <= s
+    if w <= 64:
+        # the word holding slot s is the last word whose exclusive prefix is <= s: a chain of
+        # selects (vectorised; ~3x faster than a binary search with gathers), carrying the
+        # prefix and the word index packed in one int32
         wk = jnp.broadcast_to(words[:, :1], (r, k))
-        base = jnp.zeros((r, k), jnp.int32)
-        mk = jnp.zeros((r, k), jnp.int32)
+        packed = jnp.zeros((r, k), jnp.int32)
         for m in range(1, w):
-            sel = exc[:, m : m + 1] <= s
+            e = exc[:, m : m + 1]
+            sel = e <= s
             wk = jnp.where(sel, words[:, m : m + 1], wk)
-            base = jnp.where(sel, exc[:, m : m + 1], base)
-            mk = jnp.where(sel, m, mk)
+            packed = jnp.where(sel, e | (m << 16), packed)
+        base, mk = packed & 0xFFFF, jnp.right_shift(packed, 16)
     else:
-        # binary search over the monotone exclusive prefix
+        # many words (the generic all-pair path): binary search over the monotone prefix
         mk = jnp.zeros((r, k), jnp.int32)
         step = 1 << (bit_length(w) - 1)
         while step:

@@ -54,7 +54,16 @@ class AbstractCellList(AbstractCandidateSearch):
         cell_size = self._cell_size_for(h)
         shape, edge = grid_spec(self.box, cell_size)
         occ = max_cell_occupancy(self.box, position, shape, edge)
-        return (self._with_slack(occ), cell_size)
+        return self._checked((self._with_slack(occ), cell_size), shape)
+
+    def _checked(self, capacity, shape):
+        """The grid spans the whole box: refuse grids whose slot table would not fit int32."""
+        n_cells = int(np.prod(shape))
+        if n_cells * min(capacity[0], BLOCK_CAPACITY) >= 2**31 - 1 or n_cells >= 2**28:
+            raise ValueError(f"box: a cell grid of {shape} cells (edge {capacity[1]:.4g}) over the box "
+                             f"{self.box.lo}..{self.box.hi} is too large; use a box that fits the particles "
+                             "or method 'adt'")
+        return capacity
 
     @staticmethod
     def _with_slack(occ: int) -> int:
@@ -70,7 +79,7 @@ class AbstractCellList(AbstractCandidateSearch):
         occ = max_cell_occupancy(self.box, position, shape, edge)
         if overflow & (OVERFLOW_CELL | OVERFLOW_CELL_SIZE):
             cell_capacity = max(int(math.ceil(cell_capacity * 1.5)), self._with_slack(occ))
-        return (cell_capacity, cell_size)
+        return self._checked((cell_capacity, cell_size), shape)
 
     def _grid(self, capacity):
         shape, edge = grid_spec(self.box, capacity[1])

@@ -29,6 +29,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 PEERS = os.path.join(ROOT, "..", "shared", "peers")
 OUT = os.path.join(ROOT, "docs", "tables", "bench_solver.md")
+CORE = os.environ.get("JSPH_BENCH_CORE", "1")  # the core that single-thread rows are pinned to
 
 
 def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
@@ -47,13 +48,16 @@ def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
     h0 = sc.scheme.smoothing_length(sc.particles, sc.params)
     nbrs = sc.search.allocate(sc.particles.position, h0)
     st = init_state(sc.scheme, sc.search, sc.dt, sc.particles, nbrs, sc.params)
+    cpu_times = []
+
     def checked(st):
         """One timed chunk; on neighbour overflow grow capacities (as the driver does), recompile, retime."""
         while True:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             new, info = run_chunk(sc.scheme, sc.search, sc.dt, st, sc.params, steps)
             jax.block_until_ready(new)
             dt_ = time.perf_counter() - t0
+            cpu_times.append(time.process_time() - c0)
             if not int(new.nbrs.overflow):
                 return new, info, dt_, False
             nb = sc.search.reallocate(st.particles.position, st.particles.h,
@@ -65,6 +69,7 @@ def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
     st, info, _, _ = checked(st)
     compile_s = time.perf_counter() - t0
     times, rebuilds = [], []
+    cpu_times.clear()
     for _ in range(3):
         st, info, dt_, _ = checked(st)
         times.append(dt_)
@@ -76,6 +81,7 @@ def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
                steps_per_s=steps / wall, particle_steps_per_s=n * steps / wall, compile_s=compile_s,
                rebuild_rate=statistics.median(rebuilds) / steps, neighbours_per_particle=k_mean,
                pair_interactions_per_s=sc.scheme.n_fluid * k_mean * steps / wall, jax=jax.__version__,
+               max_neighbors=int(st.nbrs.idx.shape[1]), cpu_s=statistics.median(cpu_times),
                umax_ratio=None)
     if profile:
         build = jax.jit(lambda x, h, nb: sc.search.build(x, h, nb))
@@ -102,7 +108,7 @@ def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
 def run_jsph(case, dx, steps, dtype, pinned, profile=False):
     cmd = [sys.executable, __file__, "--worker", case, str(dx), str(steps), dtype] + (["--profile"] if profile else [])
     if pinned:
-        cmd = ["taskset", "-c", "1"] + cmd
+        cmd = ["taskset", "-c", CORE] + cmd
     env = dict(os.environ, JAX_PLATFORMS="cpu")
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1800)
     for line in out.stdout.splitlines():
@@ -114,7 +120,7 @@ def run_jsph(case, dx, steps, dtype, pinned, profile=False):
 
 
 def run_jaxsph(case, dx, steps, dtype, mode="loop"):
-    cmd = ["taskset", "-c", "1", "bash", os.path.join(PEERS, "jaxsph.sh"), case, str(dx), str(steps), dtype,
+    cmd = ["taskset", "-c", CORE, "bash", os.path.join(PEERS, "jaxsph.sh"), case, str(dx), str(steps), dtype,
            "--mode", mode]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
     line = [ln for ln in out.stdout.splitlines() if ln.startswith("jaxsph ")]
@@ -127,7 +133,7 @@ def run_jaxsph(case, dx, steps, dtype, mode="loop"):
 
 
 def run_pysph(nx, tf):
-    cmd = ["taskset", "-c", "1", "bash", os.path.join(PEERS, "pysph_solver.sh"), str(nx), str(tf)]
+    cmd = ["taskset", "-c", CORE, "bash", os.path.join(PEERS, "pysph_solver.sh"), str(nx), str(tf)]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
     line = [ln for ln in out.stdout.splitlines() if ln.startswith("pysph ")]
     if not line:
@@ -139,12 +145,15 @@ def run_pysph(nx, tf):
 
 
 def table(rows):
-    lines = ["| code | case | N | dtype | threads | jax | steps/s | M particle-steps/s | pair interactions/s |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| code | case | N | dtype | threads | jax | steps/s | M particle-steps/s | pair interactions/s "
+             "| K (mean neighbours) | M particle-steps per CPU-s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         pis = f"{r['pair_interactions_per_s'] / 1e6:.1f} M" if r.get("pair_interactions_per_s") else "-"
+        kk = f"{r['max_neighbors']} ({r['neighbours_per_particle']:.1f})" if r.get("max_neighbors") else "-"
+        cpu = f"{r['n'] * r['steps'] / r['cpu_s'] / 1e6:.3f}" if r.get("cpu_s") else "-"
         lines.append(f"| {r['code']} | {r['case']} | {r['n']} | {r['dtype']} | {r['threads']} | {r['jax']} | "
-                     f"{r['steps_per_s']:.1f} | {r['particle_steps_per_s'] / 1e6:.3f} | {pis} |")
+                     f"{r['steps_per_s']:.1f} | {r['particle_steps_per_s'] / 1e6:.3f} | {pis} | {kk} | {cpu} |")
     return "\n".join(lines)
 
 

@@ -94,7 +94,7 @@ class AbstractNeighborSearch(eqx.Module):
             k = -(-k // k_multiple) * k_multiple
         return self._stage2(data, position, h, capacity, k, c_max)
 
-    def reallocate(self, position, h, nbrs: NeighborList, *, slack: float = 1.5) -> NeighborList:
+    def reallocate(self, position, h, nbrs: NeighborList, *, slack: float = 1.25) -> NeighborList:
         """Host: grow whatever overflowed in ``nbrs`` and rebuild (used by the run loop)."""
         position, h, pos_np, h_np = self._host_inputs(position, h)
         code = int(nbrs.overflow)

@@ -193,7 +193,7 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
         raise ValueError("run_batch: nothing is batched (give a leaf a leading batch axis, e.g. with sweep())")
     traced = is_traced(params_batch, particles_batch)
     if capacity_h_ratio is None:
-        capacity_h_ratio = (float(np.asarray(scene.params.h_ratio)) if traced
+        capacity_h_ratio = (float(np.max(np.asarray(scene.params.h_ratio))) if traced
                             else float(np.max(np.asarray(params_batch.h_ratio))))
     fn = make_batch(scene, n_steps, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack,
                     save_every=save_every, checkpoint_every=checkpoint_every)

@@ -13,7 +13,8 @@ import jax.numpy as jnp
 class Params(eqx.Module):
     """Array leaves (all differentiable).
 
-    h_ratio: h / spacing (1.23 for the cubic spline, Shi et al. 2017); scalar.
+    h_ratio: h / spacing (1.23 for the cubic spline, Shi et al. 2017); a scalar, or [2] = (fine, coarse)
+        for graded models, interpolated log-linearly in the spacing (physics/smoothing_length.h_ratio_field).
     alpha, beta: Monaghan artificial viscosity coefficients (Monaghan 1992); scalars.
     c0 [M]: reference sound speed. rho0 [M]: reference density. gamma [M]: Tait exponent.
     viscosity [M]: dynamic viscosity mu (Morris et al. 1997 laminar term; 0 disables it).

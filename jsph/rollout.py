@@ -231,7 +231,7 @@ def allocate_neighbors(scene, *, capacity_h_ratio: float | None = None, neighbor
     value fits without overflow on the initial state.
     """
     p = scene.particles if particles is None else particles
-    base = float(np.asarray(scene.params.h_ratio))
+    base = float(np.max(np.asarray(scene.params.h_ratio)))  # scalar or (fine, coarse)
     ratio = base if capacity_h_ratio is None else float(capacity_h_ratio)
     if not (ratio > 0 and math.isfinite(ratio)):
         raise ValueError(f"capacity_h_ratio: must be > 0, got {capacity_h_ratio!r}")
@@ -261,7 +261,7 @@ def make_rollout(scene, n_steps: int, *, checkpoint_every=None, save_every: int 
     ks, save_every = _segments(n_steps, checkpoint_every, save_every)
     if nbrs is None:
         nbrs = allocate_neighbors(scene, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack)
-    cap = float(np.asarray(scene.params.h_ratio)) if capacity_h_ratio is None else float(capacity_h_ratio)
+    cap = float(np.max(np.asarray(scene.params.h_ratio))) if capacity_h_ratio is None else float(capacity_h_ratio)
     return RolloutFn(scheme=scene.scheme, search=scene.search, particles=scene.particles, nbrs=nbrs,
                      dt=float(scene.dt), n_steps=int(n_steps), checkpoint=ks, save_every=save_every,
                      remat_step=bool(remat_step), capacity_h_ratio=cap,

@@ -26,7 +26,7 @@ from .physics.eos import Tait
 from .physics.pairs import PairGeometry, gather, pair_geometry, pair_sum
 from .physics.pressure import pressure_acceleration
 from .physics.shifting import shifting_sum
-from .physics.smoothing_length import H_MODES, smoothing_length
+from .physics.smoothing_length import H_MODES, h_ratio_field, smoothing_length
 from .physics.view import ParticleView
 from .physics.viscosity import artificial_viscosity, laminar_viscosity
 from .physics.walls import wall_state, wall_sums
@@ -141,7 +141,9 @@ class WCSPH(eqx.Module):
         h_f = h[:nf]
         # normalise with the spacing implied by the particle's own h (= dx_i for h_mode 'fixed'; finite
         # for 'constant'/'adaptive' on graded models, where W(dx_i, h) can be 0)
-        w_dx = self.kernel.w(h_f / params.h_ratio, h_f, self.dim)[:, None]
+        ratio = h_ratio_field(params.h_ratio, spacing, nf)
+        ratio_f = ratio[:nf] if jnp.ndim(ratio) else ratio
+        w_dx = self.kernel.w(h_f / ratio_f, h_f, self.dim)[:, None]
         g = eqx.tree_at(lambda q: q.w, geom, geom.w / w_dx)
         s = pair_sum(lambda a, b, q: shifting_sum(a, b, q, 1.0), pi, pj, g)
         return -params.shifting * (2.0 * h_f[:, None]) ** 2 * s

@@ -17,7 +17,14 @@ def scene_module(name: str):
 
 def make_scene(name: str, **options) -> Scene:
     """Build the scene ``name`` with the given options (see ``jsph scenes`` / ``scene_options``)."""
-    return scene_module(name).build(**options)
+    scene = scene_module(name).build(**options)
+    coarse = scene.options.get("h_ratio_coarse", 0.0)
+    if coarse:
+        if scene.options.get("graded", 1.0) <= 1.0:
+            raise ValueError(f"h_ratio_coarse: needs a graded model (graded > 1), got graded = "
+                             f"{scene.options.get('graded', 1.0)}")
+        scene = scene.with_h_levels(float(scene.params.h_ratio), coarse)
+    return scene
 
 
 def scene_options(name: str) -> dict[str, Option]:

@@ -74,6 +74,9 @@ COMMON_OPTIONS: dict[str, Option] = {
                      lambda v: v in ("cubic", "wendland", "quintic"), "cubic | wendland | quintic"),
     "h_ratio": Option(0.0, float, "h / dx (0 = the kernel's default, 1.23 for the cubic spline)",
                       lambda v: v == 0 or 0.5 <= v <= 3.0, "0 or 0.5 <= h_ratio <= 3"),
+    "h_ratio_coarse": Option(0.0, float, "h / dx at the coarsest level of a graded model (0 = h_ratio everywhere); "
+                             "h/dx then varies log-linearly with the spacing from h_ratio (finest) to this value",
+                             lambda v: v == 0 or 0.5 <= v <= 3.0, "0 or 0.5 <= h_ratio_coarse <= 3"),
     "graded": Option(1.0, float, "stretching ratio dx_max/dx_min of the particle diffusion model (1 = uniform; "
                      "dx is then dx_min; each scene documents its region of interest)",
                      lambda v: 1.0 <= v <= 100.0, "1 <= graded <= 100"),
@@ -127,8 +130,24 @@ class Scene:
         params = self.params
         for k, v in changes.items():
             leaf = getattr(params, k)
-            params = eqx.tree_at(lambda p, k=k: getattr(p, k), params, jnp.asarray(v, leaf.dtype).reshape(leaf.shape))
+            value = jnp.asarray(v, leaf.dtype)
+            if k == "h_ratio" and value.shape in ((), (2,)):
+                pass  # a scalar or a (fine, coarse) pair, whatever the scene had
+            elif value.size != leaf.size:
+                raise ValueError(f"{k}: expected {leaf.size} value(s) (shape {leaf.shape}), got shape {value.shape}")
+            else:
+                value = value.reshape(leaf.shape)
+            params = eqx.tree_at(lambda p, k=k: getattr(p, k), params, value)
         return dataclasses.replace(self, params=params)
+
+    def with_h_levels(self, fine: float, coarse: float) -> "Scene":
+        """A copy with a two-level smoothing-length ratio: ``params.h_ratio = [fine, coarse]``
+        (see ``physics.smoothing_length.h_ratio_field``) and the particles' h set from it."""
+        import equinox as eqx
+
+        new = self.with_params(h_ratio=(fine, coarse))
+        h = new.scheme.smoothing_length(new.particles, new.params)
+        return dataclasses.replace(new, particles=eqx.tree_at(lambda q: q.h, new.particles, h))
 
 
 def stable_dt(*, h_min: float, c0: float, u_ref: float, nu: float = 0.0, g: float = 0.0,

@@ -7,7 +7,10 @@ host callback for diagnostics, and timing that separates compilation from time s
 * one warm-up chunk is run (and discarded) before the clock starts, so ``step_time`` is the
   steady cost of time stepping (what changes with the particle count);
 * chunks that recompiled after a reallocation are counted (``n_recompiles``) and replaced by
-  the median chunk time in ``step_time`` (their raw time is in ``raw_time``).
+  the median chunk time in ``step_time`` (their raw time is in ``raw_time``);
+* the process CPU time of every chunk is measured alongside (``cpu_time``, same recompile rule):
+  on a machine shared with other jobs it is the better estimate of the time the run would take
+  alone, since it does not count the time slices the other jobs get.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ def run(scene, t_end: float, n_chunks: int, callback=None, warmup: bool = True) 
     """Run ``scene`` to ``t_end`` in ``n_chunks`` equal scan chunks.
 
     callback(state) -> dict of scalars, called on the initial state and after every chunk.
-    Returns dict(times, diags (list of dicts), stopped (str or None), t_stop, step_time,
+    Returns dict(times, diags (list of dicts), stopped (str or None), t_stop, step_time, cpu_time,
     raw_time, n_steps, n_recompiles, infos (concatenated per-step kinetic energy, time)).
     """
     search, scheme, params, dt = scene.search, scene.scheme, scene.params, scene.dt
@@ -41,17 +44,17 @@ def run(scene, t_end: float, n_chunks: int, callback=None, warmup: bool = True) 
         jax.block_until_ready(run_chunk(scheme, search, dt, state, params, chunk))
     diags = [callback(state) if callback else {}]
     times = [float(state.time)]
-    chunk_times, recompiled = [], []
+    chunk_times, chunk_cpu, recompiled = [], [], []
     ke, tt = [], []
     stopped, t_stop, n_re = None, None, 0
     for _ in range(n_chunks):
         start = state
         fresh = False
         while True:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             new, infos = run_chunk(scheme, search, dt, start, params, chunk)
             overflow = int(new.nbrs.overflow)  # blocks
-            dt_wall = time.perf_counter() - t0
+            dt_wall, dt_cpu = time.perf_counter() - t0, time.process_time() - c0
             if overflow == 0:
                 break
             n_re += 1
@@ -60,6 +63,7 @@ def run(scene, t_end: float, n_chunks: int, callback=None, warmup: bool = True) 
                                    eqx.tree_at(lambda s: s.overflow, start.nbrs, new.nbrs.overflow))
             start = eqx.tree_at(lambda s: s.nbrs, start, nb)
         chunk_times.append(dt_wall)
+        chunk_cpu.append(dt_cpu)
         recompiled.append(fresh)
         bad = np.asarray(infos.bad)
         if bad.any():
@@ -74,11 +78,15 @@ def run(scene, t_end: float, n_chunks: int, callback=None, warmup: bool = True) 
         state = new
         times.append(float(state.time))
         diags.append(callback(state) if callback else {})
-    ct = np.asarray(chunk_times)
     rc = np.asarray(recompiled)
-    med = float(np.median(ct[~rc])) if (~rc).any() else float(np.median(ct))
-    step_time = float(np.where(rc, med, ct).sum())
-    return dict(times=np.asarray(times), diags=diags, stopped=stopped, t_stop=t_stop, step_time=step_time,
-                raw_time=float(ct.sum()), n_steps=int(len(ct) * chunk), n_recompiles=n_re, state=state,
+
+    def total(t):
+        t = np.asarray(t)
+        med = float(np.median(t[~rc])) if (~rc).any() else float(np.median(t))
+        return float(np.where(rc, med, t).sum())
+
+    return dict(times=np.asarray(times), diags=diags, stopped=stopped, t_stop=t_stop, step_time=total(chunk_times),
+                cpu_time=total(chunk_cpu), raw_time=float(np.sum(chunk_times)), n_steps=int(len(rc) * chunk),
+                n_recompiles=n_re, state=state,
                 kinetic_energy=np.concatenate(ke) if ke else np.zeros(0),
                 step_times=np.concatenate(tt) if tt else np.zeros(0))

@@ -3,10 +3,14 @@
 Models (each a curve over resolutions; all timed side by side in one process, interleaved by
 resolution so that machine load affects them alike):
 
-* ``uniform``        graded = 1 (the reference model), dx = a / n;
-* ``graded+var-h``   particle diffusion model, fine (dx_min = a / n) at every face of the
-                     water column, graded to R = 3 (growth 1.2) in its core; h_mode = fixed
-                     (h_i = 1.23 dx_i, the seed's variable h), h_ij = (h_i + h_j)/2;
+* ``uniform``        graded = 1 (the reference model), dx = a / n, uniform walls;
+* ``graded+var-h``   particle diffusion model graded to R = 3 (growth 1.2) with the dam break's
+                     region of interest (its docstring): fine (dx_min = a / n) at the column's
+                     front and bottom faces, and graded walls that are fine along the floor up
+                     to x = 4a (``fine_floor = 4``: no fluid gets past 3.4a by T = 2.6) and
+                     coarsen away from it; h_mode = fixed (h_i = 1.23 dx_i, the seed's
+                     variable h), h_ij = (h_i + h_j)/2. The tank (5a x 3a) is the same for
+                     every model;
 * ``graded+const-h`` the same particles with one h (the seed's constant-h algorithm), a few
                      resolutions only (it is the counter-example, not a candidate).
 
@@ -17,13 +21,19 @@ Accuracy:
 * hydrostatic tank (``--scene hydrostatic``): rms of (p - rho0 g (H - y)) / (rho0 g H) over
   the interior fluid at t_end.
 Cost: time stepping wall time (``step_time``: compilation excluded by a warm-up chunk; each
-run's total wall time incl. compilation is in the table as ``wall_total``).
+run's total wall time incl. compilation is in the table as ``wall_total``) and the process CPU
+time of the same steps (``cpu_time``). The runs are timed ``--repeat`` times (default 2), the
+repeats in a second interleaved pass over all models, and the smallest time of each is kept: the
+machine is shared with other jobs, whose load shows as spikes in single runs. Run it pinned to
+one core (``taskset -c 1``) so that both models get the same single thread; CPU time then equals
+wall time on an idle core and does not count other jobs' time slices on a busy one.
 "Ratio at matched accuracy": for a graded point with error E, the uniform model's time at the
 same E is interpolated on the uniform curve (log-log, between the two uniform points that
 bracket E); ratio = t_graded / t_uniform(E). Reported only where E lies inside the uniform
-curve's range and that curve is monotone there.
+curve's range and that curve is monotone there. The reference of ``error_vs_finest`` is the
+finest uniform run (n = 80), which is not itself a point of the curves (nor timed twice).
 
-    python experiments/cost_accuracy.py                  # dam break, ~10 min on 2 cores
+    taskset -c 1 python experiments/cost_accuracy.py     # dam break, ~45 min on one busy core
     python experiments/cost_accuracy.py --scene hydrostatic
     python experiments/cost_accuracy.py --quick          # two resolutions per model (smoke run)
 Outputs: docs/figures/vh_cost_accuracy_<scene>.png, docs/tables/vh_cost_accuracy_<scene>.{md,csv}.
@@ -55,9 +65,11 @@ MODELS = {
     "graded+var-h": dict(graded=3.0, growth=1.2, h_mode="fixed"),
     "graded+const-h": dict(graded=3.0, growth=1.2, h_mode="constant"),
 }
+#: per-scene options of the graded models (the region of interest the accuracy measure needs)
+GRADED_OPTIONS = {"dam_break": dict(fine_floor=4.0), "hydrostatic": {}}
 #: resolutions n (dx = L / n) per scene and model
 LEVELS = {
-    "dam_break": {"uniform": (10, 15, 20, 30, 40), "graded+var-h": (15, 20, 30, 40, 50),
+    "dam_break": {"uniform": (15, 20, 30, 40, 50, 60, 80), "graded+var-h": (15, 20, 30, 40, 50, 60),
                   "graded+const-h": (20, 40)},
     "hydrostatic": {"uniform": (10, 15, 20, 30), "graded+var-h": (15, 20, 30, 40), "graded+const-h": (20, 30)},
 }
@@ -73,8 +85,12 @@ def _nnps(model: str) -> str:
     return NNPS["uniform" if model == "uniform" else "graded"]
 
 
+def _options(scene_name: str, model: str) -> dict:
+    return {**MODELS[model], **(GRADED_OPTIONS[scene_name] if model != "uniform" else {})}
+
+
 def dam_break_case(model: str, n: int) -> dict:
-    scene = jsph.make_scene("dam_break", dx=A / n, nnps=_nnps(model), **MODELS[model])
+    scene = jsph.make_scene("dam_break", dx=A / n, nnps=_nnps(model), **_options("dam_break", model))
     nf = scene.scheme.n_fluid
     dx = scene.options["dx"]
     t_scale = math.sqrt(2 * G / A)
@@ -92,11 +108,13 @@ def dam_break_case(model: str, n: int) -> dict:
     T = np.asarray([d["T"] for d in res["diags"]])
     Z = np.asarray([d["Z"] for d in res["diags"]])
     err = surge_front_error(T, Z, t_max=T_MAX)["front_mean_rel_error"] if not res["stopped"] else float("nan")
-    return _row(scene, model=model, n=n, T=T, Z=Z, error=err, res=res)
+    row = _row(scene, model=model, n=n, T=T, Z=Z, error=err, res=res)
+    row["_retime"] = lambda: run(scene, t_end, 52, callback=front, warmup=False)
+    return row
 
 
 def hydrostatic_case(model: str, n: int, t_end: float = 0.3) -> dict:
-    scene = jsph.make_scene("hydrostatic", dx=1.0 / n, nnps=_nnps(model), **MODELS[model])
+    scene = jsph.make_scene("hydrostatic", dx=1.0 / n, nnps=_nnps(model), **_options("hydrostatic", model))
     nf = scene.scheme.n_fluid
     res = run(scene, t_end, 10, warmup=True)
     p = res["state"].particles
@@ -104,7 +122,9 @@ def hydrostatic_case(model: str, n: int, t_end: float = 0.3) -> dict:
     e = (pr - 1000.0 * G * (1.0 - y)) / (1000.0 * G)
     sel = (y > 0.1) & (y < 0.9)  # the same interior band for every resolution
     err = float(np.sqrt(np.mean(e[sel] ** 2))) if not res["stopped"] else float("nan")
-    return _row(scene, model=model, n=n, error=err, res=res)
+    row = _row(scene, model=model, n=n, error=err, res=res)
+    row["_retime"] = lambda: run(scene, t_end, 10, warmup=False)
+    return row
 
 
 def _row(scene, **kw):
@@ -112,7 +132,7 @@ def _row(scene, **kw):
     res = kw["res"]
     row = {"model": kw["model"], "n": kw["n"], "dx_min": scene.options["dx"], "n_particles": scene.n_particles,
            "n_fluid": scene.scheme.n_fluid, "n_steps": res["n_steps"], "step_time": res["step_time"],
-           "wall_total": None, "error": kw["error"], "stopped": res["stopped"] or "",
+           "cpu_time": res["cpu_time"], "timings": 1, "wall_total": None, "error": kw["error"], "stopped": res["stopped"] or "",
            "ms_per_step": 1e3 * res["step_time"] / max(res["n_steps"], 1),
            "K": res["state"].nbrs.max_neighbors, "nnps": scene.options["nnps"]}
     if "T" in kw:
@@ -120,12 +140,12 @@ def _row(scene, **kw):
     return row
 
 
-def matched_ratio(uni, pts, key="error"):
+def matched_ratio(uni, pts, key="error", time_key="step_time"):
     """For each graded point (t, E = r[key]): t / t_uniform(E), with t_uniform(E) interpolated
     log-log between the two uniform points that bracket E on a decreasing stretch of the uniform
     curve (NaN where E is outside the uniform curve's range or the curve does not decrease there)."""
     uni = [r for r in uni if not math.isnan(r.get(key, float("nan")))]
-    t_u = np.array([r["step_time"] for r in uni])
+    t_u = np.array([r[time_key] for r in uni])
     e_u = np.array([r[key] for r in uni])
     out = []
     for r in pts:
@@ -136,23 +156,58 @@ def matched_ratio(uni, pts, key="error"):
             if not math.isnan(e) and e1 < e0 and e1 <= e <= e0:
                 f = (math.log(e) - math.log(e0)) / (math.log(e1) - math.log(e0))
                 t_match = math.exp(math.log(t_u[k]) + f * (math.log(t_u[k + 1]) - math.log(t_u[k])))
-                ratio = r["step_time"] / t_match
+                ratio = r[time_key] / t_match
                 break
         out.append(ratio)
     return out
 
 
+#: (error column, time column) -> ratio column
+RATIO_COLUMNS = {("error", "step_time"): "ratio_at_matched_error",
+                 ("error_vs_finest", "step_time"): "ratio_at_matched_error_vs_finest",
+                 ("error_vs_finest", "cpu_time"): "cpu_ratio_at_matched_error_vs_finest"}
+
+
+def uniform_fit(rows, key="error_vs_finest", time_key="cpu_time"):
+    """Least-squares power law t = c E^b through the uniform points (E = r[key], t = r[time_key]);
+    returns (c, b, E_min, E_max) or None with fewer than three points. The uniform curve is not
+    monotone everywhere (the front moves little between n = 30 and 40), so the fit is the smooth
+    reading of it; the piecewise interpolation (matched_ratio) is the local one."""
+    pts = [(r[key], r[time_key]) for r in rows if r["model"] == "uniform" and not r["stopped"]
+           and not math.isnan(r.get(key, float("nan"))) and time_key in r]
+    if len(pts) < 3:
+        return None
+    e, t = np.log(np.array(pts)).T
+    b, log_c = np.polyfit(e, t, 1)
+    return math.exp(log_c), float(b), float(np.exp(e.min())), float(np.exp(e.max()))
+
+
 def add_matched_ratios(rows):
+    """Ratios at matched accuracy (RATIO_COLUMNS; ``cpu_ratio_fit``: against the power-law fit of
+    the uniform curve, within its error range) and, for reference, at the same dx_min
+    (``cpu_ratio_same_dx``: graded CPU time over the uniform one at the same n)."""
     uni = sorted([r for r in rows if r["model"] == "uniform" and not r["stopped"]], key=lambda r: r["n"])
-    for key, col in (("error", "ratio_at_matched_error"), ("error_vs_finest", "ratio_at_matched_error_vs_finest")):
+    for (key, tkey), col in RATIO_COLUMNS.items():
+        if not all(tkey in r for r in rows):
+            continue
         for model in MODELS:
             if model == "uniform":
                 continue
             pts = [r for r in rows if r["model"] == model]
-            for r, q in zip(pts, matched_ratio(uni, pts, key)):
+            for r, q in zip(pts, matched_ratio(uni, pts, key, tkey)):
                 r[col] = q
         for r in rows:
             r.setdefault(col, float("nan"))
+    fit = uniform_fit(rows)
+    for r in rows:
+        e = r.get("error_vs_finest", float("nan"))
+        ok = fit is not None and r["model"] != "uniform" and not math.isnan(e) and fit[2] <= e <= fit[3]
+        r["cpu_ratio_fit"] = r["cpu_time"] / (fit[0] * e ** fit[1]) if ok else float("nan")
+    by_n = {r["n"]: r for r in uni}
+    for r in rows:
+        u = by_n.get(r["n"])
+        ok = r["model"] != "uniform" and u is not None and "cpu_time" in r
+        r["cpu_ratio_same_dx"] = r["cpu_time"] / u["cpu_time"] if ok else float("nan")
 
 
 def read_table(path):
@@ -165,7 +220,7 @@ def read_table(path):
                     out[k] = v
                 else:
                     try:
-                        out[k] = int(v) if k in ("n", "n_particles", "n_fluid", "n_steps", "K") else float(v)
+                        out[k] = int(v) if k in ("n", "n_particles", "n_fluid", "n_steps", "K", "timings") else float(v)
                     except ValueError:
                         out[k] = float("nan")
             rows.append(out)
@@ -190,8 +245,9 @@ def write_outputs(rows, scene_name, out, quick, tag=""):
     suffix = ("_quick" if quick else "") + tag
     base_t = os.path.join(out, "tables", f"vh_cost_accuracy_{scene_name}{suffix}")
     os.makedirs(os.path.dirname(base_t), exist_ok=True)
-    cols = ["model", "nnps", "n", "dx_min", "n_particles", "n_fluid", "K", "n_steps", "ms_per_step", "step_time", "wall_total",
-            "error", "error_vs_finest", "ratio_at_matched_error", "ratio_at_matched_error_vs_finest", "stopped"]
+    cols = ["model", "nnps", "n", "dx_min", "n_particles", "n_fluid", "K", "n_steps", "ms_per_step", "step_time",
+            "cpu_time", "timings", "wall_total", "error", "error_vs_finest", "ratio_at_matched_error",
+            "ratio_at_matched_error_vs_finest", "cpu_ratio_at_matched_error_vs_finest", "cpu_ratio_fit", "cpu_ratio_same_dx", "stopped"]
     cols = [c for c in cols if any(c in r for r in rows)]
     with open(base_t + ".csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
@@ -200,6 +256,12 @@ def write_outputs(rows, scene_name, out, quick, tag=""):
     with open(base_t + ".md", "w") as f:
         f.write("| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n")
         f.writelines("| " + " | ".join(_fmt(r.get(c, "")) for c in cols) + " |\n" for r in rows)
+    if any("T" in r for r in rows):  # the front curves Z(T) of every run, for re-analysis
+        import json
+
+        with open(base_t + "_fronts.json", "w") as f:
+            json.dump([{"model": r["model"], "n": r["n"], "T": np.round(np.asarray(r["T"]), 5).tolist(),
+                        "Z_over_a": np.round(np.asarray(r["Z"]), 5).tolist()} for r in rows if "T" in r], f)
 
     import matplotlib
 
@@ -211,12 +273,15 @@ def write_outputs(rows, scene_name, out, quick, tag=""):
     npan = 3 if scene_name == "dam_break" else 2
     fig, axes = plt.subplots(1, npan, figsize=(4.6 * npan, 4.0))
     style = {"uniform": ("k", "o"), "graded+var-h": ("tab:blue", "s"), "graded+const-h": ("tab:red", "^")}
+    tk = "cpu_time" if all("cpu_time" in r and not math.isnan(r["cpu_time"]) for r in rows) else "step_time"
+    tlab = ("time-stepping CPU time [s] (one core, compile excluded)" if tk == "cpu_time"
+            else "time-stepping wall time [s] (2-core CPU, compile excluded)")
     for model in MODELS:
         pts = [r for r in rows if r["model"] == model and not r["stopped"]]
         if not pts:
             continue
         c, m = style[model]
-        for ax, xk in zip(axes[:2], ("step_time", "n_particles")):
+        for ax, xk in zip(axes[:2], (tk, "n_particles")):
             ax.plot([r[xk] for r in pts], [r["error"] for r in pts], marker=m, color=c, label=model)
             for r in pts:
                 ax.annotate(f"{r['n']}", (r[xk], r["error"]), fontsize=6, xytext=(3, 3), textcoords="offset points")
@@ -224,15 +289,24 @@ def write_outputs(rows, scene_name, out, quick, tag=""):
             n_ref = max(r["n"] for r in rows if r["model"] == "uniform")
             # points finer than the reference run have no error against it: left out
             q = [r for r in pts if not math.isnan(r.get("error_vs_finest", float("nan"))) and r["n"] <= n_ref]
-            axes[2].plot([r["step_time"] for r in q], [r["error_vs_finest"] for r in q], marker=m, color=c,
+            axes[2].plot([r[tk] for r in q], [r["error_vs_finest"] for r in q], marker=m, color=c,
                          label=model)
-    axes[0].set_xlabel("time-stepping wall time [s] (2-core CPU, compile excluded)")
+            for r in q:
+                axes[2].annotate(f"{r['n']}", (r[tk], r["error_vs_finest"]), fontsize=6, xytext=(3, 3),
+                                 textcoords="offset points")
+    axes[0].set_xlabel(tlab)
     axes[1].set_xlabel("particles (fluid + wall)")
     for ax in axes[:2]:
         ax.set_ylabel(ylab)
+    fit = uniform_fit(rows, time_key=tk) if npan == 3 else None
+    if fit is not None:
+        e = np.geomspace(fit[2], fit[3], 20)
+        axes[2].plot(fit[0] * e ** fit[1], e, "--", color="grey", lw=1,
+                     label=f"uniform fit t ~ E^{fit[1]:.2f}")
     if npan == 3:
-        axes[2].set_xlabel("time-stepping wall time [s]")
-        axes[2].set_ylabel("rms Z/a difference from the finest uniform run")
+        axes[2].set_xlabel(tlab)
+        n_ref = max(r["n"] for r in rows if r["model"] == "uniform")
+        axes[2].set_ylabel(f"rms Z/a difference from uniform n = {n_ref}")
         axes[2].set_yscale("log")
     from matplotlib.ticker import NullFormatter
 
@@ -263,8 +337,9 @@ def main(argv=None):
     ap.add_argument("--scene", default="dam_break", choices=("dam_break", "hydrostatic"))
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--nnps-uniform", default="improved_linked_list", help="neighbour search of the uniform model")
-    ap.add_argument("--nnps-graded", default="improved_linked_list", help="neighbour search of the graded models")
+    ap.add_argument("--nnps-graded", default="adt", help="neighbour search of the graded models")
     ap.add_argument("--tag", default="", help="suffix of the output files")
+    ap.add_argument("--repeat", type=int, default=2, help="timing passes per run (the smallest time is kept)")
     ap.add_argument("--out", default=os.path.join(ROOT, "docs"))
     ap.add_argument("--replot", action="store_true", help="recompute ratios and redraw from the saved table")
     args = ap.parse_args(argv)
@@ -297,9 +372,22 @@ def main(argv=None):
         r = case(model, n)
         r["wall_total"] = time.perf_counter() - t0
         rows.append(r)
-        print(f"{model:15s} {r['nnps']:20s} K={r['K']:3d} n={n:3d} N={r['n_particles']:5d} (fluid {r['n_fluid']:5d}) steps {r['n_steps']:5d} "
-              f"{r['ms_per_step']:.2f} ms/step step_time {r['step_time']:.1f} s (total {r['wall_total']:.0f} s) "
-              f"error {r['error']:.4f} {r['stopped']}", flush=True)
+        print(f"{model:15s} {r['nnps']:20s} K={r['K']:3d} n={n:3d} N={r['n_particles']:5d} (fluid {r['n_fluid']:5d}) "
+              f"steps {r['n_steps']:5d} {r['ms_per_step']:.2f} ms/step step_time {r['step_time']:.1f} s cpu "
+              f"{r['cpu_time']:.1f} s (total {r['wall_total']:.0f} s) error {r['error']:.4f} {r['stopped']}", flush=True)
+    n_ref = max(r["n"] for r in rows if r["model"] == "uniform")
+    for k in range(1, args.repeat):  # further interleaved timing passes; the smallest time is kept
+        for r in rows:
+            if r["stopped"] or (args.scene == "dam_break" and r["model"] == "uniform" and r["n"] == n_ref):
+                continue  # the reference run is not a point of the curves
+            res = r["_retime"]()
+            r["step_time"], r["cpu_time"] = min(r["step_time"], res["step_time"]), min(r["cpu_time"], res["cpu_time"])
+            r["ms_per_step"] = 1e3 * r["step_time"] / max(r["n_steps"], 1)
+            r["timings"] += 1
+            print(f"  timing pass {k + 1}: {r['model']:15s} n={r['n']:3d} step_time {res['step_time']:.1f} s cpu "
+                  f"{res['cpu_time']:.1f} s -> kept {r['step_time']:.1f} / {r['cpu_time']:.1f} s", flush=True)
+    for r in rows:
+        r.pop("_retime", None)
     rows.sort(key=lambda r: (list(MODELS).index(r["model"]), r["n"]))
     if args.scene == "dam_break":
         n_ref = add_reference_error(rows)

@@ -21,13 +21,14 @@ R = 1 (uniform lattice, every h equal) is run once per scene as the baseline.
 * error   the scene's accuracy measure: Taylor-Green u_max decay error, tank pressure rms error
           / (rho0 g H), dam-break surge front mean error vs Martin & Moyce (1952) for T <= 1.5.
 
-The Taylor-Green vortex runs without particle shifting: shifting is itself a stabiliser that
-would mask the difference (and, before the lead's fix d6cce2d, its normalisation W(dx_i, h_i)
-was zero, giving inf, when a constant h is smaller than dx_i / 2 for the coarse particles).
-Adaptive h is run on the tank only (time budget).
+The Taylor-Green vortex runs with the scene's particle shifting (Sun et al. 2017), as a user
+would run it; the first map (before the lead's fix d6cce2d of shifting's normalisation
+W(dx_i, h_i), which was zero, giving inf, when a constant h is smaller than dx_i / 2 for the
+coarse particles) ran it without. Adaptive h is run on the tank only (time budget).
 
-The graded models are fine at every face of the fluid block (the scenes' default region of
-interest). A small block can only reach a large R with a steep grading, so the growth factor
+The graded models are fine at every face of the fluid block (the dam break is told so with
+``fine_faces="all"``: its own default region of interest is the front and the floor; its walls
+are graded and fine where that fluid touches them, the floor and the left wall up to 2a). A small block can only reach a large R with a steep grading, so the growth factor
 between layers is set so that R is reached at the block's centre, growth = (D - 1)/(D - R)
 for a half-depth of D dx_min (clipped to [1.02, 2]; the attained R is reported). Small
 resolutions keep the whole map under ~10 min on 2 CPU cores (all-pair neighbour search: the
@@ -36,6 +37,8 @@ sets have < 2500 particles).
     python experiments/stability_map.py            # -> docs/figures/vh_stability_map.png,
                                                    #    docs/tables/vh_stability.{md,csv}
     python experiments/stability_map.py --quick    # 2 ratios, 2 modes (smoke run)
+    python experiments/stability_map.py --scenes taylor_green,dam_break
+        # reruns those scenes' cells; the other scenes' rows are kept from the saved table
 """
 
 from __future__ import annotations
@@ -65,9 +68,9 @@ A_DAM = 0.05715
 
 #: scene name -> (options, t_end, half-depth D of the fluid block in dx_min, H for energies)
 SCENES = {
-    "taylor_green": (dict(dx=1 / 30, shifting=False), 0.3, 15, None),
+    "taylor_green": (dict(dx=1 / 30), 0.3, 15, None),
     "hydrostatic": (dict(dx=1 / 30), 0.2, 15, 1.0),
-    "dam_break": (dict(dx=A_DAM / 16), 1.5 / math.sqrt(2 * G / A_DAM), 8, 2 * A_DAM),
+    "dam_break": (dict(dx=A_DAM / 16, fine_faces="all"), 1.5 / math.sqrt(2 * G / A_DAM), 8, 2 * A_DAM),
 }
 
 
@@ -249,7 +252,8 @@ def read_table(path):
             out = {}
             for k, v in r.items():
                 try:
-                    out[k] = float(v) if k not in ("scene", "h_mode", "stopped") else v
+                    out[k] = v if k in ("scene", "h_mode", "stopped") else int(v) if k in ("n_particles", "n_fluid") \
+                        else float(v)
                 except ValueError:
                     out[k] = v
             rows.append(out)
@@ -295,6 +299,10 @@ def main(argv=None):
                       f"noise {r['noise']:.2e} disorder {r['disorder']:.3f} energy {r['energy']:+.2e} "
                       f"error {r['error']:.3g}  ({r['wall_s']:.0f} s) {r['stopped']}", flush=True)
     suffix = "_quick" if args.quick else ""
+    saved = os.path.join(args.out, "tables", f"vh_stability{suffix}.csv")
+    if set(scenes) != set(SCENES) and os.path.exists(saved):  # keep the rows of the scenes not rerun
+        kept = [r for r in read_table(saved) if r["scene"] not in scenes]
+        rows = sorted(kept + rows, key=lambda r: list(SCENES).index(r["scene"]) if r["scene"] in SCENES else 99)
     write_table(rows, os.path.join(args.out, "tables", f"vh_stability{suffix}"))
     plot_map(rows, os.path.join(args.out, "figures", f"vh_stability_map{suffix}.png"))
     print(f"total {time.perf_counter() - t0:.0f} s")

@@ -299,3 +299,45 @@ def test_summation_density_graded_column(ratio):
     x, s = geo.graded_fill(lo, hi, dx_min=0.01, ratio=ratio, roi=geo.BoxSurface(faces=("+x", "+y")))
     e = geo.summation_density_error(x, s, lo=lo, hi=hi)
     assert e.rms < 5e-3 and e.max_abs < 3e-2
+
+
+# ---------------------------------------------------------------- spacing field and graded segments (walls)
+def test_graded_spacing_law():
+    """The continuous law through the layer centres: dx_min at the ROI, slope ~(growth - 1), capped."""
+    roi = geo.BoxSurface(lo=(0.0, 0.0), hi=(1.0, 0.0), fill="outside")  # a segment on the floor
+    y = np.linspace(0.0, 1.0, 201)
+    x = np.stack([np.full_like(y, 0.5), y], axis=1)
+    s = geo.graded_spacing(x, roi, dx_min=0.01, ratio=4.0, growth=1.2)
+    assert s[0] == 0.01 and s.max() == pytest.approx(0.04) and np.all(np.diff(s) >= 0)
+    # it passes through the centres of the fill's layers for a face ROI (the fill fits whole
+    # layers into the gap, so within a few per cent)
+    g = geo.graded_fill([0.0, 0.0], [0.3, 0.6], dx_min=0.01, ratio=4.0, growth=1.2, roi=geo.BoxSurface(faces=("-y",)))
+    law = geo.graded_spacing(g.position, geo.BoxSurface(faces=("-y",)), dx_min=0.01, ratio=4.0, growth=1.2,
+                             lo=[0.0, 0.0], hi=[0.3, 0.6])
+    np.testing.assert_allclose(g.spacing, law, rtol=0.06)
+
+
+@pytest.mark.parametrize("growth", [1.1, 1.3])
+def test_graded_edges_tile_and_follow_spacing(growth):
+    dx = 0.01
+    roi = geo.BoxSurface(lo=(0.2, 0.0), hi=(0.4, 0.0), fill="outside")
+
+    def spacing(u):
+        return geo.graded_spacing(np.stack([u, np.zeros_like(u)], 1), roi, dx_min=dx, ratio=5.0, growth=growth)
+
+    e = geo.graded_edges(0.0, 1.3, spacing, dx_min=dx)
+    w = np.diff(e)
+    assert e[0] == 0.0 and e[-1] == 1.3 and np.all(w > 0)
+    np.testing.assert_allclose(w, spacing(0.5 * (e[1:] + e[:-1])), rtol=0.5 * (growth - 1) + 0.02)
+    ratio = np.maximum(w[1:] / w[:-1], w[:-1] / w[1:])
+    assert ratio.max() <= growth * 1.01
+    # a constant spacing that divides the segment gives the uniform cells exactly
+    np.testing.assert_allclose(geo.graded_edges(0.0, 1.0, lambda u: np.full_like(u, 0.1), dx_min=0.1),
+                               np.linspace(0.0, 1.0, 11), atol=1e-12)
+
+
+def test_graded_edges_bad_input():
+    with pytest.raises(ValueError, match="a < b"):
+        geo.graded_edges(1.0, 1.0, lambda u: np.ones_like(u), dx_min=0.1)
+    with pytest.raises(ValueError, match="spacing"):
+        geo.graded_edges(0.0, 1.0, lambda u: np.zeros_like(u), dx_min=0.1)

@@ -96,3 +96,92 @@ def test_smoke_other_kernels(kernel, outdir):
     with h5py.File(s.h5_path, "r") as f:
         p = f["particles/pressure"][-1][: scene.scheme.n_fluid]
     assert np.all(np.isfinite(p))
+
+
+# ---------------------------------------------------------------- graded dam break: graded walls
+A_DB = 0.05715
+GRADED_DB = {"graded": 3.0, "growth": 1.2, "fine_floor": 4.0}
+
+
+def test_graded_tank_walls_with_constant_spacing_are_the_uniform_walls():
+    from scipy.spatial import cKDTree
+
+    from jsph.scenes._walls import graded_tank_walls, tank_walls
+
+    for open_top in (True, False):
+        u = tank_walls([0.0, 0.0], [5.0, 3.0], 0.1, 3, open_top=open_top)
+        g = graded_tank_walls([0.0, 0.0], [5.0, 3.0], lambda x: np.full(len(x), 0.1), 3, dx_min=0.1,
+                              open_top=open_top)
+        d, i = cKDTree(u).query(g.position)
+        assert len(g.position) == len(u) and d.max() < 1e-12 and len(set(i)) == len(u)
+        np.testing.assert_allclose(g.spacing, 0.1, rtol=1e-12)
+
+
+def test_dam_break_graded_walls_follow_the_fluid():
+    """Graded walls: fine (dx_min) under the surge path, each wall cell `layers` of its own spacing
+    deep, spacing matched to the fluid beside it, no overlaps, far fewer particles; graded = 1 unchanged."""
+    from scipy.spatial import cKDTree
+
+    dx = A_DB / 20
+    uni = jsph.make_scene("dam_break", dx=dx)
+    sc = jsph.make_scene("dam_break", dx=dx, **GRADED_DB)
+    nf, nw = sc.scheme.n_fluid, sc.scheme.n_wall
+    x, s = np.asarray(sc.particles.position, np.float64), np.asarray(sc.particles.spacing, np.float64)
+    xw, sw = x[nf:], s[nf:]
+    assert nw < 0.7 * uni.scheme.n_wall and sc.n_particles < 0.5 * uni.n_particles
+    # floor under the surge path (x <= 4a) at dx_min; the walls grow to the ratio elsewhere
+    floor = (xw[:, 1] < 0) & (xw[:, 0] > 0) & (xw[:, 0] < 4 * A_DB)
+    np.testing.assert_allclose(sw[floor], dx, rtol=0.01)
+    assert sw.max() > 2.5 * dx
+    # every wall particle is outside the tank, at most `layers` of its own spacing deep
+    L, Ht = 5 * A_DB, 3 * A_DB
+    depth = np.maximum.reduce([-xw[:, 0], xw[:, 0] - L, -xw[:, 1]])
+    assert np.all(depth > 0) and np.all(depth < 3 * sw + 1e-9) and np.all(xw[:, 1] < Ht)
+    # no overlaps: nearest-neighbour distance >= ~0.9 of the smaller spacing
+    d, i = cKDTree(x).query(x, k=2)
+    assert np.all(d[:, 1] >= 0.85 * np.minimum(s, s[i[:, 1]]))
+    # the wall cell next to a fluid particle at the wall has about its spacing (ratio <= ~growth)
+    xf, sf = x[:nf], s[:nf]
+    at_wall = (xf[:, 0] < 1.5 * sf) | (xf[:, 1] < 1.5 * sf)
+    _, j = cKDTree(xw).query(xf[at_wall])
+    q = sw[j] / sf[at_wall]
+    assert np.all((q > 1 / 1.35) & (q < 1.35))
+    # masses are the cells' own areas
+    np.testing.assert_allclose(np.asarray(sc.particles.mass)[nf:], 1000.0 * sw**2, rtol=1e-5)
+    # uniform models keep the uniform walls
+    from jsph.scenes._walls import tank_walls
+
+    xu = np.asarray(uni.particles.position, np.float64)[uni.scheme.n_fluid:]
+    np.testing.assert_allclose(xu, tank_walls([0, 0], [L, Ht], uni.options["dx"], 3), atol=1e-6)
+
+
+@pytest.mark.parametrize("fine_faces", ["+x,-y", "all"])
+def test_dam_break_graded_walls_extrapolate_hydrostatic_pressure(fine_faces):
+    """Adami's wall pressure on graded walls (variable h, float64): the initial hydrostatic column
+    gives p_w = rho0 g (2a - y_w) at the floor and left-wall particles beside the column."""
+    from jsph.run.chunk import init_state
+
+    sc = jsph.make_scene("dam_break", dx=A_DB / 12, nnps="all_pairs", dtype="float64", fine_faces=fine_faces,
+                         **GRADED_DB)
+    p0 = sc.particles
+    nbrs = sc.search.allocate(p0.position, sc.scheme.smoothing_length(p0, sc.params))
+    p = init_state(sc.scheme, sc.search, sc.dt, p0, nbrs, sc.params).particles
+    nf = sc.scheme.n_fluid
+    xw, sw = np.asarray(p.position)[nf:], np.asarray(p.spacing)[nf:]
+    pw = np.asarray(p.pressure)[nf:]
+    # the two wall layers within the fluid's support, beside the column away from its free surfaces
+    floor = (xw[:, 0] > 0.2 * A_DB) & (xw[:, 0] < 0.8 * A_DB) & (xw[:, 1] < 0) & (xw[:, 1] > -2 * sw)
+    left = (xw[:, 0] < 0) & (xw[:, 0] > -2 * sw) & (xw[:, 1] > 0.2 * A_DB) & (xw[:, 1] < 1.6 * A_DB)
+    for sel in (floor, left):
+        assert sel.sum() >= 8
+        np.testing.assert_allclose(pw[sel], 1000.0 * 9.81 * (2 * A_DB - xw[sel, 1]), rtol=2e-3)
+
+
+def test_dam_break_graded_smoke_and_bad_options(outdir):
+    sc = jsph.make_scene("dam_break", dx=COARSE["dam_break"], **GRADED_DB)
+    s = run_quiet(sc, outdir, t_end=4 * sc.dt, n_frames=1)
+    assert s.stopped is None and s.n_steps == 4
+    with pytest.raises(ValueError, match="fine_faces"):
+        jsph.make_scene("dam_break", fine_faces="+z")
+    with pytest.raises(ValueError, match="fine_floor"):
+        jsph.make_scene("dam_break", fine_floor=0.5)

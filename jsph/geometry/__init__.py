@@ -4,6 +4,8 @@
 - :func:`graded_fill`: particles graded from dx_min at a region of interest (:class:`Point`,
   :class:`Plane`, :class:`BoxSurface`, :class:`Sphere`) to ratio*dx_min, tiling the box exactly
   (Shi et al. 2017's "particle diffusion distribution model").
+- :func:`graded_spacing` / :func:`graded_edges`: the fill's spacing law as a field of the ROI
+  distance, and cells along a segment that follow a spacing field (graded wall layers).
 - :func:`seed_nnps_model`: the graded 300 x 300 NNPS models of Shi et al. (2017).
 - :func:`hydrostatic_density`: Tait-inverse hydrostatic density (no initial pressure shock).
 - :func:`summation_density` / :func:`summation_density_error`: host reference sum_j m_j W_ij and
@@ -19,6 +21,7 @@ from ._lattice import lattice, uniform_fill
 from ._result import GradedSet
 from ._roi import AbstractROI, BoxSurface, Plane, Point, Sphere
 from ._seed_models import SEED_MODELS, seed_nnps_model
+from ._spacing import graded_edges, graded_spacing
 
 __all__ = [
     "SEED_MODELS",
@@ -29,7 +32,9 @@ __all__ = [
     "Plane",
     "Point",
     "Sphere",
+    "graded_edges",
     "graded_fill",
+    "graded_spacing",
     "hydrostatic_density",
     "lattice",
     "seed_nnps_model",

@@ -36,13 +36,13 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from ._base import AbstractNeighborSearch
 from ._bits import bit_length, compact_rows, pack_bits, popcount, prefix_sum, quantised_keys
 from ._blocks import block_compact, block_counts, block_tables, block_words
 from ._improved_linked_list import _check_common
 from ._list import OVERFLOW_STACK
+
 
 def tree_layout(n: int, leaf_size: int) -> tuple[int, int, int]:
     """(levels L, leaf slots S, padded size P = S 2^L) for n particles (static)."""

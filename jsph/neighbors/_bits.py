@@ -50,10 +50,10 @@ _SCAN_BLOCK = 64
 
 def prefix_sum(c):
     """Inclusive prefix sum of a 1-D int32 array of counts (total < 2^24)."""
-    return _prefix_rows(c[None, :])[0] if c.shape[0] > 1 else c.astype(jnp.int32)
+    return prefix_rows(c[None, :])[0] if c.shape[0] > 1 else c.astype(jnp.int32)
 
 
-def _prefix_rows(c):
+def prefix_rows(c):
     """Inclusive prefix sum along the last axis of [R, W] counts (row totals < 2^24): unrolled
     adds for W <= 64, else blocked triangular matmuls (exact in float32 below 2^24; XLA-CPU's
     ``cumsum`` costs ~8 ns/element and compiles slowly)."""
@@ -70,23 +70,31 @@ def _prefix_rows(c):
     tri = jnp.asarray(np.triu(np.ones((b, b), np.float32)))
     within = jnp.einsum("rnb,bc->rnc", x, tri, precision=lax.Precision.HIGHEST)
     tot = within[:, :, -1].astype(jnp.int32)
-    offs = _prefix_rows(tot) - tot
+    offs = prefix_rows(tot) - tot
     return (within + offs[:, :, None].astype(jnp.float32)).reshape(r, nb * b)[:, :w].astype(jnp.int32)
 
 
-_prefix_sum_small = _prefix_rows
+def rank_in_word(word, q):
+    """Position [same shape] of the set bit of rank q (0-based) in 32-bit ``word``: the largest
+    p with popcount(word & (2^p - 1)) <= q, by binary search over p (5 steps of popcounts)."""
+    pos = jnp.zeros(q.shape, jnp.int32)
+    for step in (16, 8, 4, 2, 1):  # probes stay <= 31: no shift by 32
+        probe = pos + step
+        below = word & (jnp.left_shift(jnp.uint32(1), probe.astype(jnp.uint32)) - 1)
+        pos = jnp.where(popcount(below) <= q, probe, pos)
+    return pos
 
 
-def select_bits(words, k: int, bits_per_word: int = 32):
+def select_bits(words, k: int):
     """The first ``k`` set bits of each row, in order.
 
-    words [R, W] uint32 (only the low ``bits_per_word`` bits are used). Returns
+    words [R, W] uint32. Returns
     (word [R, k] int32, bit [R, k] int32, valid [R, k] bool, total [R] int32): slot s of row r holds
     the s-th set bit of the row's bit string (word-major), valid where s < total.
     """
     r, w = words.shape
     c = popcount(words)
-    inc = _prefix_sum_small(c)
+    inc = prefix_rows(c)
     total = inc[:, -1] if w else jnp.zeros((r,), jnp.int32)
     exc = inc - c
     s = jnp.arange(k, dtype=jnp.int32)
@@ -113,15 +121,7 @@ def select_bits(words, k: int, bits_per_word: int = 32):
             step //= 2
         wk = jnp.take_along_axis(words, mk, axis=1)
         base = jnp.take_along_axis(exc, mk, axis=1)
-    q = s - base  # rank of the wanted bit inside its word
-    pos = jnp.zeros((r, k), jnp.int32)
-    step = 1 << (bit_length(bits_per_word) - 1)
-    while step:
-        probe = pos + step
-        below = jnp.where(probe >= 32, wk, wk & (jnp.left_shift(jnp.uint32(1), probe.astype(jnp.uint32)) - 1))
-        ok = (probe < bits_per_word) & (popcount(below) <= q)
-        pos = jnp.where(ok, probe, pos)
-        step //= 2
+    pos = rank_in_word(wk, s - base)  # the wanted bit inside its word
     valid = s < total[:, None]
     return mk, pos, valid, total
 

@@ -71,11 +71,14 @@ def gather_candidates(box: Box, order, start, count, coords_rows, shape, offsets
     n = order.shape[0]
     nshape = jnp.asarray(shape, jnp.int32)
     nc = coords_rows[:, None, :] + jnp.asarray(offsets)[None]  # [B, O, d]
-    inside = jnp.all((nc >= 0) & (nc < nshape) | jnp.asarray(box.periodic), axis=-1)
-    nc = jnp.mod(nc, nshape)
-    cid = linear_id(nc, shape)  # [B, O]
+    cid = linear_id(jnp.mod(nc, nshape), shape)  # [B, O]
     s = start[cid]
-    c = jnp.where(inside, count[cid], 0)
+    c = count[cid]
+    # open axes only: a cell beyond the grid is empty (periodic axes wrap). Testing the periodic
+    # axes too (`| periodic`) gives XLA a constant [B, O] mask to fold at compile time.
+    for a, per in enumerate(box.periodic):
+        if not per:
+            c = jnp.where((nc[..., a] >= 0) & (nc[..., a] < shape[a]), c, 0)
     k = jnp.arange(cell_capacity, dtype=jnp.int32)
     slot = s[..., None] + k  # [B, O, C]
     valid = k < c[..., None]

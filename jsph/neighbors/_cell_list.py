@@ -27,8 +27,15 @@ import numpy as np
 from ._base import AbstractCandidateSearch
 from ._bits import prefix_sum, radix_argsort
 from ._blocks import block_compact, block_counts, block_tables, block_words
-from ._cell_grid import (cell_coords, cell_offsets, gather_candidates, grid_spec, linear_id, max_cell_occupancy,
-                         sort_into_cells)
+from ._cell_grid import (
+    cell_coords,
+    cell_offsets,
+    gather_candidates,
+    grid_spec,
+    linear_id,
+    max_cell_occupancy,
+    sort_into_cells,
+)
 from ._list import OVERFLOW_CELL, OVERFLOW_CELL_SIZE
 
 #: largest cell capacity served by the block path (one 32-bit word per particle and cell)
@@ -95,8 +102,8 @@ class AbstractCellList(AbstractCandidateSearch):
     def _compact(self, data, position, h, capacity, k):
         if capacity[0] > BLOCK_CAPACITY:
             return super()._compact(data, position, h, capacity, k)
-        words, nbr, bid, slot_of = data
-        return block_compact(words, nbr, bid, slot_of, capacity[0], k)
+        words, nbr, bid, slot_of, placed = data
+        return block_compact(words, nbr, bid, slot_of, capacity[0], k, order=placed)
 
     # ---- block path ------------------------------------------------------------------------
     def _block_pairs(self, position, h, capacity):
@@ -107,7 +114,7 @@ class AbstractCellList(AbstractCandidateSearch):
         if n == 0:
             empty = jnp.zeros((0,), jnp.int32)
             data = (jnp.zeros((0, 1), jnp.uint32), jnp.zeros((1, 1), jnp.int32),
-                    jnp.zeros((1, 8), jnp.int32), empty)
+                    jnp.zeros((1, 8), jnp.int32), empty, empty)
             return data, empty, jnp.int32(0), ()
         x = self.box.wrap(position)
         cid = linear_id(cell_coords(self.box, x, shape, edge), shape)
@@ -127,7 +134,8 @@ class AbstractCellList(AbstractCandidateSearch):
         overflow = jnp.where(jnp.max(counts) > cap, OVERFLOW_CELL, 0)
         overflow |= jnp.where(self._max_cut(h) > min(edge), OVERFLOW_CELL_SIZE, 0)
         overflow = overflow.astype(jnp.int32) | self._periodic_bits(h) | self._extra_bits(h)
-        return (words, nbr, bid, slot_of), block_counts(words, slot_of), overflow, ()
+        placed = jnp.where(ok, order, n)  # particles in cell order (N: not placed, cell full)
+        return (words, nbr, bid, slot_of, placed), block_counts(words, slot_of), overflow, ()
 
     # ---- generic path (AbstractCandidateSearch) ------------------------------------------
     def _prepare(self, position, h, capacity):

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax.numpy as jnp
-import numpy as np
 
 from ._cell_list import AbstractCellList
 from ._improved_linked_list import _check_common

@@ -1,4 +1,4 @@
-"""Dummy wall particles around a rectangular tank (Adami et al. 2012 wall layers)."""
+"""Dummy wall particles around a rectangular tank (Adami et al. 2012 wall layers), uniform or graded."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..geometry import lattice
+from ..geometry import GradedSet, graded_edges, lattice
 
 
 def wall_layers_needed(kappa: float, h_ratio: float) -> int:
@@ -31,3 +31,59 @@ def tank_walls(lo, hi, dx: float, layers: int, *, open_top: bool = True, open_ax
     eps = 1e-9 * dx
     inside = np.all((x > lo - eps) & (x < hi + eps), axis=1)
     return x[~inside]
+
+
+def graded_tank_walls(lo, hi, spacing, layers: int, *, dx_min: float, open_top: bool = True) -> GradedSet:
+    """Graded wall particles around the 2D tank [lo, hi]: each wall follows its own spacing field.
+
+    spacing  callable position [M, 2] -> target spacing [M], evaluated on the tank's inner faces
+             (e.g. :func:`jsph.geometry.graded_spacing` of the region the fluid next to the wall is
+             fine in), >= ``dx_min``.
+    Each wall (floor, left, right, lid unless ``open_top``) is cut along its face into cells whose
+    widths w follow ``spacing`` (:func:`jsph.geometry.graded_edges`: exact tiling of the face,
+    neighbour ratio ~ the field's growth); each face cell carries ``layers`` square cells w x w into
+    the wall, so the wall is ``layers`` of its own spacing deep everywhere and covers the kernel
+    support of fluid of the same spacing (the uniform wall's rule, ``wall_layers_needed``). The
+    corners are blocks of ``layers`` x ``layers`` cells of the spacing at the corner point. The
+    outer boundary is then stepped where the spacing changes, beyond any fluid particle's support.
+    Returns ``GradedSet(position [M, 2], spacing [M])``, spacing = cell width (mass rho w^2).
+    A spacing that is ``dx_min`` everywhere gives :func:`tank_walls` up to round-off.
+    """
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    if lo.size != 2:
+        raise ValueError(f"graded_tank_walls: 2D tanks only, got lo={lo.tolist()}")
+    x0, y0 = lo
+    x1, y1 = hi
+    k = np.arange(layers) + 0.5
+    xs, ss = [], []
+
+    def along(a, b, at):
+        """Face cells on [a, b]: centres and widths; ``at(u)`` maps face coordinates to points."""
+        e = graded_edges(a, b, lambda u: spacing(at(u)), dx_min=dx_min)
+        return 0.5 * (e[1:] + e[:-1]), np.diff(e)
+
+    def face(a, b, at, normal_axis, base, sign):
+        c, w = along(a, b, at)
+        depth = base + sign * k[None, :] * w[:, None]  # [cells, layers]
+        tang = np.broadcast_to(c[:, None], depth.shape)
+        pos = np.stack([depth, tang] if normal_axis == 0 else [tang, depth], axis=-1).reshape(-1, 2)
+        xs.append(pos)
+        ss.append(np.repeat(w, layers))
+
+    def corner(cx, cy, sx, sy):
+        s = float(spacing(np.array([[cx, cy]]))[0])
+        g = k * s
+        gx, gy = np.meshgrid(cx + sx * g, cy + sy * g, indexing="ij")
+        xs.append(np.stack([gx.ravel(), gy.ravel()], axis=1))
+        ss.append(np.full(gx.size, s))
+
+    face(x0, x1, lambda u: np.stack([u, np.full_like(u, y0)], 1), 1, y0, -1.0)  # floor
+    face(y0, y1, lambda u: np.stack([np.full_like(u, x0), u], 1), 0, x0, -1.0)  # left
+    face(y0, y1, lambda u: np.stack([np.full_like(u, x1), u], 1), 0, x1, +1.0)  # right
+    corner(x0, y0, -1.0, -1.0)
+    corner(x1, y0, +1.0, -1.0)
+    if not open_top:
+        face(x0, x1, lambda u: np.stack([u, np.full_like(u, y1)], 1), 1, y1, +1.0)  # lid
+        corner(x0, y1, -1.0, +1.0)
+        corner(x1, y1, +1.0, +1.0)
+    return GradedSet(np.concatenate(xs), np.concatenate(ss))

@@ -7,21 +7,34 @@ Initial density is hydrostatic (no pressure shock).
 Validation: surge front Z/a against T = t sqrt(2 g / a) for T <= 3 (``../shared/reference/03_dam_break/
 martin_moyce_1952_surge_front_a2.25in_n2_2.csv``, a = 2.25 in = 0.05715 m).
 Default dx = a/25, t_end = 3.2 / sqrt(2 g / a).
+
+Graded model (``graded`` = R > 1; dx is then dx_min): the region of interest is what the surge
+front needs. The measured quantity is the front Z(t), the foremost fluid particle on the floor, so
+the fine particles are
+  * in the column: the faces listed in ``fine_faces`` (default ``+x,-y``: the front face, which
+    becomes the surge tip, and the bottom face, which slides along the floor; their common edge is
+    the toe); the spacing grows inwards by ``growth`` per layer to R dx (``BoxSurface``);
+  * in the walls: the floor from x = 0 to ``fine_floor`` * a (default: the whole floor), the path of
+    the surge; the walls coarsen with the distance from that segment (the left and right walls
+    upwards from the floor, the floor beyond it) by the same law, and where the column's
+    ``-x`` face is fine the left wall is fine up to 2a as well. Each wall particle has its own
+    spacing, h and mass, and the wall is ``layers`` of its own spacing deep (``graded_tank_walls``).
+A run to T <= 2.6 (``experiments/cost_accuracy.py``) never has fluid past x = 3.4a, so it sets
+fine_floor = 4; the tank itself (5a x 3a) is the same for every model.
 """
 
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
-from ..geometry import lattice
+from ..geometry import BoxSurface, graded_spacing
 from ..params import Params
 from ..space import Box
-from ._common import assemble, fluid_fill, check_resolution, kernel_and_ratio, resolve_options
+from ._common import assemble, check_resolution, fluid_fill, kernel_and_ratio, resolve_options
 from ._scene import Option, Scene, positive, stable_dt
-from ._walls import tank_walls, wall_layers_needed
+from ._walls import graded_tank_walls, tank_walls, wall_layers_needed
 
 DESCRIPTION = "2D dam break, column a x 2a (Martin & Moyce 1952); surge front vs experiment"
 
@@ -31,7 +44,23 @@ OPTIONS = {
     "c0_factor": Option(10.0, float, "c0 = factor * sqrt(2 g 2a)", lambda v: v >= 2, ">= 2"),
     "alpha": Option(0.02, float, "artificial viscosity alpha", lambda v: 0 <= v <= 2, "0..2"),
     "delta": Option(0.1, float, "delta-SPH coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
+    "fine_faces": Option("+x,-y", str, "graded model: column faces kept at dx_min (comma-separated of "
+                         "+x,-x,+y,-y, or 'all')", lambda v: _faces(v) is not None,
+                         "'all' or a comma-separated subset of +x,-x,+y,-y"),
+    "fine_floor": Option(0.0, float, "graded model: the floor wall is at dx_min for x <= fine_floor * a "
+                         "(0 = the whole floor)", lambda v: v == 0 or v >= 1, "0 or >= 1"),
 }
+
+
+def _faces(v: str):
+    """'all' or a tuple of face names from a comma-separated string (None if invalid)."""
+    if v.strip() == "all":
+        return "all"
+    faces = tuple(f.strip() for f in v.split(",") if f.strip())
+    if not faces or len(set(faces)) != len(faces) or not set(faces) <= {"+x", "-x", "+y", "-y"}:
+        return None
+    return faces
+
 
 G = 9.81
 RHO0 = 1000.0
@@ -51,14 +80,20 @@ def build(**given) -> Scene:
     L = round(opts["tank_length"] * n_a) * dx
     c0 = opts["c0_factor"] * math.sqrt(2 * G * H)
     layers = wall_layers_needed(kernel.support, h_ratio)
-    fluid, fluid_dx = fluid_fill(opts, [0.0, 0.0], [a, H], dx)
-    walls = tank_walls([0.0, 0.0], [L, 1.5 * H], dx, layers, open_top=True)
+    faces = _faces(opts["fine_faces"])
+    fluid, fluid_dx = fluid_fill(opts, [0.0, 0.0], [a, H], dx, roi=BoxSurface(faces=faces, fill="inside"))
+    if opts["graded"] == 1.0:
+        walls = tank_walls([0.0, 0.0], [L, 1.5 * H], dx, layers, open_top=True)
+        wall_dx = np.full(len(walls), dx)
+    else:
+        walls, wall_dx = graded_tank_walls([0.0, 0.0], [L, 1.5 * H], _wall_spacing(opts, dx, L, H, faces), layers,
+                                           dx_min=dx, open_top=True)
     rho = RHO0 * (1.0 + GAMMA * G * (H - fluid[:, 1]) / c0**2) ** (1.0 / GAMMA)
-    pad = layers * dx
+    pad = layers * float(wall_dx.max())
     box = Box([-pad - 0.2 * a, -pad - 0.2 * a], [L + pad + 0.2 * a, 4 * H])
     p, scheme, search, dtype = assemble(
-        fluid_x=fluid, fluid_dx=fluid_dx, wall_x=walls, wall_dx=dx, rho_fluid=rho, rho_wall=RHO0, box=box, opts=opts,
-        kernel=kernel, h_ratio=h_ratio, scheme_kwargs=dict(density_diffusion=opts["delta"] > 0))
+        fluid_x=fluid, fluid_dx=fluid_dx, wall_x=walls, wall_dx=wall_dx, rho_fluid=rho, rho_wall=RHO0, box=box,
+        opts=opts, kernel=kernel, h_ratio=h_ratio, scheme_kwargs=dict(density_diffusion=opts["delta"] > 0))
     params = Params.create(dim=2, h_ratio=h_ratio, alpha=opts["alpha"], c0=c0, rho0=RHO0, gamma=GAMMA,
                            gravity=[0.0, -G], delta=opts["delta"], dtype=dtype)
     dt = stable_dt(h_min=h_ratio * dx, c0=c0, u_ref=math.sqrt(2 * G * H), g=G)
@@ -81,6 +116,18 @@ def build(**given) -> Scene:
 
     return Scene("dam_break", {**opts, "dx": dx, "t_end": t_end}, p, params, scheme, dt, t_end, search,
                  diagnostics, validate, DESCRIPTION)
+
+
+def _wall_spacing(opts: dict, dx: float, L: float, H: float, faces):
+    """Target wall spacing: the graded law of the distance from the fine floor segment (and from the
+    left wall up to the column height where the column's -x face is fine)."""
+    a = opts["a"]
+    x_fine = L if opts["fine_floor"] == 0 else min(L, opts["fine_floor"] * a)
+    rois = [BoxSurface(lo=(0.0, 0.0), hi=(x_fine, 0.0), fill="outside")]
+    if faces == "all" or "-x" in faces:
+        rois.append(BoxSurface(lo=(0.0, 0.0), hi=(0.0, H), fill="outside"))
+    law = {"dx_min": dx, "ratio": opts["graded"], "growth": opts["growth"]}
+    return lambda x: np.min([graded_spacing(x, r, **law) for r in rois], axis=0)
 
 
 REFERENCE_ALT = "03_dam_break/martin_moyce_1952_surge_front_alt_digitisation_tsqrtg_over_a.csv"

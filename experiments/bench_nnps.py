@@ -1,7 +1,8 @@
 """Neighbour-search efficiency: the seed's comparison (Shi et al. 2017) reproduced, with peers.
 
-    taskset -c 1 python experiments/bench_nnps.py            # full table + sweep (~25 min, 2 busy cores)
+    taskset -c 1 python experiments/bench_nnps.py            # full table + sweep (~30 min, 2 busy cores)
     taskset -c 1 python experiments/bench_nnps.py --quick    # the 300x300 models + 200k (the targets)
+    taskset -c 1 python experiments/bench_nnps.py --interleaved-only   # ADT models round-robin (~5 min)
     python experiments/bench_nnps.py --no-peers              # jsph only
     python experiments/bench_nnps.py --worker model2@300 adt --profile   # one measurement (JSON line)
 
@@ -35,6 +36,10 @@ lists: build = binning (+ pair words on the block path), query = the rest). Crow
 per stage (``SLOW_TESTS``). jsph runs in float32 (its default). Run the whole script under
 ``taskset -c 1``: the workers and peers inherit the affinity, XLA then runs on that one core.
 The load (``os.getloadavg``) is recorded at the start and end of every case.
+
+Flatness check (``INTERLEAVED``, at the end of the full run): the ADT on the 300 x 300 models
+(and on the 3D pair) in one process, builds timed round-robin, so that the ratio between the
+models does not depend on how the load of a shared machine changed between processes.
 
 Writes docs/tables/bench_nnps.md (+ .json) and docs/figures/bench_nnps_sweep.png and prints the
 tables and the measured ratios against the issue's targets.
@@ -803,7 +808,7 @@ def _sweep_table(C, notes):
         lines += [
             "",
             (
-                "N log N from 10^4 to 10^6 corresponds to b = 1.10; O(N) to b = 1; O(N^2) to b = 2. "
+                "N log N from 10^4 to 10^6 corresponds to b = 1.09; O(N) to b = 1; O(N^2) to b = 2. "
                 "Figure: [bench_nnps_sweep.png](../figures/bench_nnps_sweep.png)."
             ),
         ]
@@ -860,7 +865,7 @@ def _interleaved_table(results):
         "## ADT flatness check: the models timed round-robin in one process",
         "",
         (
-            f"`{il['command']}` (part of the full run); started {il['started']}; load at the start "
+            f"`{il['command']}`; started {il['started']}; load at the start "
             f"`{il['uptime_start']}`, at the end `{il['uptime_end']}`. Each round builds every model once "
             "(jitted `search.build`, after allocation and a warm-up), so a change of load hits all alike."
         ),

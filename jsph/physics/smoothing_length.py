@@ -42,22 +42,17 @@ def h_ratio_field(h_ratio, spacing, n_fluid: int):
 
 def smoothing_length(h_mode: str, spacing, mass, density, h_ratio, n_fluid: int, dim: int):
     """Per-particle h [N] for the given mode; spacing, mass, density are [N]; h_ratio scalar or [2]."""
-    if jnp.ndim(h_ratio) != 0:
-        ratio = h_ratio_field(h_ratio, spacing, n_fluid)
-        if h_mode == "fixed":
-            return ratio * spacing
-        if h_mode == "constant":
-            h = ratio * spacing
-            return jnp.full_like(spacing, jnp.mean(h[:n_fluid] if n_fluid > 0 else h))
-        if h_mode == "adaptive":
-            return ratio * (mass / density) ** (1.0 / dim)
+    ratio = h_ratio_field(h_ratio, spacing, n_fluid)  # the scalar itself, or [N]
     if h_mode == "fixed":
-        return h_ratio * spacing
+        return ratio * spacing
     if h_mode == "constant":
-        sp = spacing[:n_fluid] if n_fluid > 0 else spacing
+        fluid = slice(0, n_fluid) if n_fluid > 0 else slice(None)
+        if jnp.ndim(ratio) != 0:
+            return jnp.full_like(spacing, jnp.mean((ratio * spacing)[fluid]))
+        sp = spacing[fluid]
         # the mean; exactly the common value on a uniform model (so 'constant' == 'fixed' bitwise there)
         ref = jnp.where(jnp.all(sp == sp[0]), sp[0], jnp.mean(sp))
-        return jnp.full_like(spacing, h_ratio * ref)
+        return jnp.full_like(spacing, ratio * ref)
     if h_mode == "adaptive":
-        return h_ratio * (mass / density) ** (1.0 / dim)
+        return ratio * (mass / density) ** (1.0 / dim)
     raise ValueError(f"h_mode: must be one of {H_MODES}, got {h_mode!r}")

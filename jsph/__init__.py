@@ -1,25 +1,47 @@
 """jsph: differentiable, vectorised weakly-compressible SPH in pure JAX with space-variable h.
 
-Layers (dependencies point one way): kernels, space, state -> neighbors -> physics (pair terms)
--> scheme -> integrator -> run (chunks, driver) -> scenes / io / cli.
+Layers (dependencies point one way; ``tests/test_layers.py`` checks it):
+kernels, space, state, params, layout, bodies -> neighbors -> physics (pair terms) -> scheme (stages)
+-> integrator -> run (core scan, rollout, batch) -> io -> driver / scenes / calibration -> cli.
+
+Public names are loaded on first use (``import jsph`` does not import JAX).
 """
 
-__version__ = "0.1.0"
+from __future__ import annotations
 
-from .integrator import SimState, StepInfo, kick_drift_kick  # noqa: E402
-from .kernels import CubicSpline, QuinticSpline, WendlandC2  # noqa: E402
-from .params import Params  # noqa: E402
-from .run.driver import simulate  # noqa: E402
-from .scenes import SCENES, make_scene  # noqa: E402
-from .scheme import WCSPH  # noqa: E402
-from .space import Box  # noqa: E402
-from .state import BODY, FLUID, WALL, Particles  # noqa: E402
+import importlib
 
-__all__ = ["Box", "CubicSpline", "FLUID", "WALL", "BODY", "Params", "Particles", "QuinticSpline", "SCENES",
-           "SimState", "StepInfo", "WCSPH", "WendlandC2", "kick_drift_kick", "make_scene", "simulate"]
-from .batch import grid, run_batch, sweep
-from .calibrate import CalibrationResult, calibrate
-from .rollout import Frame, Rollout, RolloutError, make_rollout, rollout
+from ._version import __version__
 
-__all__ += ["CalibrationResult", "Frame", "Rollout", "RolloutError", "calibrate", "grid", "make_rollout", "rollout",
-            "run_batch", "sweep"]
+_EXPORTS = {
+    "Box": "space", "Params": "params", "Particles": "state", "FLUID": "state", "WALL": "state", "BODY": "state",
+    "Layout": "layout", "Block": "layout", "Bodies": "bodies",
+    "CubicSpline": "kernels", "QuinticSpline": "kernels", "WendlandC2": "kernels",
+    "Scheme": "scheme", "PairStage": "scheme", "Derivatives": "scheme", "wcsph_stages": "scheme",
+    "AbstractTerm": "physics", "Continuity": "physics", "DensityDiffusion": "physics",
+    "PressureGradient": "physics", "ArtificialViscosity": "physics", "LaminarViscosity": "physics",
+    "EnergyEquation": "physics", "ParticleShifting": "physics",
+    "SimState": "integrator", "StepInfo": "integrator", "kick_drift_kick": "integrator",
+    "AdaptiveStep": "integrator", "FixedStep": "integrator", "PrescribedMotion": "integrator",
+    "SlidingWall": "integrator",
+    "Frame": "run.rollout", "Rollout": "run.rollout", "make_rollout": "run.rollout", "rollout": "run.rollout",
+    "RolloutError": "run.flags", "SimulationError": "run.flags",
+    "run_batch": "run.batch", "sweep": "run.batch", "grid": "run.batch",
+    "simulate": "driver", "RunSummary": "driver",
+    "make_scene": "scenes", "SCENES": "scenes", "register_scene": "scenes", "scene_options": "scenes",
+    "calibrate": "calibration", "CalibrationResult": "calibration",
+}
+
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'jsph' has no attribute {name!r}")
+
+
+def __dir__():
+    return __all__

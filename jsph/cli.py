@@ -1,4 +1,11 @@
-"""Command line: ``jsph scenes``, ``jsph run SCENE [options]`` and ``jsph calibrate SCENE --param NAME ...``.
+"""Command line: ``jsph scenes | options | run | export | plot | animate | calibrate``.
+
+    jsph run SCENE [options]            run a built-in scene
+    jsph run CASE.toml [options]        run a case file (options on the command line override it)
+    jsph run --resume DIR/SCENE.h5      continue a run from its own file (no option retyped)
+    jsph export FILE.h5 --vtk           VTU series + .pvd (the .xdmf beside FILE.h5 is always written)
+    jsph plot FILE.h5                   diagnostics time series (PNG)
+    jsph animate FILE.h5                GIF (or MP4 with ffmpeg) of the particles
 
 Bad input (unknown scene, bad option, unwritable output, ...) prints one line naming the
 parameter and its valid range to stderr and exits with status 2, without a traceback.
@@ -7,32 +14,60 @@ parameter and its valid range to stderr and exits with status 2, without a trace
 from __future__ import annotations
 
 import argparse
+import ast
+import dataclasses
+import os
 import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def _parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     ap = argparse.ArgumentParser(prog="jsph", description="Differentiable SPH in JAX")
+    ap.add_argument("--version", action="version", version=f"jsph {__version__}")
     sub = ap.add_subparsers(dest="cmd", required=True)
     sub.add_parser("scenes", help="list the scenes")
-    r = sub.add_parser("run", help="run a scene, write DIR/SCENE.h5 and a PNG")
-    r.add_argument("scene")
+    r = sub.add_parser("run", help="run a scene or a case file, write DIR/SCENE.h5, .xdmf, .case.toml and a PNG")
+    r.add_argument("scene", nargs="?", help="built-in scene name, or a case file CASE.toml")
     r.add_argument("--dx", type=float, default=None, help="particle spacing")
     r.add_argument("--t-end", type=float, default=None, help="end time")
-    r.add_argument("--out", default="results", help="output directory (default: results)")
+    r.add_argument("--out", default=None, help="output directory (default: the case's [output] dir, else results)")
     r.add_argument("--dtype", default=None, help="float32 (default) or float64")
     r.add_argument("--nnps", default=None, help="neighbour search: " + "all_pairs | linked_list | "
                    "improved_linked_list | adt")
-    r.add_argument("--frames", type=int, default=50, help="output frames (default 50)")
+    r.add_argument("--frames", type=int, default=None, help="output frames (default 50)")
     r.add_argument("--graded", type=float, default=None, metavar="RATIO",
                    help="particle diffusion model, dx_max/dx_min = RATIO (1 = uniform; = --set graded=RATIO)")
     r.add_argument("--h-mode", default=None, help="smoothing length: constant | fixed | adaptive (= --set h_mode=...)")
     r.add_argument("--h-average", default=None, help="pair average of h: mean | kernel (= --set h_average=...)")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scene option (repeatable)")
+    r.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="parameter leaf set after the build, like scene.with_params (repeatable)")
     r.add_argument("--no-progress", action="store_true")
-    r.add_argument("--resume", action="store_true", help="continue from the last frame of DIR/SCENE.h5")
+    r.add_argument("--resume", nargs="?", const="", default=None, metavar="FILE.h5",
+                   help="continue from the last frame: of DIR/SCENE.h5 (bare flag), or of FILE.h5 alone")
     o = sub.add_parser("options", help="list a scene's options")
     o.add_argument("scene")
-    from .calibration._cli import add_parser as _add_calibrate_parser
+    e = sub.add_parser("export", help="export a run for other tools (VTU series + .pvd; XDMF index)")
+    e.add_argument("file", metavar="FILE.h5")
+    e.add_argument("--vtk", action="store_true", help="VTU file per frame + .pvd (default if nothing else is asked)")
+    e.add_argument("--xdmf", action="store_true", help="(re)write FILE.xdmf beside FILE.h5")
+    e.add_argument("--out", default=None, help="folder of the VTU files (default: beside FILE.h5, SCENE_vtk/)")
+    e.add_argument("--stride", type=int, default=1, help="every N-th frame (default 1)")
+    p = sub.add_parser("plot", help="diagnostics time series of a run (PNG)")
+    p.add_argument("file", metavar="FILE.h5")
+    p.add_argument("--out", default=None, help="PNG path (default: FILE_diagnostics.png)")
+    p.add_argument("--field", default=None, help="also write a snapshot coloured by this field (FILE_FIELD.png)")
+    p.add_argument("--frame", type=int, default=-1, help="frame of the snapshot (default: last)")
+    a = sub.add_parser("animate", help="animation of the particles (GIF, or MP4 with ffmpeg)")
+    a.add_argument("file", metavar="FILE.h5")
+    a.add_argument("--out", default=None, help="output .gif or .mp4 (default: FILE.gif)")
+    a.add_argument("--field", default="velocity", help="colour field (default velocity; vectors: magnitude)")
+    a.add_argument("--fps", type=int, default=10)
+    a.add_argument("--stride", type=int, default=1, help="every N-th frame (default 1)")
+    from .cli_calibrate import add_parser as _add_calibrate_parser
 
     _add_calibrate_parser(sub)
     return ap
@@ -42,13 +77,18 @@ class UsageError(ValueError):
     pass
 
 
-def _options_from(args) -> dict:
-    opts = {}
-    for item in args.set:
+def _pairs(items, flag: str) -> dict:
+    out = {}
+    for item in items:
         if "=" not in item:
-            raise UsageError(f"--set: expected KEY=VALUE, got {item!r}")
+            raise UsageError(f"{flag}: expected KEY=VALUE, got {item!r}")
         k, v = item.split("=", 1)
-        opts[k.strip()] = v.strip()
+        out[k.strip()] = v.strip()
+    return out
+
+
+def _options_from(args) -> dict:
+    opts = _pairs(args.set, "--set")
     if args.dx is not None:
         if not args.dx > 0:
             raise UsageError(f"--dx: must be > 0, got {args.dx}")
@@ -64,22 +104,298 @@ def _options_from(args) -> dict:
     if args.nnps is not None:
         opts["nnps"] = args.nnps
     # shortcuts for scene options (validated by the scene's Option, like --set)
-    for key, value in (("graded", args.graded), ("h_mode", args.h_mode), ("h_average", args.h_average)):
-        if value is not None:
-            opts[key] = value
-    if args.frames < 1:
-        raise UsageError(f"--frames: must be >= 1, got {args.frames}")
+    for key in ("graded", "h_mode", "h_average"):
+        if getattr(args, key, None) is not None:
+            opts[key] = getattr(args, key)
+    frames = getattr(args, "frames", None)
+    if frames is not None and frames < 1:
+        raise UsageError(f"--frames: must be >= 1, got {frames}")
     return opts
+
+
+# ---------------------------------------------------------------- scenes without importing JAX
+def scene_table() -> list[tuple[str, str]]:
+    """(name, description) of the built-in scenes, read from their source (no JAX import)."""
+    scenes_dir = os.path.join(HERE, "scenes")
+    names = _literal(os.path.join(scenes_dir, "__init__.py"), "SCENES")
+    if not isinstance(names, (tuple, list)):
+        from .scenes import SCENES, scene_module  # the registry is not a literal: import it
+
+        return [(n, scene_module(n).DESCRIPTION) for n in SCENES]
+    out = []
+    for n in names:
+        desc = _literal(os.path.join(scenes_dir, f"{n}.py"), "DESCRIPTION")
+        if not isinstance(desc, str):
+            from .scenes import scene_module
+
+            desc = scene_module(n).DESCRIPTION
+        out.append((n, desc))
+    return out
+
+
+def _literal(path: str, name: str):
+    try:
+        with open(path) as f:
+            tree = ast.parse(f.read())
+    except (OSError, SyntaxError):
+        return None
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == name for t in node.targets):
+            try:
+                return ast.literal_eval(node.value)
+            except ValueError:
+                return None
+    return None
+
+
+# ---------------------------------------------------------------- case files -> scenes
+def _load_scene_file(path: str, options: dict):
+    import importlib.util
+
+    if not os.path.isfile(path):
+        raise UsageError(f"scene.path: file {path!r} not found")
+    spec = importlib.util.spec_from_file_location(f"jsph_user_scene_{abs(hash(path))}", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    if not callable(getattr(mod, "build", None)):
+        raise UsageError(f"scene.path: {path!r} defines no build(**options) function returning a Scene")
+    return mod.build(**options)
+
+
+def scene_from_case(case: dict):
+    """The scene a (checked) case dict describes: built-in name or user file, options, then params."""
+    from .scenes import make_scene
+
+    sc, options = case["scene"], dict(case.get("options", {}))
+    if options.get("dtype") == "float64":  # the command line's float64 switches JAX to 64-bit mode
+        import jax
+
+        jax.config.update("jax_enable_x64", True)
+    scene = _load_scene_file(sc["path"], options) if sc.get("path") else make_scene(sc["name"], **options)
+    params = case.get("params", {})
+    if params:
+        import dataclasses as dc
+
+        valid = [f.name for f in dc.fields(scene.params)]
+        unknown = sorted(set(params) - set(valid))
+        if unknown:
+            raise UsageError(f"params: unknown parameter(s) {', '.join(unknown)}; valid: {', '.join(valid)}")
+        scene = scene.with_params(**params)
+    return scene
+
+
+def _case_for_run(args) -> tuple[dict, dict]:
+    """(case, output) from the command line: a case file and/or a scene name plus options."""
+    from .io.case import read_case
+
+    target = args.scene
+    if target is None:
+        raise UsageError("run: give a scene name, a case file CASE.toml, or --resume FILE.h5")
+    if target.endswith(".toml"):
+        case = read_case(target)
+    else:
+        from .scenes import scene_module
+
+        scene_module(target)  # unknown scene -> clear error before anything heavy
+        case = {"scene": {"name": target}, "options": {}, "params": {}, "output": {}}
+    case["options"] = {**case.get("options", {}), **_options_from(args)}
+    case["params"] = {**case.get("params", {}), **_param_values(args.param)}
+    output = dict(case.get("output", {}))
+    for key, value in (("dir", args.out), ("frames", args.frames)):
+        if value is not None:
+            output[key] = value
+    if args.no_progress:
+        output["progress"] = False
+    return case, output
+
+
+def _param_values(items) -> dict:
+    import json
+
+    out = {}
+    for k, v in _pairs(items, "--param").items():
+        try:
+            out[k] = json.loads(v)
+        except ValueError:
+            raise UsageError(f"--param {k}: expected a number or a [list] of numbers, got {v!r}") from None
+    return out
+
+
+def _case_for_resume(h5_path: str) -> tuple[dict, dict]:
+    from .io.case import parse_case
+    from .io.hdf5 import read_case_text
+
+    if not os.path.isfile(h5_path):
+        raise UsageError(f"--resume: file {h5_path!r} not found")
+    text = read_case_text(h5_path)
+    if text is None:
+        raise UsageError(f"--resume: {h5_path!r} holds no case (written by an older jsph); resume with "
+                         "`jsph run SCENE --resume` and the original options")
+    case = parse_case(text, where=h5_path, base_dir=os.path.dirname(os.path.abspath(h5_path)))
+    return case, {**case.get("output", {}), "dir": os.path.dirname(os.path.abspath(h5_path))}
+
+
+def _check_out(out: str):
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise UsageError(f"--out: {out!r} exists and is not a directory")
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as e:
+        raise UsageError(f"--out: cannot create {out!r} ({e.strerror})") from None
+    if not os.access(out, os.W_OK):
+        raise UsageError(f"--out: directory {out!r} is not writable")
+
+
+def _guard_validation(scene, notes: list):
+    """A missing reference folder skips the validation (with a note) instead of failing the run."""
+    validate = scene.validate
+
+    def guarded(path):
+        try:
+            return validate(path)
+        except FileNotFoundError as e:
+            from .io.console import validation_skipped_message
+
+            notes.append(validation_skipped_message(e))
+            return None
+
+    return dataclasses.replace(scene, validate=guarded)
+
+
+def _adjustments(case: dict, scene) -> list[str]:
+    from .io.console import adjusted_message
+
+    out = []
+    asked = case.get("options", {})
+    reasons = {"dx": "to fit the scene's geometry: a whole number of particles across it"}
+    for key in ("dx", "t_end"):
+        if key in asked and key in scene.options:
+            try:
+                msg = adjusted_message(key, float(asked[key]), float(scene.options[key]), reasons.get(key, ""))
+            except (TypeError, ValueError):
+                msg = None
+            if msg:
+                out.append(msg)
+    return out
+
+
+def _run(args) -> int:
+    from .io.case import case_path_for, to_toml
+
+    resume_file = args.resume not in (None, "")
+    if resume_file:
+        if args.scene is not None:
+            raise UsageError("--resume FILE.h5: give no scene or case (the file holds it)")
+        case, output = _case_for_resume(args.resume)
+    else:
+        case, output = _case_for_run(args)
+    out = output.get("dir") or "results"
+    _check_out(out)
+    scene = scene_from_case(case)
+    if resume_file and os.path.basename(args.resume) != f"{scene.name}.h5":
+        raise UsageError(f"--resume: expected the file to be named {scene.name}.h5, got {os.path.basename(args.resume)!r}")
+    for line in _adjustments(case, scene):
+        print(f"note: {line}")
+    notes: list[str] = []
+    scene = _guard_validation(scene, notes)
+    from . import simulate
+
+    t_end = output.get("t_end")
+    frames = output.get("frames", 50)
+    summary = simulate(scene, out=out, n_frames=frames, t_end=t_end, progress=output.get("progress", True),
+                       resume=resume_file or args.resume == "", png=output.get("png", True))
+    asked_t = float(t_end if t_end is not None else scene.t_end)
+    if summary.stopped is None and abs(summary.t_end - asked_t) > 1e-9 * asked_t:
+        print(f"note: t_end {asked_t:.6g} s was extended to {summary.t_end:.6g} s "
+              f"(a whole number of time steps per output frame)")
+    if not resume_file and args.resume is None:
+        _record_case(summary.h5_path, to_toml(_resolved(case, scene, output)), case_path_for(summary.h5_path))
+    print("\n".join(summary.lines()))
+    for n in notes:
+        print(n)
+    return 1 if summary.stopped else 0
+
+
+def _resolved(case: dict, scene, output: dict) -> dict:
+    from .io.case import case_from_scene
+
+    run = {k: output[k] for k in ("dir", "frames", "t_end") if k in output}
+    run.setdefault("frames", 50)
+    return case_from_scene(scene, output=run, scene_path=case["scene"].get("path"))
+
+
+def _record_case(h5_path: str, text: str, case_path: str):
+    from .io.hdf5 import open_h5
+
+    with open(case_path, "w") as f:
+        f.write(text)
+    with open_h5(h5_path, "a") as f:
+        f.attrs["case"] = text
+
+
+def _check_h5(path: str):
+    if not os.path.isfile(path):
+        raise UsageError(f"file: {path!r} not found")
+
+
+def _export(args) -> int:
+    _check_h5(args.file)
+    from .io.xdmf import write_xdmf
+
+    if args.xdmf:
+        print(f"xdmf: {write_xdmf(args.file)}")
+    if args.vtk or not args.xdmf:
+        from .io.vtk import export_vtk
+
+        print(f"vtk: {export_vtk(args.file, args.out, stride=args.stride)}")
+    return 0
+
+
+def _reference_curves(h5_path: str) -> dict:
+    """Measured data to draw beside a scene's diagnostics (where the reference folder has them)."""
+    from .io.hdf5 import open_h5
+
+    with open_h5(h5_path) as f:
+        scene = str(f.attrs.get("scene", ""))
+    if scene != "dam_break":
+        return {}
+    try:
+        from .scenes.dam_break import reference_front
+
+        T, Z = reference_front()
+    except (FileNotFoundError, ImportError, AttributeError):
+        return {}
+    return {"front_Z_over_a": {"x": "T", "x_ref": T, "y_ref": Z, "label": "Martin & Moyce 1952"}}
+
+
+def _plot(args) -> int:
+    _check_h5(args.file)
+    from .io.plot import diagnostics_figure, snapshot
+
+    root = os.path.splitext(args.file)[0]
+    out = args.out or root + "_diagnostics.png"
+    diagnostics_figure(args.file, reference=_reference_curves(args.file)).savefig(out)
+    print(f"diagnostics: {out}")
+    if args.field:
+        print(f"snapshot: {snapshot(args.file, f'{root}_{args.field}.png', field=args.field, index=args.frame)}")
+    return 0
+
+
+def _animate(args) -> int:
+    _check_h5(args.file)
+    from .io.plot import animate
+
+    out = args.out or os.path.splitext(args.file)[0] + ".gif"
+    print(f"animation: {animate(args.file, out, field=args.field, fps=args.fps, stride=args.stride)}")
+    return 0
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.cmd == "scenes":
-            from .scenes import SCENES, scene_module
-
-            for name in SCENES:
-                print(f"{name:14s} {scene_module(name).DESCRIPTION}")
+            for name, desc in scene_table():
+                print(f"{name:14s} {desc}")
             return 0
         if args.cmd == "options":
             from .scenes import scene_options
@@ -88,29 +404,11 @@ def main(argv=None) -> int:
                 print(f"{k:20s} {o.type.__name__:6s} default {o.default!r:12s} {o.help}")
             return 0
         if args.cmd == "calibrate":
-            from .calibration._cli import run as _run_calibrate
+            from .cli_calibrate import run as _run_calibrate
 
             return _run_calibrate(args, _parser(), _options_from)
-        import os
-
-        from .scenes import make_scene, scene_module
-
-        scene_module(args.scene)  # unknown scene -> clear error before anything heavy
-        if os.path.exists(args.out) and not os.path.isdir(args.out):
-            raise UsageError(f"--out: {args.out!r} exists and is not a directory")
-        try:
-            os.makedirs(args.out, exist_ok=True)
-        except OSError as e:
-            raise UsageError(f"--out: cannot create {args.out!r} ({e.strerror})") from None
-        if not os.access(args.out, os.W_OK):
-            raise UsageError(f"--out: directory {args.out!r} is not writable")
-        scene = make_scene(args.scene, **_options_from(args))
-        from .run.driver import simulate
-
-        summary = simulate(scene, out=args.out, n_frames=args.frames, progress=not args.no_progress,
-                           resume=args.resume)
-        print("\n".join(summary.lines()))
-        return 1 if summary.stopped else 0
+        commands = {"run": _run, "export": _export, "plot": _plot, "animate": _animate}
+        return commands[args.cmd](args)
     except (ValueError, FileNotFoundError) as e:
         print(f"jsph: error: {e}", file=sys.stderr)
         return 2

@@ -230,6 +230,59 @@ def test_entry_point_runs_and_prints_summary(tmp_path):
     for w in ("particles", "steps", "wall time", "particle-steps/s", "validation", "umax_rel_error"):
         assert w in text, (w, text)
     assert (out / "taylor_green.h5").exists() and (out / "taylor_green.png").stat().st_size > 1000
+    assert (out / "taylor_green.xdmf").exists() and (out / "taylor_green.case.toml").exists()
+    assert "note: t_end 0.01 s was extended to" in text, "the driver's rounding of t_end is printed"
     with h5py.File(out / "taylor_green.h5", "r") as f:
         assert f["particles/position"].dtype == np.float64
         assert len(f["time"]) == 3
+
+
+# ---------------------------------------------------------------- scenes listing, missing reference data
+def test_scenes_command_imports_no_scene_and_no_new_jax_module():
+    """`jsph scenes` reads the names and descriptions from the scene sources: it imports no scene
+    module and nothing of JAX beyond what `import jsph` itself imports."""
+    code = """
+import sys
+import jsph.cli
+before = set(sys.modules)
+assert jsph.cli.main(["scenes"]) == 0
+new = set(sys.modules) - before
+bad = sorted(m for m in new if m.startswith(("jax", "jsph.scenes", "equinox")))
+print("NEW", bad)
+"""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1] == "NEW []"
+    names = [ln.split()[0] for ln in r.stdout.splitlines()[:-1]]
+    assert names == list(SCENES)
+
+
+def test_scene_table_matches_modules():
+    from jsph.cli import scene_table
+    from jsph.scenes import scene_module
+
+    assert scene_table() == [(n, scene_module(n).DESCRIPTION) for n in SCENES]
+
+
+def test_run_without_reference_data_exits_0(tmp_path, monkeypatch, capsys):
+    """A pip-installed user has no ../shared/reference: the run completes and says validation was skipped."""
+    import jsph.reference
+
+    def missing():
+        raise FileNotFoundError("reference data not found: set JSPH_REFERENCE to the shared/reference folder")
+
+    monkeypatch.setattr(jsph.reference, "reference_dir", missing)
+    rc = main(["run", "dam_break", "--dx", str(0.05715 / 6), "--t-end", "0.005", "--frames", "1",
+               "--out", str(tmp_path), "--no-progress"])
+    out = capsys.readouterr()
+    assert rc == 0, out.err
+    assert "validation skipped: reference data not found" in out.out
+    assert "results:" in out.out and (tmp_path / "dam_break.h5").exists() and (tmp_path / "dam_break.png").exists()
+    assert (tmp_path / "dam_break.xdmf").exists()
+
+
+def test_dx_adjustment_is_printed(tmp_path, capsys):
+    rc = main(["run", "dam_break", "--dx", "0.009", "--t-end", "0.002", "--frames", "1", "--out", str(tmp_path),
+               "--no-progress"])
+    assert rc == 0
+    assert "note: dx 0.009 was adjusted to 0.009525" in capsys.readouterr().out  # a / 6 = 0.05715 / 6

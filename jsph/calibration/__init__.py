@@ -1,4 +1,4 @@
-"""Helpers of ``jsph.calibrate``: parameter ranges, targets, history (see ``jsph/calibrate.py``)."""
+"""Gradient-based calibration through whole rollouts: ``calibrate``, parameter ranges, targets, history."""
 
 from ._bounds import DEFAULT_BOUNDS, Bounds, resolve_bounds
 from ._history import plot_history, save_history
@@ -11,7 +11,8 @@ from ._targets import (
     fluid_kinetic_energy,
     target_from_spec,
 )
+from .calibrate import CalibrationResult, calibrate
 
-__all__ = ["DEFAULT_BOUNDS", "AbstractTarget", "AnalyticTarget", "Bounds", "FieldTarget", "SeriesTarget",
-           "field_target", "fluid_kinetic_energy", "plot_history", "resolve_bounds", "save_history",
-           "target_from_spec"]
+__all__ = ["DEFAULT_BOUNDS", "AbstractTarget", "AnalyticTarget", "Bounds", "CalibrationResult", "FieldTarget",
+           "SeriesTarget", "calibrate", "field_target", "fluid_kinetic_energy", "plot_history", "resolve_bounds",
+           "save_history", "target_from_spec"]

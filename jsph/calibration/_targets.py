@@ -4,12 +4,9 @@ A target is called as ``target(out, p0) -> scalar loss`` inside jit, where ``out
 ``Rollout`` and ``p0`` the initial ``Particles``; ``target.save_every(n_steps)`` says which frames
 it needs (None: the final frame and the per-step ``info`` are enough).
 
-* ``AnalyticTarget`` - the scene's analytic solution:
-    taylor_green: L = mean_n (E_n / (E_0 exp(-16 pi^2 t_n / Re)) - 1)^2, E_n the fluid kinetic energy
-                  after step n (Taylor & Green 1937; the decay of ``05_analytic/taylor_green_2d_Re100_decay.csv``);
-    hydrostatic:  L = mean_interior ((p - rho0 g (H - y)) / (rho0 g H))^2 at the final frame, over the
-                  fluid particles that start more than 3 dx from the bottom and the free surface;
-    poiseuille:   L = mean ((u - u_series(y, t)) / u_max)^2 at the final frame (Morris et al. 1997).
+* ``AnalyticTarget`` - the scene's analytic solution, provided by the scene itself as
+  ``scene.analytic_loss`` (taylor_green: kinetic-energy decay; hydrostatic: final pressure;
+  poiseuille: final u(y); see ``jsph/scenes/_analytic.py``).
 * ``SeriesTarget(times, values, quantity)`` - a time series (a reference CSV or another run):
   L = mean_k (q(t_k) / s - values_k)^2 / mean_k values_k^2, q interpolated linearly in time from
   the per-step info; quantity "kinetic_energy_ratio" (s = E_0), "kinetic_energy", "max_speed_ratio".
@@ -21,7 +18,6 @@ it needs (None: the final frame and the per-step ``info`` are enough).
 
 from __future__ import annotations
 
-import math
 import os
 
 import equinox as eqx
@@ -44,57 +40,24 @@ class AbstractTarget(eqx.Module):
 
 
 class AnalyticTarget(AbstractTarget):
-    """The scene's analytic solution (see the module docstring for each scene's loss)."""
+    """The scene's own analytic solution: ``scene.analytic_loss`` (a jittable ``loss(out, p0)`` that the
+    scenes with an analytic solution provide; see ``jsph/scenes/_analytic.py``)."""
 
-    scene_name: str = eqx.field(static=True)
-    n_fluid: int = eqx.field(static=True)
-    constants: tuple = eqx.field(static=True)
-    interior: np.ndarray | None = None
+    loss: eqx.Module
 
     @classmethod
     def for_scene(cls, scene) -> AnalyticTarget:
-        name, opts, nf = scene.name, scene.options, scene.scheme.n_fluid
-        if name == "taylor_green":
-            return cls("taylor_green: kinetic-energy decay vs exp(-16 pi^2 t/Re)", name, nf, (float(opts["re"]),))
-        if name == "hydrostatic":
-            from ..scenes.hydrostatic import RHO0, G
+        loss = getattr(scene, "analytic_loss", None)
+        if loss is None:
+            raise ValueError(f"--target analytic: scene {scene.name!r} has no analytic solution; give a FILE "
+                             "target (a CSV series or the HDF5 file of another run)")
+        return cls(f"{scene.name}: {loss.description}", loss)
 
-            y0 = np.asarray(scene.particles.position[:nf, 1])
-            H, dx = float(opts["depth"]), float(opts["dx"])
-            interior = jnp.asarray(((y0 > 3 * dx) & (y0 < H - 3 * dx)).astype(np.float64),
-                                   scene.particles.position.dtype)
-            return cls("hydrostatic: final pressure vs rho0 g (H - y)", name, nf, (H, G, RHO0), interior)
-        if name == "poiseuille":
-            from ..scenes.poiseuille import NU, U_MAX, F, L
-
-            return cls("poiseuille: final u(y) vs the start-up series", name, nf, (F, L, NU, U_MAX))
-        raise ValueError(f"--target analytic: no analytic solution for scene {name!r} "
-                         f"(available: taylor_green, hydrostatic, poiseuille); give a FILE target")
+    def save_every(self, n_steps: int):
+        return self.loss.save_every(n_steps)
 
     def __call__(self, out, p0):
-        nf = self.n_fluid
-        if self.scene_name == "taylor_green":
-            (re,) = self.constants
-            e0 = fluid_kinetic_energy(p0.mass, p0.velocity, nf)
-            exact = e0 * jnp.exp(-16.0 * math.pi**2 * out.info.time / re)
-            return jnp.mean((out.info.kinetic_energy / exact - 1.0) ** 2)
-        fr = out.final
-        if self.scene_name == "hydrostatic":
-            H, g, rho0 = self.constants
-            y, p = fr.position[:nf, 1], fr.pressure[:nf]
-            err = (p - rho0 * g * (H - y)) / (rho0 * g * H)
-            return jnp.sum(self.interior * err**2) / jnp.sum(self.interior)
-        F, L, nu, umax = self.constants
-        y, u = fr.position[:nf, 1], fr.velocity[:nf, 0]
-        return jnp.mean(((u - poiseuille_series(y, fr.time, F, L, nu)) / umax) ** 2)
-
-
-def poiseuille_series(y, t, F, L, nu, n_terms: int = 100):
-    """Start-up Poiseuille u(y, t) (jnp version of ``scenes.poiseuille.series``)."""
-    k = 2.0 * jnp.arange(n_terms) + 1.0
-    terms = (4 * F * L**2 / (nu * math.pi**3 * k**3) * jnp.sin(k * math.pi * y[:, None] / L)
-             * jnp.exp(-(k**2) * math.pi**2 * nu * t / L**2))
-    return F / (2 * nu) * y * (L - y) - jnp.sum(terms, axis=1)
+        return self.loss(out, p0)
 
 
 QUANTITIES = ("kinetic_energy_ratio", "kinetic_energy", "max_speed_ratio")

@@ -6,6 +6,8 @@
   (Shi et al. 2017's "particle diffusion distribution model").
 - :func:`graded_spacing` / :func:`graded_edges`: the fill's spacing law as a field of the ROI
   distance, and cells along a segment that follow a spacing field (graded wall layers).
+- :func:`graded_reach`: the stretching ratio a graded fill reached vs the requested one, why it falls
+  short (region too small for the growth) and what to change (:class:`GradedReachWarning`).
 - :func:`seed_nnps_model`: the graded 300 x 300 NNPS models of Shi et al. (2017).
 - :func:`hydrostatic_density`: Tait-inverse hydrostatic density (no initial pressure shock).
 - :func:`summation_density` / :func:`summation_density_error`: host reference sum_j m_j W_ij and
@@ -18,6 +20,7 @@ density=rho)`` turns them into state (m = rho spacing^d, h = 1.23 spacing).
 from ._density import DensityError, hydrostatic_density, summation_density, summation_density_error
 from ._graded_fill import graded_fill
 from ._lattice import lattice, uniform_fill
+from ._reach import GradedReach, GradedReachWarning, distance_to_reach, graded_reach, growth_to_reach
 from ._result import GradedSet
 from ._roi import AbstractROI, BoxSurface, Plane, Point, Sphere
 from ._seed_models import SEED_MODELS, seed_nnps_model
@@ -28,13 +31,18 @@ __all__ = [
     "AbstractROI",
     "BoxSurface",
     "DensityError",
+    "GradedReach",
+    "GradedReachWarning",
     "GradedSet",
     "Plane",
     "Point",
     "Sphere",
+    "distance_to_reach",
     "graded_edges",
     "graded_fill",
+    "graded_reach",
     "graded_spacing",
+    "growth_to_reach",
     "hydrostatic_density",
     "lattice",
     "seed_nnps_model",

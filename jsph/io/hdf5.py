@@ -3,16 +3,21 @@
     /time                    [F]            simulated time of each frame
     /particles/<field>       [F, N, ...]    position, velocity, density, pressure, mass, h, material, kind
                                             (kind: 0 fluid, 1 wall, 2 body)
+    /state/<name>            [F, ...]       optional extra state passed by the driver (e.g. dt, acceleration)
     /diagnostics/<name>      [F]            scene time series (e.g. surge front, kinetic energy, total mass)
     /validation              attrs          the scene's validation figures (JSON in attr 'json')
-    root attrs: 'config' (scene configuration as JSON), 'jsph_version', 'scene', 'dt'
-Frames are appended (resizable datasets) and the file is flushed after every frame, so an
-interrupted run leaves a readable file with every frame written so far.
+    root attrs: 'config' (scene options as JSON), 'params' (actual parameter leaves as JSON),
+                'case' (the resolved case file, TOML), 'jsph_version', 'scene', 'dt', 'n_fluid'
+Frames are appended (resizable datasets). The file is opened for each frame and closed after it
+(/time written last, the commit marker), so another process (a Jupyter notebook watching a run)
+can open it for reading between frames, and an interrupted run leaves a readable file with every
+frame written so far. ``DIR/SCENE.xdmf`` (ParaView) and ``DIR/SCENE.case.toml`` are written beside it.
 """
 
 from __future__ import annotations
 
 import json
+import time
 
 import h5py
 import numpy as np
@@ -32,72 +37,135 @@ def _jsonable(v):
     return v
 
 
+#: a reader holding the file open blocks the writer this long before it writes without the lock
+WRITER_LOCK_WAIT_S = 2.0
+#: a reader waits this long for a frame being written
+READER_LOCK_WAIT_S = 30.0
+
+
+def open_h5(path: str, mode: str = "r", *, wait: float | None = None) -> h5py.File:
+    """``h5py.File(path, mode)`` that waits while another process holds the file lock.
+
+    Readers wait (the writer holds the file only while it writes one frame); the writer waits
+    ``WRITER_LOCK_WAIT_S`` and then opens without locking: a reader that keeps the file open
+    must not stop a run (it sees the new frames when it reopens the file)."""
+    wait = (READER_LOCK_WAIT_S if mode == "r" else WRITER_LOCK_WAIT_S) if wait is None else wait
+    t0, delay = time.monotonic(), 0.005
+    while True:
+        try:
+            return h5py.File(path, mode)
+        except OSError as e:  # BlockingIOError: "unable to lock file"
+            if "lock" not in str(e).lower():
+                raise
+            if time.monotonic() - t0 > wait:
+                if mode == "r":
+                    raise
+                return h5py.File(path, mode, locking=False)
+        time.sleep(delay)
+        delay = min(0.1, 2 * delay)
+
+
 class FrameWriter:
-    """Appends frames of a run to ``path`` (host side; never called inside jit)."""
+    """Appends frames of a run to ``path`` (host side; never called inside jit).
 
-    def __init__(self, path: str, scene, *, resume: bool = False):
+    ``FrameWriter(path, scene, resume=False, run=None, xdmf=True, case_file=True)``: ``run`` holds
+    the run settings of the case file's [output] table (frames, t_end, dir); ``xdmf`` keeps
+    ``SCENE.xdmf`` up to date; ``case_file`` writes the resolved ``SCENE.case.toml`` beside the file.
+    """
+
+    def __init__(self, path: str, scene, *, resume: bool = False, run: dict | None = None, xdmf: bool = True,
+                 case_file: bool = True):
         from .. import __version__
+        from .case import case_from_scene, case_path_for, params_dict, to_toml
 
-        self.path = path
+        self.path, self.xdmf, self.f = path, xdmf, None
         if resume:
-            self.f = h5py.File(path, "a")
-            self.n = int(self.f["time"].shape[0])  # committed frames; a torn frame after them is overwritten
+            with open_h5(path, "a") as f:
+                self.n = int(f["time"].shape[0])  # committed frames; a torn frame after them is overwritten
+                self.times = [float(t) for t in f["time"][: self.n]]
+                self._fields = _field_specs(f)
             return
-        self.f = h5py.File(path, "w")
-        self.f.attrs["config"] = json.dumps(_jsonable(scene.options), sort_keys=True)
-        self.f.attrs["jsph_version"] = __version__
-        self.f.attrs["scene"] = scene.name
-        self.f.attrs["dt"] = scene.dt
-        self.f.attrs["n_fluid"] = scene.scheme.n_fluid
-        self.f.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8")
-        self.f.create_group("particles")
-        self.f.create_group("diagnostics")
-        self.n = 0
+        case_text = to_toml(case_from_scene(scene, output=run))
+        with open_h5(path, "w") as f:
+            f.attrs["config"] = json.dumps(_jsonable(scene.options), sort_keys=True)
+            f.attrs["params"] = json.dumps(params_dict(scene.params), sort_keys=True)
+            f.attrs["case"] = case_text
+            f.attrs["jsph_version"] = __version__
+            f.attrs["scene"] = scene.name
+            f.attrs["dt"] = scene.dt
+            f.attrs["n_fluid"] = scene.scheme.n_fluid
+            f.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8")
+            f.create_group("particles")
+            f.create_group("diagnostics")
+        if case_file:
+            with open(case_path_for(path), "w") as cf:
+                cf.write(case_text)
+        self.n, self.times, self._fields = 0, [], {}
 
-    def write(self, particles, time: float, diagnostics=None):
+    def write(self, particles, time: float, diagnostics=None, **extra):
         """Append one frame. Diagnostics are computed before the file is touched, and /time is
-        written last: it is the commit marker, readers use len(/time) frames."""
+        written last: it is the commit marker, readers use len(/time) frames. ``extra``: more
+        state of this frame (arrays or scalars, e.g. ``dt=..., acceleration=...``) -> /state/<name>."""
         frame = {k: np.asarray(getattr(particles, k)) for k in FIELDS}
         fluid = frame["kind"] == 0
         diag = {"kinetic_energy": float(0.5 * np.sum(frame["mass"][fluid] * np.sum(frame["velocity"][fluid] ** 2, axis=1))),
                 "total_mass": float(np.sum(frame["mass"].astype(np.float64)))}
         if diagnostics is not None:
             diag.update(diagnostics({**frame, "time": time}))
-        g = self.f["particles"]
-        for k, a in frame.items():
-            if k not in g:
-                g.create_dataset(k, shape=(0,) + a.shape, maxshape=(None,) + a.shape, dtype=a.dtype,
-                                 chunks=(1,) + a.shape, compression="gzip", compression_opts=1)
-            ds = g[k]
-            ds.resize(self.n + 1, axis=0)
-            ds[self.n] = a
-        dg = self.f["diagnostics"]
-        for k, v in diag.items():
-            if k not in dg:
-                dg.create_dataset(k, shape=(self.n,), maxshape=(None,), dtype="f8", fillvalue=np.nan)
-            dg[k].resize(self.n + 1, axis=0)
-            dg[k][self.n] = v
-        self.f.flush()
-        self.f["time"].resize(self.n + 1, axis=0)
-        self.f["time"][self.n] = time
+        state = {k: np.asarray(v) for k, v in extra.items() if v is not None}
+        with open_h5(self.path, "a") as f:
+            for group, arrays in (("particles", frame), ("state", state)):
+                for k, a in arrays.items():
+                    _append(f.require_group(group), k, a, self.n)
+                    self._fields[f"{group}/{k}"] = (a.shape, a.dtype)
+            dg = f["diagnostics"]
+            for k, v in diag.items():
+                if k not in dg:
+                    dg.create_dataset(k, shape=(self.n,), maxshape=(None,), dtype="f8", fillvalue=np.nan)
+                dg[k].resize(self.n + 1, axis=0)
+                dg[k][self.n] = v
+            f.flush()
+            f["time"].resize(self.n + 1, axis=0)
+            f["time"][self.n] = time
         self.n += 1
-        self.f.flush()
+        self.times = self.times[: self.n - 1] + [float(time)]
+        if self.xdmf:
+            from .xdmf import write_xdmf_index
+
+            write_xdmf_index(self.path, self.times, self._fields)
 
     def close(self):
-        if self.f:
-            self.f.close()
-            self.f = None
+        """Nothing stays open between frames; kept for the driver's ``try/finally``."""
 
     @staticmethod
     def write_validation(path: str, validation: dict):
-        with h5py.File(path, "a") as f:
+        with open_h5(path, "a") as f:
             g = f.require_group("validation")
             g.attrs["json"] = json.dumps(_jsonable(validation))
 
 
+def _append(group, name: str, a: np.ndarray, n: int):
+    if name not in group:
+        chunks = (1,) + a.shape if a.ndim else None
+        group.create_dataset(name, shape=(0,) + a.shape, maxshape=(None,) + a.shape, dtype=a.dtype,
+                             chunks=chunks or True, **({"compression": "gzip", "compression_opts": 1} if a.ndim else {}))
+    ds = group[name]
+    ds.resize(n + 1, axis=0)
+    ds[n] = a
+
+
+def _field_specs(f) -> dict:
+    out = {}
+    for g in ("particles", "state"):
+        if g in f:
+            for k, ds in f[g].items():
+                out[f"{g}/{k}"] = (ds.shape[1:], ds.dtype)
+    return out
+
+
 def read_frame(path: str, index: int = -1) -> dict:
     """One frame as a dict of NumPy arrays (plus 'time')."""
-    with h5py.File(path, "r") as f:
+    with open_h5(path) as f:
         n = f["time"].shape[0]
         i = index + n if index < 0 else index
         if not 0 <= i < n:
@@ -114,7 +182,7 @@ def last_good_state(path: str, particles):
     import equinox as eqx
     import jax.numpy as jnp
 
-    with h5py.File(path, "r") as f:
+    with open_h5(path) as f:
         if "time" not in f or f["time"].shape[0] == 0:
             raise ValueError(f"resume: {path!r} holds no frame to resume from")
         n_file = f["particles/position"].shape[1]
@@ -130,7 +198,7 @@ def last_good_state(path: str, particles):
 
 
 def read_diagnostics(path: str) -> dict:
-    with h5py.File(path, "r") as f:
+    with open_h5(path) as f:
         n = f["time"].shape[0]
         out = {k: f["diagnostics"][k][:n] for k in f["diagnostics"]}
         out["time"] = f["time"][:]
@@ -138,5 +206,23 @@ def read_diagnostics(path: str) -> dict:
 
 
 def read_config(path: str) -> dict:
-    with h5py.File(path, "r") as f:
+    """The scene options of the run (JSON attr 'config')."""
+    with open_h5(path) as f:
         return json.loads(f.attrs["config"])
+
+
+def read_params(path: str) -> dict:
+    """The actual parameter leaves of the run (after any ``scene.with_params``), as JSON values."""
+    with open_h5(path) as f:
+        return json.loads(f.attrs["params"]) if "params" in f.attrs else {}
+
+
+def read_case_text(path: str) -> str | None:
+    """The resolved case file (TOML text) stored in the run's HDF5 file, or None for older files."""
+    with open_h5(path) as f:
+        return str(f.attrs["case"]) if "case" in f.attrs else None
+
+
+def read_validation(path: str) -> dict | None:
+    with open_h5(path) as f:
+        return json.loads(f["validation"].attrs["json"]) if "validation" in f else None

@@ -7,9 +7,23 @@ Walls enter with their own (prescribed) velocity and extrapolated density.
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import jax.numpy as jnp
+
+from .term import AbstractTerm
 
 
 def continuity(pi, pj, g):
     """One pair's contribution to d rho_i/dt (scalar). pi, pj: ParticleView of one particle."""
     return pj.m * pi.rho / pj.rho * jnp.dot(pi.v - pj.v, g.grad_w)
+
+
+class Continuity(AbstractTerm):
+    """d rho_i/dt = sum_j m_j (rho_i/rho_j) v_ij . grad_i W_ij (Shi et al. 2017); every neighbour."""
+
+    produces: ClassVar[str] = "density_rate"
+    neighbours: ClassVar[str] = "all"
+
+    def pair(self, pi, pj, g, params):
+        return continuity(pi, pj, g)

@@ -11,11 +11,15 @@ gradient (without it a tank at rest drifts). Antisymmetric, so total mass is unc
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import jax.numpy as jnp
+
+from .term import AbstractTerm
 
 
 def density_diffusion(pi, pj, g, delta, gravity, gamma):
-    """One pair's contribution to d rho_i/dt (scalar)."""
+    """One pair's contribution to d rho_i/dt (scalar); zero unless both particles are fluid."""
     x_ji = -g.dx
     c0 = 0.5 * (pi.c + pj.c)
     rho0 = pi.rho0
@@ -24,3 +28,14 @@ def density_diffusion(pi, pj, g, delta, gravity, gamma):
     psi = 2.0 * ((pj.rho - pi.rho) - rho_h) * x_ji / (g.r**2 + 0.01 * g.h**2)
     both_fluid = pi.fluid * pj.fluid
     return both_fluid * delta * g.h * c0 * jnp.dot(psi, g.grad_w) * pj.m / pj.rho
+
+
+class DensityDiffusion(AbstractTerm):
+    """delta-SPH with the Fourtakas et al. (2019) hydrostatic correction (``params.delta``, gamma of
+    material 0); fluid-fluid pairs."""
+
+    produces: ClassVar[str] = "density_rate"
+    neighbours: ClassVar[str] = "all"  # the fluid-fluid mask is part of the formula (both_fluid)
+
+    def pair(self, pi, pj, g, params):
+        return density_diffusion(pi, pj, g, params.delta, params.gravity, params.gamma[0])

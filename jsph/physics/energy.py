@@ -5,8 +5,11 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import jax.numpy as jnp
 
+from .term import AbstractTerm
 from .viscosity import artificial_pi
 
 
@@ -14,3 +17,13 @@ def energy_rate(pi, pj, g, alpha, beta):
     """One pair's contribution to de_i/dt (scalar)."""
     coeff = (pi.p + pj.p) / (pi.rho * pj.rho) + artificial_pi(pi, pj, g, alpha, beta)
     return 0.5 * pj.m * coeff * jnp.dot(pi.v - pj.v, g.grad_w)
+
+
+class EnergyEquation(AbstractTerm):
+    """de_i/dt of the seed (Shi et al. 2017) with Monaghan's Pi_ij; every neighbour."""
+
+    produces: ClassVar[str] = "energy_rate"
+    neighbours: ClassVar[str] = "all"
+
+    def pair(self, pi, pj, g, params):
+        return energy_rate(pi, pj, g, params.alpha, params.beta)

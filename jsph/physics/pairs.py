@@ -18,6 +18,7 @@ import jax.numpy as jnp
 
 from ..kernels import AbstractKernel
 from ..space import Box
+from .modes import HAverage
 
 
 class PairGeometry(eqx.Module):
@@ -33,8 +34,9 @@ class PairGeometry(eqx.Module):
 
 
 def pair_geometry(kernel: AbstractKernel, box: Box, position, h, idx, *, start: int = 0, stop=None,
-                  h_average: str = "mean") -> PairGeometry:
+                  h_average=HAverage.MEAN) -> PairGeometry:
     """Pair quantities for rows ``start:stop`` of the [N, K] neighbour matrix ``idx``."""
+    h_average = HAverage.parse(h_average, "h_average")
     n = position.shape[0]
     dim = position.shape[1]
     stop = n if stop is None else stop
@@ -48,27 +50,19 @@ def pair_geometry(kernel: AbstractKernel, box: Box, position, h, idx, *, start: 
     hi = h[start:stop, None]
     hj = h[jc]
     fmask = mask.astype(position.dtype)
-    if h_average == "mean":
-        hij = 0.5 * (hi + hj)
+    hij = 0.5 * (hi + hj)
+    if h_average is HAverage.MEAN:
         w = kernel.w(r, hij, dim)
         gw = kernel.grad_w(dx, r, hij, dim)
-    elif h_average == "kernel":
-        hij = 0.5 * (hi + hj)
+    else:
         w = 0.5 * (kernel.w(r, hi, dim) + kernel.w(r, hj, dim))
         gw = 0.5 * (kernel.grad_w(dx, r, hi, dim) + kernel.grad_w(dx, r, hj, dim))
-    else:
-        raise ValueError(f"h_average: must be 'mean' or 'kernel', got {h_average!r}")
     return PairGeometry(j=jc, mask=mask, dx=dx, r=r, h=hij, w=w * fmask, grad_w=gw * fmask[..., None])
 
 
 def gather(tree, j):
     """Gather neighbour values: every leaf [N, ...] -> [n, K, ...] at indices ``j``."""
     return jax.tree_util.tree_map(lambda a: a[j], tree)
-
-
-def rows(tree, start: int, stop: int):
-    """Row slice of every leaf, broadcast against the K axis: [N, ...] -> [n, 1, ...]."""
-    return jax.tree_util.tree_map(lambda a: a[start:stop, None], tree)
 
 
 def pair_sum(term, pi, pj, geom: PairGeometry):

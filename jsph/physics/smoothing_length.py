@@ -1,12 +1,13 @@
-"""Smoothing-length models (``h_mode``).
+"""Smoothing-length models (``HMode``).
 
-"constant": one h for all particles, h = h_ratio * mean(spacing of fluid) (the seed's
-            "constant h algorithm" applied to a graded model).
-"fixed":    h_i = h_ratio * dx_i from each particle's own spacing, kept for the whole run
-            (Shi et al. 2017, h = 1.23 dx).
-"adaptive": h_i = h_ratio * (m_i / rho_i)^(1/d) from the current density (Monaghan 2005;
-            ``../shared/reference/07_variable_h``), no grad-h correction terms. For a particle
-            at its reference density with m_i = rho0 dx_i^d this equals the "fixed" h.
+CONSTANT: one h for all particles, h = h_ratio * mean(spacing of fluid) (the seed's "constant h
+          algorithm" applied to a graded model); the mean is written dx_0 + mean(dx - dx_0), which is
+          the mean and is exactly dx_0 on a uniform model (so CONSTANT == FIXED bit for bit there).
+FIXED:    h_i = h_ratio * dx_i from each particle's own spacing, kept for the whole run
+          (Shi et al. 2017, h = 1.23 dx).
+ADAPTIVE: h_i = h_ratio * (m_i / rho_i)^(1/d) from the current density (Monaghan 2005;
+          ``../shared/reference/07_variable_h``), no grad-h correction terms. For a particle
+          at its reference density with m_i = rho0 dx_i^d this equals the FIXED h.
 
 ``h_ratio`` is a scalar (one h/dx for every particle) or a pair (fine, coarse) for graded
 models: the ratio then varies log-linearly with the particle's own spacing between the finest
@@ -18,7 +19,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-H_MODES = ("constant", "fixed", "adaptive")
+from .modes import HMode
 
 
 def h_ratio_field(h_ratio, spacing, n_fluid: int):
@@ -40,19 +41,15 @@ def h_ratio_field(h_ratio, spacing, n_fluid: int):
     return h_ratio[0] + (h_ratio[1] - h_ratio[0]) * t
 
 
-def smoothing_length(h_mode: str, spacing, mass, density, h_ratio, n_fluid: int, dim: int):
-    """Per-particle h [N] for the given mode; spacing, mass, density are [N]; h_ratio scalar or [2]."""
+def smoothing_length(h_mode, spacing, mass, density, h_ratio, n_fluid: int, dim: int):
+    """Per-particle h [N] for the given ``HMode``; spacing, mass, density are [N]; h_ratio scalar or [2]."""
+    h_mode = HMode.parse(h_mode, "h_mode")
     ratio = h_ratio_field(h_ratio, spacing, n_fluid)  # the scalar itself, or [N]
-    if h_mode == "fixed":
+    if h_mode is HMode.FIXED:
         return ratio * spacing
-    if h_mode == "constant":
+    if h_mode is HMode.CONSTANT:
         fluid = slice(0, n_fluid) if n_fluid > 0 else slice(None)
-        if jnp.ndim(ratio) != 0:
-            return jnp.full_like(spacing, jnp.mean((ratio * spacing)[fluid]))
-        sp = spacing[fluid]
-        # the mean; exactly the common value on a uniform model (so 'constant' == 'fixed' bitwise there)
-        ref = jnp.where(jnp.all(sp == sp[0]), sp[0], jnp.mean(sp))
-        return jnp.full_like(spacing, ratio * ref)
-    if h_mode == "adaptive":
-        return ratio * (mass / density) ** (1.0 / dim)
-    raise ValueError(f"h_mode: must be one of {H_MODES}, got {h_mode!r}")
+        h = ratio * spacing if jnp.ndim(ratio) else spacing
+        ref = h[fluid][0] + jnp.mean(h[fluid] - h[fluid][0])
+        return jnp.full_like(spacing, ref if jnp.ndim(ratio) else ratio * ref)
+    return ratio * (mass / density) ** (1.0 / dim)

@@ -12,7 +12,11 @@ Walls enter with the ghost velocity v_visc (no-slip, Adami et al. 2012).
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import jax.numpy as jnp
+
+from .term import AbstractTerm
 
 
 def artificial_pi(pi, pj, g, alpha, beta):
@@ -35,3 +39,23 @@ def laminar_viscosity(pi, pj, g):
     vij = pi.v_visc - pj.v_visc
     factor = pj.m * (pi.mu + pj.mu) * jnp.dot(g.dx, g.grad_w) / (pi.rho * pj.rho * (g.r**2 + 0.01 * g.h**2))
     return factor * vij
+
+
+class ArtificialViscosity(AbstractTerm):
+    """Monaghan (1992) Pi_ij with ``params.alpha``, ``params.beta``; every neighbour (walls: ghost velocity)."""
+
+    produces: ClassVar[str] = "acceleration"
+    neighbours: ClassVar[str] = "all"
+
+    def pair(self, pi, pj, g, params):
+        return artificial_viscosity(pi, pj, g, params.alpha, params.beta)
+
+
+class LaminarViscosity(AbstractTerm):
+    """Morris, Fox & Zhu (1997) laminar viscosity with ``params.viscosity`` [M]; every neighbour."""
+
+    produces: ClassVar[str] = "acceleration"
+    neighbours: ClassVar[str] = "all"
+
+    def pair(self, pi, pj, g, params):
+        return laminar_viscosity(pi, pj, g)

@@ -1,1 +1,1 @@
-"""The run loop: jitted scan chunks (``chunk``) driven from the host (``driver``)."""
+"""The run layer: the one scan core, flags -> messages, pure rollouts and vmapped batches (no I/O)."""

@@ -1,23 +1,39 @@
-"""Scene registry: ``make_scene(name, **options)``; each scene is a module with OPTIONS and build()."""
+"""Scenes: ``make_scene(name_or_path, **options)``, the registry, and the public API to write scenes.
+
+Built-in scenes are modules ``jsph.scenes.<name>`` (OPTIONS, DESCRIPTION, ``build(**options)``), each
+written on :class:`SceneBuilder`, the same public API a user's scene file uses (see
+docs/custom_scene.md and docs/examples/custom_scene.py). ``make_scene`` also takes a registered name
+(:func:`register_scene`), a name another package declares in the entry-point group ``jsph.scenes``,
+or a path ``file.py`` whose ``scene(**options)`` builds the scene. ``SCENES`` lists the names
+(built-ins first; evaluated on access, so registrations and installed plug-ins show up).
+"""
 
 from __future__ import annotations
 
-import importlib
+from ..geometry import AbstractROI, BoxSurface, GradedReachWarning, Plane, Point, Sphere
+from ._analytic import AbstractAnalyticLoss, HydrostaticPressure, KineticEnergyDecay, PoiseuilleProfile
+from ._builder import SceneBuilder
+from ._common import check_resolution
+from ._parts import Material
+from ._registry import (BUILTIN_SCENES, ENTRY_POINT_GROUP, SceneEntry, register_scene, scene_entry, scene_names,
+                        unregister_scene)
+from ._scene import COMMON_OPTIONS, Option, Scene, positive, stable_dt
 
-from ._scene import COMMON_OPTIONS, Option, Scene
 
-SCENES = ("dam_break", "dam_break_3d", "taylor_green", "poiseuille", "hydrostatic")
-
-
-def scene_module(name: str):
-    if name not in SCENES:
-        raise ValueError(f"scene: unknown scene {name!r}; valid: {', '.join(SCENES)}")
-    return importlib.import_module(f"jsph.scenes.{name}")
+def scene_module(name: str) -> SceneEntry:
+    """The scene ``name`` (built-in, registered, entry point, or a ``.py`` path) as a module-like
+    :class:`SceneEntry` (``build``, ``OPTIONS``, ``DESCRIPTION``, ``__doc__``); unknown -> ValueError."""
+    return scene_entry(name)
 
 
 def make_scene(name: str, **options) -> Scene:
-    """Build the scene ``name`` with the given options (see ``jsph scenes`` / ``scene_options``)."""
-    scene = scene_module(name).build(**options)
+    """Build the scene ``name`` (or the file ``name``.py) with the given options (see ``jsph scenes`` /
+    ``scene_options``)."""
+    entry = scene_entry(name)
+    scene = entry.build(**options)
+    if not isinstance(scene, Scene):
+        raise ValueError(f"scene {name!r}: {entry.source} returned {type(scene).__name__}, expected a "
+                         f"jsph.scenes.Scene (build it with jsph.scenes.SceneBuilder)")
     coarse = scene.options.get("h_ratio_coarse", 0.0)
     if coarse:
         if scene.options.get("graded", 1.0) <= 1.0:
@@ -28,7 +44,18 @@ def make_scene(name: str, **options) -> Scene:
 
 
 def scene_options(name: str) -> dict[str, Option]:
-    return {**COMMON_OPTIONS, **scene_module(name).OPTIONS}
+    """Documented options of the scene ``name`` (or file): COMMON_OPTIONS plus its own."""
+    return scene_entry(name).options()
 
 
-__all__ = ["SCENES", "Scene", "make_scene", "scene_options", "scene_module"]
+def __getattr__(attr):
+    if attr == "SCENES":
+        return scene_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {attr!r}")
+
+
+__all__ = ["AbstractAnalyticLoss", "AbstractROI", "BUILTIN_SCENES", "BoxSurface", "COMMON_OPTIONS",
+           "ENTRY_POINT_GROUP", "GradedReachWarning", "HydrostaticPressure", "KineticEnergyDecay", "Material",
+           "Option", "Plane", "Point", "PoiseuilleProfile", "SCENES", "Scene", "SceneBuilder", "SceneEntry",
+           "Sphere", "check_resolution", "make_scene", "positive", "register_scene", "scene_module",
+           "scene_names", "scene_options", "stable_dt", "unregister_scene"]

@@ -6,10 +6,11 @@ import numpy as np
 
 from ..kernels import KERNELS
 from ..neighbors import METHODS
-from ..scheme import WCSPH
+from ..layout import Layout
+from ..scheme import Scheme, wcsph_stages
 from ..space import Box
 from ..state import FLUID, WALL, Particles
-from ._scene import COMMON_OPTIONS, Option, make_search_for
+from ._scene import COMMON_OPTIONS, Option, Scene, make_search_for
 
 
 def resolve_options(name: str, own: dict[str, Option], given: dict) -> dict:
@@ -33,21 +34,42 @@ def kernel_and_ratio(opts: dict):
 
 
 def dtype_of(opts: dict):
+    """jnp.float32 or jnp.float64; float64 needs JAX's 64-bit mode, which a scene never switches on by
+    itself (a global flag: the application enables it, e.g. ``jsph run --dtype float64``)."""
     import jax
     import jax.numpy as jnp
 
     if opts["dtype"] == "float64":
-        jax.config.update("jax_enable_x64", True)
+        if not jax.config.jax_enable_x64:
+            raise ValueError("dtype: float64 needs JAX's 64-bit mode; call jax.config.update('jax_enable_x64', "
+                             "True) (or set JAX_ENABLE_X64=1) before building the scene")
         return jnp.float64
     return jnp.float32
 
 
+def terms_from_switches(*, artificial_viscosity: bool = True, laminar_viscosity: bool = False,
+                        density_diffusion: bool = False, energy: bool = False, shifting: bool = False) -> tuple:
+    """The WCSPH term list for on/off switches (continuity and the pressure gradient always)."""
+    from ..physics import (ArtificialViscosity, Continuity, DensityDiffusion, EnergyEquation, LaminarViscosity,
+                           ParticleShifting, PressureGradient)
+
+    terms = [Continuity()] + ([DensityDiffusion()] if density_diffusion else []) + [PressureGradient()]
+    terms += [ArtificialViscosity()] if artificial_viscosity else []
+    terms += [LaminarViscosity()] if laminar_viscosity else []
+    terms += [EnergyEquation()] if energy else []
+    terms += [ParticleShifting()] if shifting else []
+    return tuple(terms)
+
+
 def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Box, opts: dict, kernel,
-             h_ratio: float, velocity=None, scheme_kwargs=None, material=None, rho_mass=None):
+             h_ratio: float, velocity=None, scheme_kwargs=None, material=None, rho_mass=None, terms=None):
     """Particles ordered [fluid | walls], the scheme and the neighbour search for them.
 
     Masses are rho_mass * spacing^d (Shi et al. 2017: proportional to the particle's own area or
-    volume); rho_mass defaults to the initial fluid density ``rho_fluid`` (e.g. hydrostatic)."""
+    volume); rho_mass defaults to the initial fluid density ``rho_fluid`` (e.g. hydrostatic) and is
+    the wall density ``rho_wall`` for walls. ``material`` [N] (optional): each particle's index into
+    the per-material parameters (default 0). ``terms`` (optional): the scene's physics terms, passed
+    to the scheme unchanged."""
     import jax.numpy as jnp
 
     dtype = dtype_of(opts)
@@ -63,22 +85,35 @@ def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Bo
     rho_m = rho_fluid if rho_mass is None else rho_mass
     rho0 = np.concatenate([np.broadcast_to(rho_m, (nf,)), np.broadcast_to(rho_wall, (nw,))])
     # mass proportional to the particle's own area/volume (Shi et al. 2017) at the reference density
-    mass = rho0 * spacing**dim if material is None else None
+    mass = rho0 * spacing**dim
     p = Particles.create(x, spacing=spacing, density=rho, mass=mass, velocity=vel, h_ratio=h_ratio, kind=kind,
                          material=material, dtype=dtype)
-    scheme = WCSPH(box=box, n_fluid=nf, n_wall=nw, kernel=kernel, h_mode=opts["h_mode"],
-                   h_average=opts["h_average"], **(scheme_kwargs or {}))
+    switches = dict(scheme_kwargs or {})
+    wall_bc = switches.pop("wall_bc", "no_slip")
+    terms = terms_from_switches(**switches) if terms is None else tuple(terms)
+    scheme = Scheme(box=box, layout=Layout.from_counts(nf, nw), stages=wcsph_stages(terms, walls=nw > 0),
+                    kernel=kernel, h_mode=opts["h_mode"], h_average=opts["h_average"], wall_bc=wall_bc)
     search = make_search_for(opts["nnps"], box, kappa=kernel.support, h_min=float(h_ratio * spacing.min()),
                              skin_fraction=opts["skin"], pair_h=scheme.pair_h)
     return p, scheme, search, dtype
 
 
-def fluid_rows(frame: dict, n_fluid: int) -> dict:
-    return {k: (v[:n_fluid] if hasattr(v, "shape") and v.ndim >= 1 and v.shape[0] > n_fluid else v)
-            for k, v in frame.items()}
+def finish_scene(name: str, options: dict, particles, params, scheme, dt: float, t_end: float, search, *,
+                 diagnostics=None, validate=None, description: str = "", **fields) -> Scene:
+    """The one place a ``Scene`` is constructed (every scene, built-in or user-written, goes through
+    :class:`jsph.scenes.SceneBuilder.build`, which calls this); ``fields``: further Scene fields
+    (e.g. ``analytic_loss``, ``option_spec``)."""
+    extra = {} if diagnostics is None else {"diagnostics": diagnostics}
+    if validate is not None:
+        extra["validate"] = validate
+    return Scene(name, options, particles, params, scheme, dt, t_end, search, description=description, **extra,
+                 **fields)
 
 
 def check_resolution(name: str, dx: float, length: float, minimum: int):
+    if not 1e-9 <= dx <= 1e6:  # float32 kernel sums 1/h^d and dt ~ h/c0 stay representable (jsph.checks)
+        raise ValueError(f"dx: {dx:.4g} is out of range; valid: 1e-9 <= dx <= 1e6 m (scale the scene's lengths, "
+                         f"e.g. {length:.4g} m, so that dx is in range)")
     if length / dx < minimum:
         raise ValueError(f"dx: {dx} is too coarse for scene {name!r}: need dx <= {length / minimum:.4g} "
                          f"(at least {minimum} particles across {length:g})")
@@ -91,6 +126,9 @@ def fluid_fill(opts: dict, lo, hi, dx: float, roi=None):
     Returns (position [N, d], spacing [N])."""
     from ..geometry import BoxSurface, graded_fill, lattice
 
+    from ..memory import check_scene_size
+
+    check_scene_size(opts, lo, hi, dx, name=opts.get("scene", "scene"))  # refuse before any allocation
     ratio = opts["graded"]
     if ratio == 1.0:
         x = lattice(lo, hi, dx)

@@ -14,9 +14,11 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..checks import ValidationError, finite_number
 from ..neighbors import AbstractNeighborSearch, make_search
 from ..params import Params
-from ..scheme import WCSPH
+from ..integrator import AbstractTimeStep
+from ..scheme import Scheme
 from ..state import Particles
 
 
@@ -42,8 +44,10 @@ class Option:
             value = float(value)
         if not isinstance(value, self.type) or (self.type is int and isinstance(value, bool)):
             raise ValueError(f"{name}: expected {self.type.__name__}, got {type(value).__name__} {value!r}")
+        if self.type is float and not finite_number(value):  # inf/nan never pass (jsph.checks)
+            raise ValidationError(f"{name}: {value!r} is out of range; valid: {self.valid or 'a finite number'}")
         if self.check is not None and not self.check(value):
-            raise ValueError(f"{name}: {value!r} is out of range; valid: {self.valid}")
+            raise ValidationError(f"{name}: {value!r} is out of range; valid: {self.valid}")
         return value
 
 
@@ -86,6 +90,11 @@ COMMON_OPTIONS: dict[str, Option] = {
                      lambda v: v in ("constant", "fixed", "adaptive"), "constant | fixed | adaptive"),
     "h_average": Option("mean", str, "pair average: mean (h_ij = (h_i+h_j)/2) | kernel (W averaged)",
                         lambda v: v in ("mean", "kernel"), "mean | kernel"),
+    "time_step": Option("adaptive", str, "adaptive (dt from the CFL, viscous, force and surface-tension limits "
+                        "every step) | fixed (the scene's reference dt: bit-reproducible)",
+                        lambda v: v in ("adaptive", "fixed"), "adaptive | fixed"),
+    "cfl": Option(0.25, float, "acoustic CFL number of the adaptive step: dt = cfl min h/(c + |v|)",
+                  lambda v: 0 < v <= 1, "0 < cfl <= 1"),
     "skin": Option(0.25, float, "Verlet skin as a fraction of the smallest h (0 = rebuild every step)",
                    lambda v: 0 <= v <= 2, "0 <= skin <= 2"),
 }
@@ -99,20 +108,40 @@ class Scene:
     ordered [fluid | walls]), params (array leaves), scheme (static), dt (fixed step), t_end,
     search (neighbour search instance), diagnostics(frame) -> dict of scalars per output frame
     (frame: dict of NumPy arrays as in the HDF5 file plus 'time'), validate(h5 path) -> dict
-    (the scene's validation figure, or None), reference_velocity (for the CFL dt).
+    (the scene's validation figure, or None), reference_velocity (for the CFL dt),
+    analytic_loss (optional): the scene's analytic calibration target, a jittable
+    ``analytic_loss(out, p0) -> scalar`` (``out`` a rollout, ``p0`` the initial particles) with a
+    ``.description`` string (see ``scenes/_analytic.py``); None where the scene has no analytic
+    solution. option_spec: the documented options (name -> Option) the scene was built from.
     """
 
     name: str
     options: dict
     particles: Particles
     params: Params
-    scheme: WCSPH
+    scheme: Scheme
     dt: float
     t_end: float
     search: AbstractNeighborSearch
     diagnostics: Callable[[dict], dict] = lambda frame: {}
     validate: Callable[[str], dict | None] = lambda path: None
     description: str = ""
+    analytic_loss: Any = None
+    option_spec: dict = dataclasses.field(default_factory=dict)
+    time_step: AbstractTimeStep | None = None
+    motions: tuple = ()
+
+    @property
+    def stepper(self) -> AbstractTimeStep:
+        """The time-step control of a run: ``time_step`` if set, else from the options ``time_step``
+        (adaptive: ``AdaptiveStep(cfl)``; fixed: ``FixedStep(dt)``, the scene's reference step)."""
+        if self.time_step is not None:
+            return self.time_step
+        from ..integrator import AdaptiveStep, FixedStep
+
+        if self.options.get("time_step", "adaptive") == "fixed":
+            return FixedStep(float(self.dt))
+        return AdaptiveStep(cfl=float(self.options.get("cfl", 0.25)))
 
     @property
     def n_particles(self) -> int:

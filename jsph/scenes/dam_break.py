@@ -29,12 +29,10 @@ import math
 
 import numpy as np
 
-from ..geometry import BoxSurface, graded_spacing
-from ..params import Params
-from ..space import Box
-from ._common import assemble, check_resolution, fluid_fill, kernel_and_ratio, resolve_options
-from ._scene import Option, Scene, positive, stable_dt
-from ._walls import graded_tank_walls, tank_walls, wall_layers_needed
+from ..geometry import BoxSurface
+from ._builder import SceneBuilder
+from ._common import check_resolution
+from ._scene import Option, Scene, positive
 
 DESCRIPTION = "2D dam break, column a x 2a (Martin & Moyce 1952); surge front vs experiment"
 
@@ -69,37 +67,24 @@ REFERENCE = "03_dam_break/martin_moyce_1952_surge_front_a2.25in_n2_2.csv"
 
 
 def build(**given) -> Scene:
-    opts = resolve_options("dam_break", OPTIONS, given)
+    b = SceneBuilder("dam_break", OPTIONS, given, dim=2, gravity=[0.0, -G], description=DESCRIPTION)
+    opts = b.options
     a = opts["a"]
     dx = opts["dx"] or a / 25
     check_resolution("dam_break", dx, a, 6)
     n_a = int(round(a / dx))
-    dx = a / n_a  # the column width is a whole number of particles
-    kernel, h_ratio = kernel_and_ratio(opts)
+    b.dx = dx = a / n_a  # the column width is a whole number of particles
     H = 2 * a
     L = round(opts["tank_length"] * n_a) * dx
     c0 = opts["c0_factor"] * math.sqrt(2 * G * H)
-    layers = wall_layers_needed(kernel.support, h_ratio)
     faces = _faces(opts["fine_faces"])
-    fluid, fluid_dx = fluid_fill(opts, [0.0, 0.0], [a, H], dx, roi=BoxSurface(faces=faces, fill="inside"))
-    if opts["graded"] == 1.0:
-        walls = tank_walls([0.0, 0.0], [L, 1.5 * H], dx, layers, open_top=True)
-        wall_dx = np.full(len(walls), dx)
-    else:
-        walls, wall_dx = graded_tank_walls([0.0, 0.0], [L, 1.5 * H], _wall_spacing(opts, dx, L, H, faces), layers,
-                                           dx_min=dx, open_top=True)
-    rho = RHO0 * (1.0 + GAMMA * G * (H - fluid[:, 1]) / c0**2) ** (1.0 / GAMMA)
-    pad = layers * float(wall_dx.max())
-    box = Box([-pad - 0.2 * a, -pad - 0.2 * a], [L + pad + 0.2 * a, 4 * H])
-    p, scheme, search, dtype = assemble(
-        fluid_x=fluid, fluid_dx=fluid_dx, wall_x=walls, wall_dx=wall_dx, rho_fluid=rho, rho_wall=RHO0, box=box,
-        opts=opts, kernel=kernel, h_ratio=h_ratio, scheme_kwargs=dict(density_diffusion=opts["delta"] > 0))
-    params = Params.create(dim=2, h_ratio=h_ratio, alpha=opts["alpha"], c0=c0, rho0=RHO0, gamma=GAMMA,
-                           gravity=[0.0, -G], delta=opts["delta"], dtype=dtype)
-    dt = stable_dt(h_min=h_ratio * dx, c0=c0, u_ref=math.sqrt(2 * G * H), g=G)
+    b.material(rho0=RHO0, c0=c0, gamma=GAMMA)
+    b.fluid([0.0, 0.0], [a, H], density="hydrostatic", roi=BoxSurface(faces=faces, fill="inside"))
+    b.tank([0.0, 0.0], [L, 1.5 * H], open_top=True, fine=_fine_walls(opts, L, H, faces))
+    pad = b.layers * float(b.walls[0].spacing.max())
+    b.domain([-pad - 0.2 * a, -pad - 0.2 * a], [L + pad + 0.2 * a, 4 * H])
     t_scale = math.sqrt(2 * G / a)
-    t_end = opts["t_end"] or 3.2 / t_scale
-    nf = scheme.n_fluid
+    nf = b.n_fluid
 
     def diagnostics(frame):
         x = frame["position"][:nf]
@@ -114,20 +99,21 @@ def build(**given) -> Scene:
         d = read_diagnostics(path)
         return surge_front_error(d["T"], d["front_Z_over_a"], t_max=3.0)
 
-    return Scene("dam_break", {**opts, "dx": dx, "t_end": t_end}, p, params, scheme, dt, t_end, search,
-                 diagnostics, validate, DESCRIPTION)
+    return b.build(t_end=3.2 / t_scale, alpha=opts["alpha"], delta=opts["delta"], u_ref=math.sqrt(2 * G * H),
+                   scheme_kwargs=dict(density_diffusion=opts["delta"] > 0), diagnostics=diagnostics,
+                   validate=validate)
 
 
-def _wall_spacing(opts: dict, dx: float, L: float, H: float, faces):
-    """Target wall spacing: the graded law of the distance from the fine floor segment (and from the
-    left wall up to the column height where the column's -x face is fine)."""
+def _fine_walls(opts: dict, L: float, H: float, faces):
+    """Where the graded walls are at dx_min: the floor segment the surge runs along (and the left
+    wall up to the column height where the column's -x face is fine); the walls coarsen with the
+    distance from these by the fluid's layer law."""
     a = opts["a"]
     x_fine = L if opts["fine_floor"] == 0 else min(L, opts["fine_floor"] * a)
     rois = [BoxSurface(lo=(0.0, 0.0), hi=(x_fine, 0.0), fill="outside")]
     if faces == "all" or "-x" in faces:
         rois.append(BoxSurface(lo=(0.0, 0.0), hi=(0.0, H), fill="outside"))
-    law = {"dx_min": dx, "ratio": opts["graded"], "growth": opts["growth"]}
-    return lambda x: np.min([graded_spacing(x, r, **law) for r in rois], axis=0)
+    return rois
 
 
 REFERENCE_ALT = "03_dam_break/martin_moyce_1952_surge_front_alt_digitisation_tsqrtg_over_a.csv"

@@ -14,12 +14,9 @@ import math
 
 import numpy as np
 
-from ..geometry import lattice
-from ..params import Params
-from ..space import Box
-from ._common import assemble, fluid_fill, check_resolution, kernel_and_ratio, resolve_options
-from ._scene import Option, Scene, stable_dt
-from ._walls import tank_walls, wall_layers_needed
+from ._builder import SceneBuilder
+from ._common import check_resolution
+from ._scene import Option, Scene
 
 DESCRIPTION = "3D dam break with obstacle (SPHERIC 2, Kleefsman 2005); water heights H1-H4"
 
@@ -38,36 +35,23 @@ REFERENCE = "03_dam_break/kleefsman_2005_spheric2_water_heights_H1_H4_20ms.csv"
 
 
 def build(**given) -> Scene:
-    opts = resolve_options("dam_break_3d", OPTIONS, given)
-    dx = opts["dx"] or 0.06
+    b = SceneBuilder("dam_break_3d", OPTIONS, given, dim=3, default_dx=0.06, gravity=[0.0, 0.0, -G],
+                     description=DESCRIPTION)
+    opts = b.options
+    dx = b.dx
     check_resolution("dam_break_3d", dx, COLUMN[2], 5)
-    kernel, h_ratio = kernel_and_ratio(opts)
-    layers = wall_layers_needed(kernel.support, h_ratio)
     Lx, Ly = TANK
-    Hz = opts["tank_height"]
-    fluid, fluid_dx = fluid_fill(opts, [Lx - COLUMN[0], 0.0, 0.0], [Lx, COLUMN[1], COLUMN[2]], dx)
-    n_x, n_y = int(round(Lx / dx)), int(round(Ly / dx))
-    walls = tank_walls([0.0, 0.0, 0.0], [n_x * dx, n_y * dx, Hz], dx, layers, open_top=True)
-    # shift the tank so that it spans exactly [0, Lx] x [0, Ly] in the mean
-    walls = walls * np.array([Lx / (n_x * dx), Ly / (n_y * dx), 1.0])
+    H0 = COLUMN[2]
+    b.material(rho0=RHO0, c0=10.0 * math.sqrt(2 * G * H0), gamma=GAMMA)
+    b.fluid([Lx - COLUMN[0], 0.0, 0.0], [Lx, COLUMN[1], COLUMN[2]], density="hydrostatic")
+    # the walls span exactly [0, Lx] x [0, Ly] (a lattice of dx stretched to fit)
+    b.tank([0.0, 0.0, 0.0], [Lx, Ly, opts["tank_height"]], open_top=True)
     ox, oy = OBSTACLE_CENTRE
     sx, sy, sz = OBSTACLE_SIZE
-    obstacle = lattice([ox - sx / 2, oy - sy / 2, 0.0], [ox + sx / 2, oy + sy / 2, sz], min(dx, sx / 2))
-    wall_x = np.concatenate([walls, obstacle])
-    wall_dx = np.concatenate([np.full(len(walls), dx), np.full(len(obstacle), min(dx, sx / 2))])
-    H0 = COLUMN[2]
-    c0 = 10.0 * math.sqrt(2 * G * H0)
-    rho = RHO0 * (1.0 + GAMMA * G * (H0 - fluid[:, 2]) / c0**2) ** (1.0 / GAMMA)
-    pad = layers * dx
-    box = Box([-pad - 0.1, -pad - 0.1, -pad - 0.1], [Lx + pad + 0.1, Ly + pad + 0.1, 3.0])
-    p, scheme, search, dtype = assemble(
-        fluid_x=fluid, fluid_dx=fluid_dx, wall_x=wall_x, wall_dx=wall_dx, rho_fluid=rho, rho_wall=RHO0, box=box,
-        opts=opts, kernel=kernel, h_ratio=h_ratio, scheme_kwargs=dict(density_diffusion=opts["delta"] > 0))
-    params = Params.create(dim=3, h_ratio=h_ratio, alpha=opts["alpha"], c0=c0, rho0=RHO0, gamma=GAMMA,
-                           gravity=[0.0, 0.0, -G], delta=opts["delta"], dtype=dtype)
-    dt = stable_dt(h_min=h_ratio * float(wall_dx.min()), c0=c0, u_ref=math.sqrt(2 * G * H0), g=G)
-    t_end = opts["t_end"] or 1.2
-    nf = scheme.n_fluid
+    b.obstacle([ox - sx / 2, oy - sy / 2, 0.0], [ox + sx / 2, oy + sy / 2, sz], spacing=min(dx, sx / 2))
+    pad = b.layers * dx
+    b.domain([-pad - 0.1, -pad - 0.1, -pad - 0.1], [Lx + pad + 0.1, Ly + pad + 0.1, 3.0])
+    nf = b.n_fluid
 
     def diagnostics(frame):
         return water_heights(frame["position"][:nf], dx)
@@ -77,8 +61,9 @@ def build(**given) -> Scene:
 
         return height_errors(read_diagnostics(path))
 
-    return Scene("dam_break_3d", {**opts, "dx": dx, "t_end": t_end}, p, params, scheme, dt, t_end, search,
-                 diagnostics, validate, DESCRIPTION)
+    return b.build(t_end=1.2, alpha=opts["alpha"], delta=opts["delta"], u_ref=math.sqrt(2 * G * H0),
+                   scheme_kwargs=dict(density_diffusion=opts["delta"] > 0), diagnostics=diagnostics,
+                   validate=validate)
 
 
 def water_heights(x, dx) -> dict:

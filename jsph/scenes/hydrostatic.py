@@ -9,16 +9,15 @@ Default dx = H/30, t_end = 1 s (about 2 periods of the slowest sloshing mode are
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
-from ..geometry import lattice
-from ..params import Params
-from ..space import Box
-from ._common import assemble, fluid_fill, check_resolution, kernel_and_ratio, resolve_options
-from ._scene import Option, Scene, positive, stable_dt
-from ._walls import tank_walls, wall_layers_needed
+from ._analytic import HydrostaticPressure
+from ._builder import SceneBuilder
+from ._common import check_resolution
+from ._scene import Option, Scene, positive
 
 DESCRIPTION = "2D water column at rest in a walled tank; pressure profile vs rho g (H - y)"
 
@@ -36,24 +35,18 @@ GAMMA = 7.0
 
 
 def build(**given) -> Scene:
-    opts = resolve_options("hydrostatic", OPTIONS, given)
+    b = SceneBuilder("hydrostatic", OPTIONS, given, dim=2, gravity=[0.0, -G], description=DESCRIPTION)
+    opts = b.options
     H, W = opts["depth"], opts["width"]
-    dx = opts["dx"] or H / 30
+    b.dx = dx = opts["dx"] or H / 30
     check_resolution("hydrostatic", dx, min(H, W), 8)
-    kernel, h_ratio = kernel_and_ratio(opts)
     c0 = opts["c0_factor"] * math.sqrt(2 * G * H)
-    layers = wall_layers_needed(kernel.support, h_ratio)
-    fluid, fluid_dx = fluid_fill(opts, [0.0, 0.0], [W, H], dx)
-    walls = tank_walls([0.0, 0.0], [W, H + 2 * layers * dx], dx, layers, open_top=True)
-    rho = hydrostatic_rho(fluid[:, 1], H, c0)
-    box = Box([-layers * dx - 0.5 * W, -layers * dx - 0.1 * H], [W * 1.5 + layers * dx, 2.0 * H + 2 * layers * dx])
-    p, scheme, search, dtype = assemble(
-        fluid_x=fluid, fluid_dx=fluid_dx, wall_x=walls, wall_dx=dx, rho_fluid=rho, rho_wall=RHO0, box=box, opts=opts,
-        kernel=kernel, h_ratio=h_ratio, scheme_kwargs=dict(density_diffusion=opts["delta"] > 0))
-    params = Params.create(dim=2, h_ratio=h_ratio, alpha=opts["alpha"], c0=c0, rho0=RHO0, gamma=GAMMA,
-                           gravity=[0.0, -G], delta=opts["delta"], dtype=dtype)
-    dt = stable_dt(h_min=h_ratio * dx, c0=c0, u_ref=0.0, g=G)
-    nf = scheme.n_fluid
+    layers = b.layers
+    b.material(rho0=RHO0, c0=c0, gamma=GAMMA)
+    b.fluid([0.0, 0.0], [W, H], density="hydrostatic")
+    b.tank([0.0, 0.0], [W, H + 2 * layers * dx], open_top=True)
+    b.domain([-layers * dx - 0.5 * W, -layers * dx - 0.1 * H], [W * 1.5 + layers * dx, 2.0 * H + 2 * layers * dx])
+    nf = b.n_fluid
 
     def diagnostics(frame):
         y, pr = frame["position"][:nf, 1], frame["pressure"][:nf]
@@ -70,8 +63,12 @@ def build(**given) -> Scene:
         return {"pressure_rms_error_rel": diagnostics(fr)["pressure_rms_error"], "profile": prof,
                 "max_speed_over_sqrt_gH": diagnostics(fr)["max_speed"] / math.sqrt(G * H)}
 
-    return Scene("hydrostatic", {**opts, "dx": dx, "t_end": opts["t_end"] or 1.0}, p, params, scheme, dt,
-                 opts["t_end"] or 1.0, search, diagnostics, validate, DESCRIPTION)
+    scene = b.build(t_end=1.0, alpha=opts["alpha"], delta=opts["delta"], u_ref=0.0,
+                    scheme_kwargs=dict(density_diffusion=opts["delta"] > 0), diagnostics=diagnostics,
+                    validate=validate)
+    loss = HydrostaticPressure.create("hydrostatic: final pressure vs rho0 g (H - y)", scene.particles, nf,
+                                      depth=H, g=G, rho0=RHO0, dx=dx)
+    return dataclasses.replace(scene, analytic_loss=loss)
 
 
 def hydrostatic_rho(y, H, c0):

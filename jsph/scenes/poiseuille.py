@@ -15,12 +15,10 @@ import math
 
 import numpy as np
 
-from ..geometry import lattice
-from ..params import Params
-from ..space import Box
-from ._common import assemble, fluid_fill, check_resolution, kernel_and_ratio, resolve_options
-from ._scene import Option, Scene, positive, stable_dt
-from ._walls import tank_walls, wall_layers_needed
+from ._analytic import PoiseuilleProfile
+from ._builder import SceneBuilder
+from ._common import check_resolution
+from ._scene import Option, Scene
 
 DESCRIPTION = "2D start-up Poiseuille flow (Morris et al. 1997); u(y,t) vs series solution"
 
@@ -35,27 +33,20 @@ REFERENCE = "05_analytic/poiseuille_startup_morris1997_params.csv"
 
 
 def build(**given) -> Scene:
-    opts = resolve_options("poiseuille", OPTIONS, given)
-    dx = opts["dx"] or L / 30
-    check_resolution("poiseuille", dx, L, 8)
-    n_y = int(round(L / dx))
-    dx = L / n_y
-    kernel, h_ratio = kernel_and_ratio(opts)
-    layers = wall_layers_needed(kernel.support, h_ratio)
-    n_x = max(int(round(opts["length"] * L / dx)), int(math.ceil(2 * kernel.support * h_ratio)) + 1)
+    b = SceneBuilder("poiseuille", OPTIONS, given, dim=2, default_dx=L / 30, gravity=[F, 0.0],
+                     description=DESCRIPTION)
+    opts = b.options
+    check_resolution("poiseuille", b.dx, L, 8)
+    n_y = int(round(L / b.dx))
+    b.dx = dx = L / n_y
+    layers = b.layers
+    n_x = max(int(round(opts["length"] * L / dx)), int(math.ceil(2 * b.kernel.support * b.h_ratio)) + 1)
     Lx = n_x * dx
-    fluid, fluid_dx = fluid_fill(opts, [0.0, 0.0], [Lx, L], dx, roi=_walls_roi())
-    walls = tank_walls([0.0, 0.0], [Lx, L], dx, layers, open_top=False, open_axes=(0,))
-    c0 = opts["c0_factor"] * U_MAX
-    box = Box([0.0, -layers * dx - L], [Lx, L + layers * dx + L], periodic=(True, False))
-    p, scheme, search, dtype = assemble(
-        fluid_x=fluid, fluid_dx=fluid_dx, wall_x=walls, wall_dx=dx, rho_fluid=RHO0, rho_wall=RHO0, box=box, opts=opts,
-        kernel=kernel, h_ratio=h_ratio, scheme_kwargs=dict(laminar_viscosity=True, artificial_viscosity=False))
-    params = Params.create(dim=2, h_ratio=h_ratio, c0=c0, rho0=RHO0, gamma=GAMMA, viscosity=RHO0 * NU,
-                           gravity=[F, 0.0], dtype=dtype)
-    dt = stable_dt(h_min=h_ratio * dx, c0=c0, u_ref=U_MAX, nu=NU)
-    t_end = opts["t_end"] or 0.25
-    nf = scheme.n_fluid
+    b.material(rho0=RHO0, c0=opts["c0_factor"] * U_MAX, gamma=GAMMA, nu=NU)
+    b.fluid([0.0, 0.0], [Lx, L], roi=_walls_roi())
+    b.tank([0.0, 0.0], [Lx, L], open_top=False, open_axes=(0,))
+    b.domain([0.0, -layers * dx - L], [Lx, L + layers * dx + L], periodic=(True, False))
+    nf = b.n_fluid
 
     def diagnostics(frame):
         y, u = frame["position"][:nf, 1], frame["velocity"][:nf, 0]
@@ -78,8 +69,9 @@ def build(**given) -> Scene:
                 out[f"u_max_error_over_umax_t{t_ref:g}"] = float(err.max() / U_MAX)
         return out
 
-    return Scene("poiseuille", {**opts, "dx": dx, "t_end": t_end}, p, params, scheme, dt, t_end, search,
-                 diagnostics, validate, DESCRIPTION)
+    loss = PoiseuilleProfile("poiseuille: final u(y) vs the start-up series", nf, F, L, NU, U_MAX)
+    return b.build(t_end=0.25, u_ref=U_MAX, scheme_kwargs=dict(laminar_viscosity=True, artificial_viscosity=False),
+                   diagnostics=diagnostics, validate=validate, analytic_loss=loss)
 
 
 def series(y, t, n_terms: int = 200):

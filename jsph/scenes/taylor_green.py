@@ -13,11 +13,10 @@ import math
 
 import numpy as np
 
-from ..geometry import lattice
-from ..params import Params
-from ..space import Box
-from ._common import assemble, fluid_fill, check_resolution, kernel_and_ratio, resolve_options
-from ._scene import Option, Scene, stable_dt
+from ._analytic import KineticEnergyDecay
+from ._builder import SceneBuilder
+from ._common import check_resolution
+from ._scene import Option, Scene
 
 DESCRIPTION = "2D periodic Taylor-Green vortex, Re = 100; u_max decay vs exp(-8 pi^2 t/Re)"
 
@@ -34,31 +33,20 @@ GAMMA = 7.0
 
 
 def build(**given) -> Scene:
-    opts = resolve_options("taylor_green", OPTIONS, given)
-    dx = opts["dx"] or 1.0 / 50
-    check_resolution("taylor_green", dx, 1.0, 10)
-    n_side = int(round(1.0 / dx))
-    dx = 1.0 / n_side
-    kernel, h_ratio = kernel_and_ratio(opts)
+    b = SceneBuilder("taylor_green", OPTIONS, given, dim=2, default_dx=1.0 / 50, description=DESCRIPTION)
+    opts = b.options
+    check_resolution("taylor_green", b.dx, 1.0, 10)
+    n_side = int(round(1.0 / b.dx))
+    b.dx = dx = 1.0 / n_side
     re, c0, U, rho0 = opts["re"], opts["c0"], 1.0, 1.0
     nu = U / re
-    x, fluid_dx = fluid_fill(opts, [0.0, 0.0], [1.0, 1.0], dx)
-    u, v = exact_velocity(x, 0.0, re)
     p_b = opts["background_pressure"] * rho0 * U**2
-    p_init = -0.25 * rho0 * U**2 * (np.cos(4 * np.pi * x[:, 0]) + np.cos(4 * np.pi * x[:, 1]))
-    rho = rho0 * (p_init * GAMMA / (rho0 * c0**2) + 1.0) ** (1.0 / GAMMA)
-    box = Box([0.0, 0.0], [1.0, 1.0], periodic=(True, True))
-    p, scheme, search, dtype = assemble(
-        fluid_x=x, fluid_dx=fluid_dx, wall_x=np.zeros((0, 2)), wall_dx=dx, rho_fluid=rho, rho_wall=rho0, box=box,
-        opts=opts, kernel=kernel, h_ratio=h_ratio, velocity=np.stack([u, v], 1), rho_mass=rho0,
-        scheme_kwargs=dict(laminar_viscosity=True, artificial_viscosity=opts["alpha"] > 0,
-                           shifting=opts["shifting"]))
-    # masses from the reference density (rho_mass=rho0 above): sum m = rho0 * area exactly
-    dt = stable_dt(h_min=h_ratio * dx, c0=c0, u_ref=U, nu=nu)
-    params = Params.create(dim=2, h_ratio=h_ratio, alpha=opts["alpha"], c0=c0, rho0=rho0, gamma=GAMMA,
-                           viscosity=rho0 * nu, background_pressure=p_b, shifting=U * dt / (h_ratio * dx),
-                           dtype=dtype)
-    t_end = opts["t_end"] or 0.5
+    b.material(rho0=rho0, c0=c0, gamma=GAMMA, nu=nu, background_pressure=p_b)
+    # masses from the reference density (mass="reference"): sum m = rho0 * area exactly
+    b.fluid([0.0, 0.0], [1.0, 1.0], velocity=lambda x: np.stack(exact_velocity(x, 0.0, re), 1), mass="reference",
+            pressure=lambda x: -0.25 * rho0 * U**2 * (np.cos(4 * np.pi * x[:, 0]) + np.cos(4 * np.pi * x[:, 1])))
+    b.domain([0.0, 0.0], [1.0, 1.0], periodic=(True, True))
+    dt = b.stable_dt(u_ref=U)
 
     def diagnostics(frame):
         vel = frame["velocity"]
@@ -71,8 +59,11 @@ def build(**given) -> Scene:
 
         return decay_errors(read_diagnostics(path), re)
 
-    return Scene("taylor_green", {**opts, "dx": dx, "t_end": t_end}, p, params, scheme, dt, t_end, search,
-                 diagnostics, validate, DESCRIPTION)
+    loss = KineticEnergyDecay("taylor_green: kinetic-energy decay vs exp(-16 pi^2 t/Re)", b.n_fluid, float(re))
+    return b.build(t_end=0.5, dt=dt, alpha=opts["alpha"], shifting=U * dt / (b.h_ratio * dx),
+                   scheme_kwargs=dict(laminar_viscosity=True, artificial_viscosity=opts["alpha"] > 0,
+                                      shifting=opts["shifting"]),
+                   diagnostics=diagnostics, validate=validate, analytic_loss=loss)
 
 
 def exact_velocity(x, t, re):

@@ -59,7 +59,7 @@ def run(args, parser, options_from) -> int:
     """Run the calibrate subcommand; returns the exit status (errors propagate as ValueError)."""
     import argparse
 
-    from ..scenes import make_scene, scene_module
+    from .scenes import make_scene, scene_module
 
     scene_module(args.scene)
     if args.iterations < 1:
@@ -76,7 +76,7 @@ def run(args, parser, options_from) -> int:
     base = parser.parse_args(["run", args.scene])
     ns = argparse.Namespace(**{**vars(base), **{k: v for k, v in vars(args).items() if k in vars(base)}})
     scene = make_scene(args.scene, **options_from(ns))
-    from ..calibrate import calibrate
+    from .calibration import calibrate
 
     try:
         res = calibrate(scene, list(dict.fromkeys(args.param)), args.target, n_steps=args.n_steps,

@@ -23,6 +23,7 @@ divide by the device count is padded with copies of its last member (dropped fro
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 
 import equinox as eqx
@@ -30,9 +31,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .params import Params
-from .rollout import Rollout, RolloutError, RolloutFn, check, is_traced, jitted, make_rollout, options_key
-from .state import Particles
+from ..params import Params
+from ..state import Particles
+from .flags import RolloutError
+from .rollout import Rollout, RolloutFn, check, is_traced, jitted, make_rollout, options_key
 
 AXIS = "batch"
 
@@ -168,7 +170,7 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
               particles_batch: Particles | None = None, save_every: int | None = None, checkpoint_every=None,
               capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5, mesh=None,
               raise_on_error: bool | None = None, compiler_options: dict | None = None,
-              chunk: int | None = None) -> Rollout:
+              chunk: int | None = None, max_reallocations: int = 3) -> Rollout:
     """Run every member of a batch of parameter sets and/or initial states in one jitted vmap.
 
     params_batch: Params whose batched leaves have a leading [B] axis (default ``scene.params``);
@@ -179,7 +181,9 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
     compiler_options: XLA options of the jit (see ``make_rollout``). chunk: None vmaps the whole
     batch; c runs groups of c vmapped members one after another (``lax.map``) inside the same jit,
     which keeps the working set of a group in cache (on CPU, c = 1 is as fast as separate runs and
-    full vmap can be slower; see docs/gradients.md). Not combined with ``mesh``.
+    full vmap can be slower; see docs/gradients.md). Not combined with ``mesh``. With concrete inputs a
+    neighbour overflow (particles clumping beyond the capacity) grows the capacity on the host and reruns
+    the batch, up to ``max_reallocations`` times; under a transformation it is returned as flags.
     """
     params_batch = scene.params if params_batch is None else params_batch
     particles_batch = scene.particles if particles_batch is None else particles_batch
@@ -195,8 +199,6 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
     if capacity_h_ratio is None:
         capacity_h_ratio = (float(np.max(np.asarray(scene.params.h_ratio))) if traced
                             else float(np.max(np.asarray(params_batch.h_ratio))))
-    fn = make_batch(scene, n_steps, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack,
-                    save_every=save_every, checkpoint_every=checkpoint_every)
     if chunk is not None and (not isinstance(chunk, int) or chunk < 1):
         raise ValueError(f"chunk: must be None or an integer >= 1, got {chunk!r}")
     if chunk is not None and mesh not in (None, False):
@@ -211,7 +213,18 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
         particles_batch = _shard(particles_batch, q_axes, mesh)
     options = () if traced else options_key(compiler_options)
     run = jitted(_batch_impl, options, static_argnums=(3, 4, 5))
-    out = run(fn, params_batch, particles_batch, p_axes, q_axes, chunk)
+    fn = make_batch(scene, n_steps, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack,
+                    save_every=save_every, checkpoint_every=checkpoint_every)
+    for attempt in range(max_reallocations + 1):
+        out = run(fn, params_batch, particles_batch, p_axes, q_axes, chunk)
+        if traced or attempt == max_reallocations:
+            break
+        code = int(np.bitwise_or.reduce(np.asarray(out.overflow).ravel()))
+        if not code or np.any((np.asarray(out.bad) != 0) & (np.asarray(out.first_bad_step) > 0)):
+            break  # clean, or a blow-up (whose overflow is its consequence): report below
+        nb = eqx.tree_at(lambda n: n.overflow, fn.nbrs, jnp.asarray(code, jnp.int32))
+        h0 = scene.scheme.smoothing_length(scene.particles, scene.params)
+        fn = dataclasses.replace(fn, nbrs=fn.search.search.reallocate(scene.particles.position, h0, nb))
     if pad:
         out = jax.tree_util.tree_map(lambda a: a[:b], out)
     if raise_on_error is None:

@@ -1,0 +1,172 @@
+"""Host-side run loop: output frames at their times, neighbour reallocation, blow-up stop, exact resume.
+
+    simulate(scene, out="results", t_end=None, n_frames=50) -> RunSummary
+
+Frames are written at t_k = t_end k / n_frames. Between two frames the jitted run core
+(``run/core.py``) takes chunks of a fixed number of steps with ``t_stop = t_k``: the step that reaches
+t_k is shortened to end there and later steps of the chunk are skipped, so one compilation serves the
+whole run whatever the adaptive step does. Per chunk: if the neighbour list overflowed, grow it on the
+host and rerun the chunk from its saved start (nothing is silently truncated); if a step flagged a
+blow-up, stop with a message naming the step, time and particle count, keeping every good frame on disk.
+Every frame stores the full restart state (``driver/restart.py``): ``resume=True`` continues from the
+last frame of ``out/<scene>.h5`` bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time as _time
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+
+from ..io.console import ProgressBar, overflow_message, validation_skipped_message
+from ..io.hdf5 import FrameWriter
+from ..neighbors import describe_overflow
+from ..run.flags import SimulationError, blew_up_first, blowup_message
+from .chunk import init_run, run_chunk
+from .restart import read_restart, restart_arrays, restore_state
+from .summary import RunSummary
+
+
+def _check_args(scene, out, t_end, n_frames):
+    t_end = float(scene.t_end if t_end is None else t_end)
+    if not (t_end > 0 and math.isfinite(t_end)):
+        raise ValueError(f"t_end: must be a finite number > 0, got {t_end}")
+    if isinstance(n_frames, bool) or not isinstance(n_frames, (int, np.integer)) or n_frames < 1:
+        raise ValueError(f"n_frames: must be an integer >= 1, got {n_frames!r}")
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise ValueError(f"out: {out!r} exists and is not a directory")
+    os.makedirs(out, exist_ok=True)
+    if not os.access(out, os.W_OK):
+        raise ValueError(f"out: directory {out!r} is not writable")
+    _check_finite(scene.particles)
+    return t_end, int(n_frames)
+
+
+def _chunk_length(scene, interval: float) -> int:
+    """Steps per chunk: one frame interval at the scene's reference step, plus one (deterministic, so a
+    resumed run compiles the same chunk)."""
+    return max(1, int(math.ceil(interval / float(scene.dt) - 1e-9)) + 1)
+
+
+def simulate(scene, out: str = "results", *, t_end: float | None = None, n_frames: int = 50,
+             progress: bool = True, png: bool = True, raise_on_blowup: bool = False,
+             resume: bool = False) -> RunSummary:
+    """Run ``scene`` to ``t_end``, writing ``out/<scene>.h5`` (+ XDMF, case file, PNG); returns a RunSummary.
+
+    ``resume=True`` continues from the last frame of an existing ``out/<scene>.h5`` (e.g. after a crash or
+    a blow-up: the last good state), appending frames to the same file."""
+    t_end, n_frames = _check_args(scene, out, t_end, n_frames)
+    h5_path = os.path.join(out, f"{scene.name}.h5")
+    t_wall0 = _time.perf_counter()
+    state, n_realloc = init_run(scene)
+    notes = []
+    if resume:
+        if not os.path.exists(h5_path):
+            raise ValueError(f"resume: no previous run at {h5_path!r}")
+        frame, arrays = read_restart(h5_path)
+        state = restore_state(frame, arrays, state, scene.search)
+        notes.append(f"resumed from step {int(state.step)} at t = {float(state.time):.6g}")
+    times = [t_end * k / n_frames for k in range(1, n_frames + 1)]
+    dtype = np.dtype(state.time.dtype)
+    times = [t for t in times if dtype.type(t) > state.time]
+    writer = FrameWriter(h5_path, scene, resume=resume, run={"frames": n_frames, "t_end": t_end, "dir": out})
+    if not resume:
+        writer.write(state.particles, float(state.time), scene.diagnostics, **restart_arrays(state))
+    bar = ProgressBar(t_end, enabled=progress, desc=scene.name)
+    bar.update_to(float(state.time))
+    loop = _Loop(scene, state, _chunk_length(scene, t_end / n_frames), bar)
+    loop.n_realloc = n_realloc
+    try:
+        for tk in times:
+            if not loop.advance_to(dtype.type(tk), raise_on_blowup, h5_path):
+                break
+            writer.write(loop.state.particles, float(loop.state.time), scene.diagnostics,
+                         **restart_arrays(loop.state))
+            bar.update_to(float(loop.state.time))
+    finally:
+        writer.close()
+        bar.close(float(loop.state.time))
+    return _finish(scene, out, h5_path, loop, t_wall0, notes, png)
+
+
+class _Loop:
+    """The chunk loop between frames (host): state, counters and the reallocate-and-rerun policy."""
+
+    def __init__(self, scene, state, chunk: int, bar):
+        self.scene, self.state, self.chunk, self.bar = scene, state, chunk, bar
+        self.n_realloc = self.n_builds = self.steps = 0
+        self.compute = 0.0
+        self.stopped = None
+        self.dts: list = []
+
+    def advance_to(self, t_stop, raise_on_blowup: bool, h5_path: str) -> bool:
+        """Chunks until the state reaches ``t_stop``; False if the run stopped (blow-up)."""
+        while self.state.time < t_stop:
+            new, infos = self._chunk(t_stop)
+            msg = blowup_message(infos, int(self.state.step))
+            if msg is not None:
+                self.stopped = f"{msg}; frames up to t = {float(self.state.time):.6g} are in {h5_path}"
+                if raise_on_blowup:
+                    raise SimulationError(self.stopped)
+                return False
+            active = np.asarray(infos.active)
+            self.n_builds += int(np.sum(np.asarray(infos.rebuilt) & active))
+            self.steps += int(np.sum(active))
+            self.dts += [float(np.min(np.asarray(infos.dt)[active], initial=np.inf)),
+                         float(np.max(np.asarray(infos.dt)[active], initial=0.0))]
+            self.state = new
+            self.bar.update_to(float(new.time))
+        return True
+
+    def _chunk(self, t_stop):
+        sc, start = self.scene, self.state
+        while True:
+            t0 = _time.perf_counter()
+            new, infos = run_chunk(sc.scheme, sc.search, sc.stepper, tuple(sc.motions), start, sc.params,
+                                   self.chunk, jnp.asarray(t_stop))
+            overflow = int(new.nbrs.overflow)
+            self.compute += _time.perf_counter() - t0
+            if overflow == 0 or blew_up_first(infos):
+                return new, infos
+            self.n_realloc += 1
+            old_k = start.nbrs.max_neighbors
+            nb = sc.search.reallocate(start.particles.position, start.particles.h,
+                                      eqx.tree_at(lambda s: s.overflow, start.nbrs, new.nbrs.overflow))
+            start = eqx.tree_at(lambda s: s.nbrs, start, nb)
+            self.bar.write(overflow_message(old_k, nb.max_neighbors, float(start.time),
+                                            what=describe_overflow(overflow)))
+
+
+def _finish(scene, out, h5_path, loop: _Loop, t_wall0, notes, png: bool) -> RunSummary:
+    png_path = None
+    if png:
+        from ..io.plot import snapshot
+
+        png_path = os.path.join(out, f"{scene.name}.png")
+        snapshot(h5_path, png_path, title=scene.name)
+    validation = None
+    if loop.stopped is None:
+        try:
+            validation = scene.validate(h5_path)
+        except FileNotFoundError as e:  # no ../shared/reference: the run itself is complete
+            notes.append(validation_skipped_message(e))
+    if validation is not None:
+        FrameWriter.write_validation(h5_path, dict(validation))
+    st = loop.state
+    dts = [d for d in loop.dts if math.isfinite(d) and d > 0]
+    return RunSummary(scene.name, st.particles.n, scene.scheme.n_fluid, int(st.step), float(st.time),
+                      _time.perf_counter() - t_wall0, loop.compute,
+                      st.particles.n * loop.steps / max(loop.compute, 1e-9), loop.n_realloc, loop.n_builds, h5_path,
+                      png_path, validation, loop.stopped, notes, min(dts, default=float("nan")),
+                      max(dts, default=float("nan")))
+
+
+def _check_finite(p):
+    for name in ("position", "velocity", "density", "mass", "h"):
+        a = np.asarray(getattr(p, name))
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"initial state: {name} contains {int(np.sum(~np.isfinite(a)))} NaN/inf values")

@@ -1,0 +1,41 @@
+"""The carried state of a run and the per-step diagnostics (BlackJAX's ``step(state) -> (state, info)``)."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+
+from ..bodies import Bodies
+from ..neighbors import NeighborList
+from ..state import Particles
+
+
+class SimState(eqx.Module):
+    """What the next step needs: particles, acceleration [N, d] (fluid: a^n of the last evaluation; walls and
+    bodies: their own prescribed/computed acceleration), the neighbour list, the rigid bodies (empty without
+    bodies), time, step count and the last time step ``dt``."""
+
+    particles: Particles
+    acceleration: jnp.ndarray
+    nbrs: NeighborList
+    bodies: Bodies
+    time: jnp.ndarray
+    step: jnp.ndarray
+    dt: jnp.ndarray
+
+
+class StepInfo(eqx.Module):
+    """Per-step diagnostics (stacked by lax.scan): time and dt after the step, fluid kinetic energy,
+    maximum fluid speed, blow-up bits (``integrator.flags.BAD_*``) and the number of particles flagged,
+    neighbour-overflow bits, whether the list was rebuilt, and ``active`` (False for a step skipped because
+    the run had already reached its stop time)."""
+
+    time: jnp.ndarray
+    dt: jnp.ndarray
+    kinetic_energy: jnp.ndarray
+    max_speed: jnp.ndarray
+    bad: jnp.ndarray
+    n_bad: jnp.ndarray
+    overflow: jnp.ndarray
+    rebuilt: jnp.ndarray
+    active: jnp.ndarray

@@ -1,0 +1,73 @@
+"""A physics term: one pair's contribution, the neighbours it sees, and the quantity it produces.
+
+A term is a small ``eqx.Module`` with
+
+* ``pair(pi, pj, g, params)``: the value of ONE pair (scalars and [d] vectors; ``pi``/``pj`` are
+  ``ParticleView``s of particle i and neighbour j, ``g`` the pair geometry, ``params`` the
+  ``Params``), lifted over rows and neighbour slots by the scheme's pair stage;
+* ``produces``: the name of the per-particle quantity it adds to: a field of ``Derivatives``
+  (``density_rate``, ``acceleration``, ``energy_rate``, ``shift``) or the name of an auxiliary
+  per-particle field that later stages read (e.g. a colour-gradient normal);
+* ``neighbours``: which neighbours j contribute (a pair mask): ``"all"``, ``"fluid"`` (j is a fluid
+  particle), ``"same_material"`` (j fluid of i's material), ``"other_material"``;
+* ``row_scale(pi, params)`` (optional): a per-row factor applied after the neighbour sum
+  (e.g. the shifting prefactor -C (2 h_i)^2).
+
+The rows a term acts on are those of its stage (``scheme.stages.PairStage.rows``).
+"""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+import jax.numpy as jnp
+
+NEIGHBOUR_MASKS = ("all", "fluid", "same_material", "other_material")
+
+
+class AbstractTerm(eqx.Module):
+    """Base class of pair terms (see the module docstring)."""
+
+    produces: eqx.AbstractClassVar[str]
+    neighbours: eqx.AbstractClassVar[str]
+
+    @abc.abstractmethod
+    def pair(self, pi, pj, g, params):
+        """One pair's contribution to ``produces`` of particle i."""
+
+    def row_scale(self, pi, params):
+        """Per-row factor applied to the neighbour sum (None: 1)."""
+        return None
+
+    @property
+    def name(self) -> str:
+        return type(self).__name__
+
+    def masked_pair(self, pi, pj, g, params):
+        """``pair`` times the neighbour mask (exactly zero for excluded neighbours)."""
+        value = self.pair(pi, pj, g, params)
+        mask = neighbour_mask(self.neighbours, pi, pj)
+        return value if mask is None else mask * value
+
+
+def neighbour_mask(which: str, pi, pj):
+    """1.0 where neighbour j contributes to row i, 0.0 elsewhere (None: every neighbour)."""
+    if which == "all":
+        return None
+    if which == "fluid":
+        return pj.fluid
+    same = (pi.material == pj.material).astype(pj.fluid.dtype)
+    if which == "same_material":
+        return pj.fluid * same
+    if which == "other_material":
+        return pj.fluid * (1.0 - same)
+    raise ValueError(f"neighbours: must be one of {NEIGHBOUR_MASKS}, got {which!r}")
+
+
+def total(values):
+    """Sum of a list of equally shaped pair values (kept as a Python sum so XLA fuses it)."""
+    out = values[0]
+    for v in values[1:]:
+        out = out + v
+    return jnp.asarray(out)

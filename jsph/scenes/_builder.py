@@ -1,0 +1,360 @@
+"""SceneBuilder: the public way to build a scene from geometry (every built-in scene uses it).
+
+    b = SceneBuilder("my_scene", OPTIONS, options, dim=2, default_dx=0.01, gravity=(0.0, -9.81))
+    water = b.material(rho0=1000.0, c0=30.0)
+    b.tank((0, 0), (1.0, 0.6), open_top=False)
+    b.obstacle((0.6, 0.0), (0.7, 0.1))
+    b.fluid((0, 0), (0.25, 0.5), density="hydrostatic")
+    return b.build(t_end=1.0, alpha=0.02, u_ref=3.0)
+
+Options are resolved once (``COMMON_OPTIONS`` plus the scene's own ``OPTIONS``, the same ``Option``
+machinery as ``jsph run --set``); ``b.options`` is the resolved dict and ``b.dx`` the particle
+spacing (``--dx``, else ``default_dx``; a scene may round it before adding geometry). Particles are
+made as pieces are added, so ``b.n_fluid`` / ``b.n_wall`` are known at once; the scene's rows are
+[fluid regions in the order added | tank walls | obstacles in the order added]. Fluid whose cell
+overlaps an obstacle is removed. With ``graded`` = R > 1 every fluid region is a particle
+diffusion model (Shi et al. 2017) graded from dx at its region of interest to R dx; the reached
+ratio is recorded as ``options["graded_reached"]`` and a shortfall is warned about.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from ..geometry import BoxSurface, GradedReachWarning, GradedSet, graded_reach, hydrostatic_density
+from ..params import Params
+from ..space import Box
+from ._common import assemble, finish_scene, fluid_fill, kernel_and_ratio, resolve_options
+from ._parts import (FluidPart, Material, WallPart, check_corners, fit_tank_walls, graded_walls,
+                     obstacle_particles, overlaps_box)
+from ._scene import COMMON_OPTIONS, Scene, stable_dt
+from ._walls import wall_layers_needed
+
+
+class SceneBuilder:
+    """Collects materials, fluid regions, a tank and obstacles, then ``build()`` returns the Scene.
+
+    name         scene name (HDF5 file DIR/NAME.h5, ``scene`` attribute).
+    options      the scene's own documented options {name: Option} (COMMON_OPTIONS are added).
+    given        the options the caller passed (``scene(**given)``); unknown names raise ValueError.
+    dim          2 or 3.
+    default_dx   spacing when the caller gives no dx (or ``dx`` = 0).
+    gravity      body acceleration [dim] (None: none); its last component drives ``density="hydrostatic"``.
+    description  one line for ``jsph scenes``.
+    """
+
+    def __init__(self, name: str, options=None, given=None, *, dim: int, default_dx: float | None = None,
+                 gravity=None, description: str = ""):
+        if dim not in (2, 3):
+            raise ValueError(f"dim: must be 2 or 3, got {dim!r}")
+        self.name, self.dim, self.description = str(name), dim, description
+        self.option_spec = {**COMMON_OPTIONS, **(options or {})}
+        self.options = resolve_options(self.name, options or {}, dict(given or {}))
+        self._dx = self.options["dx"] or default_dx
+        self.kernel, self.h_ratio = kernel_and_ratio(self.options)
+        self.layers = wall_layers_needed(self.kernel.support, self.h_ratio)
+        if gravity is not None:
+            gravity = [float(g) for g in np.ravel(gravity)]
+            if len(gravity) != dim or not all(math.isfinite(g) for g in gravity):
+                raise ValueError(f"gravity: expected {dim} finite components, got {gravity!r}")
+        self.gravity = gravity
+        self.materials: list[Material] = []
+        self.fluids: list[FluidPart] = []
+        self.walls: list[WallPart] = []
+        self.obstacles: list[tuple[np.ndarray, np.ndarray]] = []
+        self.tank_box = None
+        self.reaches = []
+        self._domain = None
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def dx(self) -> float:
+        """Particle spacing (dx_min of graded models): ``options["dx"]``, else ``default_dx``; settable."""
+        if not self._dx:
+            raise ValueError(f"dx: scene {self.name!r} sets no default spacing; pass dx > 0 (or set builder.dx)")
+        return float(self._dx)
+
+    @dx.setter
+    def dx(self, value: float):
+        v = float(value)
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"dx: {value!r} is out of range; valid: dx > 0")
+        if self.fluids or self.walls:
+            raise ValueError("dx: set the spacing before adding fluid, tank or obstacles")
+        self._dx = v
+
+    @property
+    def graded(self) -> float:
+        return float(self.options["graded"])
+
+    @property
+    def law(self) -> dict:
+        """The graded layer law: dx_min, ratio, growth (for graded_spacing / graded_fill)."""
+        return {"dx_min": self.dx, "ratio": self.graded, "growth": float(self.options["growth"])}
+
+    @property
+    def n_fluid(self) -> int:
+        return int(sum(len(f.position) for f in self.fluids))
+
+    @property
+    def n_wall(self) -> int:
+        return int(sum(len(w.position) for w in self.walls))
+
+    def rows(self, block: str) -> slice:
+        """Rows of a block of the final particle order: "fluid", "walls" (all), "tank", "obstacle<i>"
+        (the i-th obstacle added), e.g. ``frame["pressure"][b.rows("obstacle0")]`` in diagnostics."""
+        nf = self.n_fluid
+        if block == "fluid":
+            return slice(0, nf)
+        if block == "walls":
+            return slice(nf, nf + self.n_wall)
+        has_tank = self.tank_box is not None
+        names = (["tank"] if has_tank else []) + [f"obstacle{i}" for i in range(len(self.obstacles))]
+        if block not in names:
+            raise ValueError(f"block: {block!r} is not a block of scene {self.name!r}; valid: fluid, walls, "
+                             f"{', '.join(names)}")
+        k = names.index(block)
+        start = nf + sum(len(w.position) for w in self.walls[:k])
+        return slice(start, start + len(self.walls[k].position))
+
+    def material(self, material: Material | None = None, **fields) -> int:
+        """Add a material (a :class:`Material` or its fields); returns its index (0 for the first)."""
+        if material is None:
+            material = Material(**fields)
+        elif fields:
+            raise ValueError("material: give a Material or its fields, not both")
+        if not isinstance(material, Material):
+            raise ValueError(f"material: expected a jsph.scenes.Material, got {type(material).__name__}")
+        self.materials.append(material)
+        return len(self.materials) - 1
+
+    def _material_index(self, material) -> int:
+        if not isinstance(material, (int, np.integer)) or not 0 <= material < len(self.materials):
+            raise ValueError(f"material: {material!r} is not a material index; valid: 0..{len(self.materials) - 1} "
+                             f"(add materials with builder.material(...) first)")
+        return int(material)
+
+    def fluid(self, lo, hi, *, material: int = 0, roi=None, density=None, pressure=None, velocity=None,
+              mass: str = "initial", surface: float | None = None) -> int:
+        """Fill the box [lo, hi] with fluid of ``material``; returns the number of particles added.
+
+        roi       graded models: the region of interest the spacing is dx at (default: every face of
+                  the box, ``BoxSurface(faces="all", fill="inside")``: fine at walls and free surface);
+                  e.g. ``BoxSurface(faces=("+x", "-y"))``, or ``builder.obstacle_roi()`` around an obstacle.
+        density   None: the material's rho0; "hydrostatic": Tait density in hydrostatic balance under
+                  ``gravity`` below the free surface ``surface`` (default: the box top, hi[-1]);
+                  a number; or a callable position [N, d] -> [N].
+        pressure  instead of density: initial pressure callable position -> [N] (without the
+                  background pressure), turned into density through the inverse Tait EOS.
+        velocity  None (rest), a vector [d], or a callable position [N, d] -> [N, d].
+        mass      "initial": m = rho_initial spacing^d (the summation density reproduces the initial
+                  density); "reference": m = rho0 spacing^d (sum m = rho0 * volume exactly).
+        """
+        mi = self._material_index(material)
+        m = self.materials[mi]
+        lo, hi = check_corners("fluid", lo, hi, self.dim)
+        if mass not in ("initial", "reference"):
+            raise ValueError(f"mass: must be 'initial' or 'reference', got {mass!r}")
+        roi_eff = BoxSurface(faces="all", fill="inside") if roi is None else roi
+        x, s = fluid_fill({**self.options, "scene": self.name}, lo, hi, self.dx, roi=roi)
+        if self.graded > 1.0:
+            where = f"fluid region {np.round(lo, 6).tolist()}-{np.round(hi, 6).tolist()}"
+            self.reaches.append(graded_reach(GradedSet(x, s), **self.law, roi=roi_eff, lo=lo, hi=hi, where=where))
+        rho = self._density(x, m, density, pressure, surface if surface is not None else float(hi[-1]))
+        vel = self._velocity(x, velocity)
+        rho_mass = rho if mass == "initial" else np.full(len(x), m.rho0)
+        part = FluidPart(x, s, rho, rho_mass, vel, mi, lo, hi)
+        for olo, ohi in self.obstacles:
+            part.keep(~overlaps_box(part.position, part.spacing, olo, ohi))
+        self.fluids.append(part)
+        return len(part.position)
+
+    def _density(self, x, m: Material, density, pressure, surface: float) -> np.ndarray:
+        n = len(x)
+        if pressure is not None:
+            if density is not None:
+                raise ValueError("density: give density or pressure, not both")
+            p = np.broadcast_to(np.asarray(pressure(x) if callable(pressure) else pressure, np.float64), (n,))
+            return m.rho0 * (p * m.gamma / (m.rho0 * m.c0**2) + 1.0) ** (1.0 / m.gamma)
+        if density is None:
+            return np.full(n, m.rho0)
+        if isinstance(density, str):
+            if density != "hydrostatic":
+                raise ValueError(f"density: must be None, 'hydrostatic', a number or a callable, got {density!r}")
+            if self.gravity is None or self.gravity[-1] >= 0:
+                raise ValueError("density: 'hydrostatic' needs gravity pointing down the last axis "
+                                 f"(gravity[-1] < 0), got gravity={self.gravity}")
+            return hydrostatic_density(x, free_surface_y=surface, rho0=m.rho0, c0=m.c0, gamma=m.gamma,
+                                       g=-self.gravity[-1])
+        rho = np.broadcast_to(np.asarray(density(x) if callable(density) else density, np.float64), (n,))
+        if not np.all(np.isfinite(rho) & (rho > 0)):
+            raise ValueError("density: must be finite and > 0 everywhere")
+        return np.array(rho)
+
+    def _velocity(self, x, velocity) -> np.ndarray:
+        if velocity is None:
+            return np.zeros_like(x)
+        v = np.asarray(velocity(x) if callable(velocity) else velocity, np.float64)
+        try:
+            return np.array(np.broadcast_to(v, x.shape))
+        except ValueError:
+            raise ValueError(f"velocity: expected [{self.dim}] or [N, {self.dim}], got shape {v.shape}") from None
+
+    def tank(self, lo, hi, *, open_top: bool = True, open_axes=(), fine=None, material: int = 0) -> int:
+        """Dummy-wall tank (Adami et al. 2012) around the inner box [lo, hi], ``layers`` deep; returns
+        the number of wall particles.
+
+        open_top   no lid (the last axis is open upwards); open_axes: axes without walls (periodic).
+        fine       graded models (graded > 1, 2D): the walls are graded along their faces by the layer
+                   law of the distance from these regions of interest (list; spacing = min over them),
+                   or a callable spacing field; None: uniform walls at dx.
+        """
+        if self.tank_box is not None:
+            raise ValueError("tank: a scene has one tank (add obstacles for walls inside it)")
+        mi = self._material_index(material)
+        lo, hi = check_corners("tank", lo, hi, self.dim)
+        open_axes = tuple(int(a) for a in open_axes)
+        if fine is not None and self.graded > 1.0:
+            if self.dim != 2 or open_axes:
+                raise ValueError("fine: graded tank walls are 2D, closed tanks only; use fine=None (uniform walls)")
+            g = graded_walls(lo, hi, self.dx, self.layers, fine, self.law, open_top=open_top)
+            x, s = g.position, g.spacing
+        else:
+            x = fit_tank_walls(lo, hi, self.dx, self.layers, open_top=open_top, open_axes=open_axes)
+            s = np.full(len(x), self.dx)
+        self.tank_box = (lo, hi, bool(open_top), open_axes)
+        self.walls.insert(0, WallPart(x, s, mi, self.dx))  # tank walls before obstacles, whatever the call order
+        return len(x)
+
+    def obstacle(self, lo, hi, *, spacing: float | None = None, graded: bool = False, material: int = 0) -> int:
+        """A solid rectangular obstacle [lo, hi] of wall particles; fluid is removed where it overlaps.
+
+        spacing  particle spacing (default min(dx, smallest edge / 2), at least two particles across).
+        graded   graded models: fine (``spacing``) at the obstacle's faces, coarser inside.
+        Returns the number of wall particles.
+        """
+        mi = self._material_index(material)
+        lo, hi = check_corners("obstacle", lo, hi, self.dim)
+        s = min(self.dx, float(np.min(hi - lo)) / 2) if spacing is None else float(spacing)
+        if not (math.isfinite(s) and 0 < s <= float(np.min(hi - lo))):
+            raise ValueError(f"spacing: {spacing!r} is out of range; valid: 0 < spacing <= the obstacle's "
+                             f"smallest edge {float(np.min(hi - lo)):.4g}")
+        g = obstacle_particles(lo, hi, s, self.law if graded else None)
+        # the time step follows the finest obstacle particle (a graded fill may shrink a short side's cells)
+        self.walls.append(WallPart(g.position, g.spacing, mi, min(s, float(g.spacing.min()))))
+        self.obstacles.append((lo, hi))
+        for f in self.fluids:
+            f.keep(~overlaps_box(f.position, f.spacing, lo, hi))
+        return len(g.position)
+
+    def obstacle_roi(self, i: int = -1) -> BoxSurface:
+        """Region of interest "around obstacle i" (its box, fine outside it): for ``fluid(roi=...)``
+        (the fluid then has an exact hole there) or ``tank(fine=[...])``."""
+        if not self.obstacles:
+            raise ValueError("obstacle_roi: add an obstacle first")
+        lo, hi = self.obstacles[i]
+        return BoxSurface(lo=tuple(lo), hi=tuple(hi), fill="outside")
+
+    def domain(self, lo, hi, periodic=None) -> Box:
+        """Set the simulation box (periodic axes, the neighbour-search grid); default: see ``build``."""
+        self._domain = Box(lo, hi, periodic)
+        return self._domain
+
+    # ------------------------------------------------------------------ build
+    def stable_dt(self, *, u_ref: float = 0.0, cfl: float = 0.25) -> float:
+        """Fixed time step from the CFL, viscous and body-force limits (``stable_dt``) at the finest
+        nominal spacing (dx or an obstacle's), the largest c0 and nu of the materials and |gravity|."""
+        self._need_materials()
+        h_min = self.h_ratio * min([self.dx] + [w.dx_nominal for w in self.walls])
+        g = math.hypot(*self.gravity) if self.gravity is not None else 0.0
+        return stable_dt(h_min=h_min, c0=max(m.c0 for m in self.materials), u_ref=u_ref,
+                         nu=max(m.nu for m in self.materials), g=g, cfl=cfl)
+
+    def _need_materials(self):
+        if not self.materials:
+            raise ValueError(f"material: scene {self.name!r} defines none; call builder.material(rho0=..., c0=...)")
+
+    def default_domain(self, x: np.ndarray, spacing: np.ndarray) -> Box:
+        """Bounding box of the particles, padded by 10 % of its size plus a kernel support; with an
+        open-top tank the top is raised by the tank's height (room for splashes)."""
+        lo, hi = x.min(axis=0), x.max(axis=0)
+        pad = 0.1 * (hi - lo) + 2 * self.kernel.support * self.h_ratio * float(spacing.max())
+        lo, hi = lo - pad, hi + pad
+        if self.tank_box is not None and self.tank_box[2]:
+            hi[-1] += self.tank_box[1][-1] - self.tank_box[0][-1]
+        return Box(lo, hi)
+
+    def graded_reached(self) -> float:
+        """max fluid spacing / dx (1 for uniform models), warning when below the request (the fluid is
+        the graded model: walls follow it, ``tank(fine=...)``)."""
+        if self.graded == 1.0:
+            return 1.0
+        s = np.concatenate([f.spacing for f in self.fluids])
+        reached = float(s.max() / self.dx)
+        if self.reaches:
+            worst = max(self.reaches, key=lambda r: r.available)._replace(reached=reached)
+            if worst.short:
+                warnings.warn(worst.message() + f" (scene {self.name!r})", GradedReachWarning, stacklevel=3)
+        return round(reached, 4)
+
+    def build(self, *, t_end: float, dt: float | None = None, u_ref: float = 0.0, cfl: float = 0.25,
+              alpha: float = 0.0, beta: float = 0.0, delta: float = 0.0, shifting: float = 0.0,
+              surface_tension: float = 0.0, scheme_kwargs: dict | None = None, terms=None, diagnostics=None,
+              validate=None, analytic_loss=None) -> Scene:
+        """The Scene: particles [fluid | walls], scheme, neighbour search, params, dt.
+
+        t_end        default end time (``options["t_end"]`` overrides it when > 0).
+        dt           fixed reference step (default :meth:`stable_dt` with ``u_ref``, ``cfl``).
+        alpha, beta  artificial viscosity; delta: delta-SPH coefficient; shifting: particle-shifting
+                     coefficient; surface_tension: sigma (Params leaves, differentiable).
+        scheme_kwargs  scheme switches (density_diffusion, laminar_viscosity, artificial_viscosity,
+                     shifting, energy, wall_bc); terms: the scene's physics terms (passed to the scheme).
+        diagnostics(frame) -> dict, validate(h5 path) -> dict, analytic_loss(out, p0) -> scalar: see Scene.
+        """
+        self._need_materials()
+        if self.n_fluid == 0:
+            raise ValueError(f"fluid: scene {self.name!r} has no fluid particles (add builder.fluid(lo, hi))")
+        self._check_inside_tank()
+        fx = np.concatenate([f.position for f in self.fluids])
+        wx = np.concatenate([w.position for w in self.walls]) if self.walls else np.zeros((0, self.dim))
+        ws = np.concatenate([w.spacing for w in self.walls]) if self.walls else np.zeros(0)
+        fs = np.concatenate([f.spacing for f in self.fluids])
+        mats = self.materials
+        material = np.concatenate([np.full(len(f.position), f.material) for f in self.fluids]
+                                  + [np.full(len(w.position), w.material) for w in self.walls]).astype(np.int32)
+        rho_wall = np.concatenate([np.full(len(w.position), mats[w.material].rho0) for w in self.walls]
+                                  + [np.zeros(0)])
+        box = self._domain or self.default_domain(np.concatenate([fx, wx]), np.concatenate([fs, ws]))
+        p, scheme, search, dtype = assemble(
+            fluid_x=fx, fluid_dx=fs, wall_x=wx, wall_dx=ws, rho_fluid=np.concatenate([f.density for f in self.fluids]),
+            rho_wall=rho_wall, box=box, opts=self.options, kernel=self.kernel, h_ratio=self.h_ratio,
+            velocity=np.concatenate([f.velocity for f in self.fluids]), scheme_kwargs=scheme_kwargs,
+            material=material, rho_mass=np.concatenate([f.rho_mass for f in self.fluids]), terms=terms)
+        dt = self.stable_dt(u_ref=u_ref, cfl=cfl) if dt is None else float(dt)
+        params = Params.create(dim=self.dim, h_ratio=self.h_ratio, alpha=alpha, beta=beta,
+                               c0=[m.c0 for m in mats], rho0=[m.rho0 for m in mats], gamma=[m.gamma for m in mats],
+                               viscosity=[m.rho0 * m.nu for m in mats],
+                               background_pressure=[m.background_pressure for m in mats], gravity=self.gravity,
+                               delta=delta, surface_tension=surface_tension, shifting=shifting, dtype=dtype)
+        t_end = self.options["t_end"] or float(t_end)
+        options = {**self.options, "dx": self.dx, "t_end": t_end, "graded_reached": self.graded_reached()}
+        return finish_scene(self.name, options, p, params, scheme, dt, t_end, search, diagnostics=diagnostics,
+                            validate=validate, description=self.description, analytic_loss=analytic_loss,
+                            option_spec=self.option_spec)
+
+    def _check_inside_tank(self):
+        if self.tank_box is None:
+            return
+        lo, hi, open_top, open_axes = self.tank_box
+        tol = 1e-9 * float(np.max(hi - lo))
+        top = hi.copy()
+        if open_top:
+            top[-1] = np.inf  # fluid may stand above the walls of an open tank
+        for name, items in (("fluid", [(f.lo, f.hi) for f in self.fluids]), ("obstacle", self.obstacles)):
+            for a_lo, a_hi in items:
+                if np.any(a_lo < lo - tol) or np.any(a_hi > top + tol):
+                    raise ValueError(f"{name}: box {a_lo.tolist()}-{a_hi.tolist()} is not inside the tank "
+                                     f"{lo.tolist()}-{hi.tolist()}")

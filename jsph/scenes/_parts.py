@@ -1,0 +1,144 @@
+"""The pieces a scene is built from: materials, fluid regions, a tank, obstacles (host side, NumPy).
+
+Each piece turns into particles when it is added to a :class:`jsph.scenes.SceneBuilder`; the
+builder then orders them [fluid regions | tank walls | obstacles] (``Particles.kind`` FLUID, WALL).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..geometry import BoxSurface, GradedSet, graded_fill, graded_spacing, lattice
+from ._walls import graded_tank_walls, tank_walls
+
+
+def _finite(name: str, value, ok, valid: str) -> float:
+    v = float(value)
+    if not (math.isfinite(v) and ok(v)):
+        raise ValueError(f"{name}: {value!r} is out of range; valid: {valid}")
+    return v
+
+
+@dataclasses.dataclass(frozen=True)
+class Material:
+    """One fluid's constants (Tait equation of state, Monaghan 1994):
+    p = rho0 c0^2 / gamma ((rho / rho0)^gamma - 1) + background_pressure.
+
+    rho0 [kg/m^3] reference density (> 0); c0 [m/s] reference sound speed (> 0; ~10x the largest
+    expected speed keeps density variations ~1 %); gamma Tait exponent (>= 1; 7 for water);
+    nu [m^2/s] kinematic viscosity of the laminar term (Morris et al. 1997; >= 0, the dynamic
+    viscosity rho0 nu goes into ``Params.viscosity``); background_pressure (>= 0) added to the EOS.
+    """
+
+    rho0: float = 1000.0
+    c0: float = 10.0
+    gamma: float = 7.0
+    nu: float = 0.0
+    background_pressure: float = 0.0
+
+    def __post_init__(self):
+        _finite("material rho0", self.rho0, lambda v: v > 0, "rho0 > 0")
+        _finite("material c0", self.c0, lambda v: v > 0, "c0 > 0")
+        _finite("material gamma", self.gamma, lambda v: v >= 1, "gamma >= 1")
+        _finite("material nu", self.nu, lambda v: v >= 0, "nu >= 0")
+        _finite("material background_pressure", self.background_pressure, lambda v: v >= 0,
+                "background_pressure >= 0")
+
+
+def check_corners(name: str, lo, hi, dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """``lo``, ``hi`` as float64 [dim] with lo < hi, finite (ValueError naming ``name``)."""
+    try:
+        lo = np.asarray(lo, np.float64).reshape(-1)
+        hi = np.asarray(hi, np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: lo and hi must be sequences of {dim} numbers, got {lo!r}, {hi!r}") from None
+    if lo.shape != (dim,) or hi.shape != (dim,):
+        raise ValueError(f"{name}: lo and hi must have {dim} components (the scene is {dim}D), "
+                         f"got lo={lo.tolist()}, hi={hi.tolist()}")
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
+        raise ValueError(f"{name}: need finite lo < hi on every axis, got lo={lo.tolist()}, hi={hi.tolist()}")
+    return lo, hi
+
+
+@dataclasses.dataclass
+class FluidPart:
+    """Fluid particles of one region: position [N, d], spacing [N], density [N], mass density [N]
+    (mass = rho_mass * spacing^d), velocity [N, d], material index; lo/hi the region's box."""
+
+    position: np.ndarray
+    spacing: np.ndarray
+    density: np.ndarray
+    rho_mass: np.ndarray
+    velocity: np.ndarray
+    material: int
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def keep(self, sel: np.ndarray) -> None:
+        for f in ("position", "spacing", "density", "rho_mass", "velocity"):
+            setattr(self, f, getattr(self, f)[sel])
+
+
+@dataclasses.dataclass
+class WallPart:
+    """Wall particles: position [M, d], spacing [M], material index, the nominal (finest) spacing."""
+
+    position: np.ndarray
+    spacing: np.ndarray
+    material: int
+    dx_nominal: float
+
+
+def fit_tank_walls(lo, hi, dx: float, layers: int, *, open_top: bool, open_axes=()) -> np.ndarray:
+    """Uniform tank walls around [lo, hi]; an axis closed on both sides whose length is not a whole
+    number n of dx is built on n dx and scaled to span [lo, hi] exactly (the wall then sits at the
+    tank's faces, spacing off dx by < dx/(2 n L))."""
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    d = lo.size
+    top = hi.copy()
+    scale = np.ones(d)
+    for a in range(d):
+        if a in open_axes or (open_top and a == d - 1):
+            continue
+        n = max(1, int(round((hi[a] - lo[a]) / dx)))
+        if abs(n * dx - (hi[a] - lo[a])) > 1e-9 * (hi[a] - lo[a]):
+            top[a] = lo[a] + n * dx
+            scale[a] = (hi[a] - lo[a]) / (n * dx)
+    walls = tank_walls(lo, top, dx, layers, open_top=open_top, open_axes=open_axes)
+    if np.any(scale != 1.0):
+        walls = lo + (walls - lo) * scale if np.any(lo != 0) else walls * scale
+    return walls
+
+
+def graded_walls(lo, hi, dx: float, layers: int, fine, law: dict, *, open_top: bool) -> GradedSet:
+    """Graded 2D tank walls whose spacing follows the layer law of the distance from ``fine``
+    (a list of regions of interest: spacing = min over them of graded_spacing) or a callable
+    spacing field ``fine(position [M, 2]) -> [M]``."""
+    if callable(fine) and not isinstance(fine, (list, tuple)):
+        spacing = fine
+    else:
+        rois = list(fine)
+        if not rois:
+            raise ValueError("tank fine: give at least one region of interest (or None for uniform walls)")
+        spacing = lambda x: np.min([graded_spacing(x, r, **law) for r in rois], axis=0)  # noqa: E731
+    return graded_tank_walls(lo, hi, spacing, layers, dx_min=dx, open_top=open_top)
+
+
+def obstacle_particles(lo, hi, spacing: float, law: dict | None) -> GradedSet:
+    """A solid rectangular obstacle of wall particles: a lattice of ``spacing``, or (``law`` given,
+    a graded model) graded from ``spacing`` at every face to the model's ratio inside."""
+    if law is None or law["ratio"] == 1.0:
+        x = lattice(lo, hi, spacing)
+        return GradedSet(x, np.full(len(x), spacing))
+    return graded_fill(lo, hi, dx_min=spacing, ratio=law["ratio"], growth=law["growth"],
+                       roi=BoxSurface(faces="all", fill="inside"))
+
+
+def overlaps_box(position, spacing, lo, hi) -> np.ndarray:
+    """bool [N]: the particle's cell (side ``spacing``, centred on it) overlaps the box [lo, hi] by more
+    than round-off (Chebyshev gap to the box < spacing / 2)."""
+    gap = np.max(np.maximum(np.maximum(lo - position, position - hi), 0.0), axis=1)
+    return gap < 0.5 * spacing * (1.0 - 1e-6)

@@ -1,0 +1,158 @@
+"""The stages of a scheme, run in order by ``Scheme.rhs`` (PySPH's Groups).
+
+PairStage         one neighbour gather for a group of pair terms acting on the same rows
+DensityUpdate     rho^{n+1} = rho^n + dt D on the fluid rows (the KDK density step; skipped at init)
+EquationOfState   p = EOS(rho) on the fluid rows, per material
+WallBoundary      Adami, Hu & Adams (2012) pressure, density and ghost velocity of wall/body rows
+BodyForce         + g on the fluid acceleration
+"""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+import jax.numpy as jnp
+
+from ..physics.pairs import gather, pair_sum
+from ..physics.term import AbstractTerm, total
+from ..physics.walls import wall_state, wall_sums
+from .context import DERIVATIVE_FIELDS, Context
+
+
+class AbstractStage(eqx.Module):
+    """One step of a right-hand-side evaluation: ``stage(scheme, ctx, params) -> ctx``."""
+
+    @abc.abstractmethod
+    def __call__(self, scheme, ctx: Context, params) -> Context:
+        ...
+
+    def geometry_rows(self) -> tuple[str, ...]:
+        """Row blocks whose pair geometry this stage reads."""
+        return ()
+
+    def describe(self) -> str:
+        return type(self).__name__
+
+
+class PairStage(AbstractStage):
+    """Sum the pair terms ``terms`` over the neighbours of ``rows`` with ONE gather.
+
+    Terms producing a ``Derivatives`` field add to it (fluid rows only); any other ``produces`` name
+    becomes an auxiliary field [N, ...] (zero outside ``rows``) that later stages see as
+    ``ParticleView.aux[name]`` (e.g. normal -> curvature -> surface tension).
+    """
+
+    name: str = eqx.field(static=True)
+    terms: tuple[AbstractTerm, ...]
+    rows: str = eqx.field(static=True, default="fluid")
+
+    def __check_init__(self):
+        for t in self.terms:
+            if not isinstance(t, AbstractTerm):
+                raise ValueError(f"stage {self.name!r}: terms must be AbstractTerm instances, got {t!r}")
+            if t.produces in DERIVATIVE_FIELDS and self.rows != "fluid":
+                raise ValueError(f"stage {self.name!r}: {t.name} produces {t.produces}, which is defined on "
+                                 f"fluid rows only; rows must be 'fluid', got {self.rows!r}")
+
+    def geometry_rows(self):
+        return (self.rows,) if self.terms else ()
+
+    def describe(self) -> str:
+        return f"{self.name}[{self.rows}]: " + ", ".join(t.name for t in self.terms)
+
+    def _groups(self) -> list[tuple[str, int | None]]:
+        """Output groups: one per produced name, except terms with a row scale get their own."""
+        keys = []
+        for i, t in enumerate(self.terms):
+            key = (t.produces, i if _has_row_scale(t) else None)
+            if key not in keys:
+                keys.append(key)
+        return keys
+
+    def __call__(self, scheme, ctx: Context, params) -> Context:
+        if not self.terms:
+            return ctx
+        rows = scheme.layout.rows(self.rows)
+        view = scheme.view(ctx, params)
+        geom = ctx.geometry[self.rows]
+        pi, pj = view.rows(rows), gather(view.pad(), geom.j)
+        groups = self._groups()
+
+        def per_pair(a, b, g):
+            vals = {k: [] for k in groups}
+            for i, t in enumerate(self.terms):
+                vals[(t.produces, i if _has_row_scale(t) else None)].append(t.masked_pair(a, b, g, params))
+            return [total(vals[k]) for k in groups]
+
+        sums = pair_sum(per_pair, pi, pj, geom)
+        derivatives, aux = ctx.derivatives, dict(ctx.aux)
+        for (name, i), s in zip(groups, sums):
+            if i is not None:
+                scale = self.terms[i].row_scale(pi, params)
+                s = s * scale.reshape(scale.shape + (1,) * (s.ndim - scale.ndim))
+            if name in DERIVATIVE_FIELDS:
+                derivatives = derivatives.add(name, s)
+            else:
+                base = aux.get(name, jnp.zeros((view.rho.shape[0],) + s.shape[1:], s.dtype))
+                aux[name] = base.at[rows].add(s)
+        return ctx.replace(derivatives=derivatives, aux=aux)
+
+
+def _has_row_scale(term: AbstractTerm) -> bool:
+    return type(term).row_scale is not AbstractTerm.row_scale
+
+
+class DensityUpdate(AbstractStage):
+    """rho_f += dt * density_rate (fluid rows); nothing at initialisation (dt is None)."""
+
+    def __call__(self, scheme, ctx: Context, params) -> Context:
+        if ctx.dt is None:
+            return ctx
+        p = ctx.particles
+        rho = p.density.at[scheme.layout.fluid].add(ctx.dt * ctx.derivatives.density_rate)
+        return ctx.replace(particles=eqx.tree_at(lambda q: q.density, p, rho))
+
+
+class EquationOfState(AbstractStage):
+    """p_f = EOS(rho_f) per material (``Scheme.eos``; Tait by default)."""
+
+    def __call__(self, scheme, ctx: Context, params) -> Context:
+        p = ctx.particles
+        f = scheme.layout.fluid
+        pressure = p.pressure.at[f].set(scheme.fluid_pressure(p.density[f], p.material[f], params))
+        return ctx.replace(particles=eqx.tree_at(lambda q: q.pressure, p, pressure))
+
+
+class WallBoundary(AbstractStage):
+    """Generalised wall BC (Adami, Hu & Adams 2012, eqs. 22-28) for wall and body rows:
+    p_w from the fluid neighbours with (g - a_w), rho_w = EOS^-1(p_w), ghost velocity for viscosity
+    (``Scheme.wall_bc``: no-slip 2 v_w - vtilde, free-slip v_w)."""
+
+    def geometry_rows(self):
+        return ("boundary",)
+
+    def __call__(self, scheme, ctx: Context, params) -> Context:
+        lay = scheme.layout
+        rows = lay.boundary
+        if rows.stop == rows.start:
+            return ctx
+        p = ctx.particles
+        view = scheme.view(ctx, params)
+        geom = ctx.geometry["boundary"]
+        sums = pair_sum(wall_sums, view.rows(rows), gather(view.pad(), geom.j), geom)
+        mat = p.material[rows]
+        p_b = params.background_pressure[mat]
+        p_w, v_ghost = wall_state(sums, params.gravity, ctx.wall_acceleration, ctx.v[rows],
+                                  scheme.wall_bc.value == "no_slip", p_b)
+        rho_w = scheme.eos.density(p_w, params.rho0[mat], params.c0[mat], params.gamma[mat], p_b)
+        p = eqx.tree_at(lambda q: (q.density, q.pressure), p,
+                        (p.density.at[rows].set(rho_w), p.pressure.at[rows].set(p_w)))
+        return ctx.replace(particles=p, v_visc=ctx.v.at[rows].set(v_ghost))
+
+
+class BodyForce(AbstractStage):
+    """dv/dt += g on the fluid rows (``params.gravity``)."""
+
+    def __call__(self, scheme, ctx: Context, params) -> Context:
+        return ctx.replace(derivatives=ctx.derivatives.add("acceleration", params.gravity))

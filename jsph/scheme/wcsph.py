@@ -1,0 +1,35 @@
+"""The standard weakly-compressible stage order (Shi et al. 2017 equations with variable h):
+
+  1. density stage: the pair terms producing d rho/dt (continuity, delta-SPH)   -> PairStage
+  2. rho^{n+1} = rho^n + dt D (fluid)                                            -> DensityUpdate
+  3. p = EOS(rho) per material (fluid)                                           -> EquationOfState
+  4. wall/body pressure, density, ghost velocity (Adami et al. 2012)            -> WallBoundary
+  5. force stage: every other pair term (pressure, viscosities, energy, shift)  -> PairStage
+  6. + g                                                                         -> BodyForce
+
+Forces see the density and pressure of step 2-3 (the semi-implicit KDK order of the seed's
+scheme): the density update lives in the stage list, not in the integrator, so this is the one
+place where the order is written.
+"""
+
+from __future__ import annotations
+
+from ..physics.continuity import Continuity
+from ..physics.pressure import PressureGradient
+from ..physics.viscosity import ArtificialViscosity
+from .stages import BodyForce, DensityUpdate, EquationOfState, PairStage, WallBoundary
+
+#: the terms of a scene that lists none: continuity, pressure gradient, Monaghan viscosity
+DEFAULT_TERMS = (Continuity(), PressureGradient(), ArtificialViscosity())
+
+
+def wcsph_stages(terms=DEFAULT_TERMS, *, walls: bool = True) -> tuple:
+    """The standard stages for ``terms`` (density-rate terms first, everything else in the force stage)."""
+    terms = tuple(terms)
+    density = tuple(t for t in terms if t.produces == "density_rate")
+    forces = tuple(t for t in terms if t.produces != "density_rate")
+    stages = [PairStage("density", density), DensityUpdate(), EquationOfState()]
+    if walls:
+        stages.append(WallBoundary())
+    stages += [PairStage("forces", forces), BodyForce()]
+    return tuple(stages)

@@ -27,14 +27,14 @@ def worker(a):
     import numpy as np
 
     import jsph
-    from jsph.batch import run_batch, sweep
+    from jsph.run.batch import run_batch, sweep
 
     scene = jsph.make_scene("taylor_green", dx=a.dx)
     re = np.linspace(80.0, 120.0, a.batch)
     pb = sweep(scene.params, viscosity=float(scene.params.rho0[0]) / re)
     se = 20 if a.steps % 20 == 0 else None
     fn = jsph.make_rollout(scene, a.steps, save_every=se)
-    members = [jsph.batch.take(pb, i, scene.params) for i in range(a.batch)]
+    members = [jsph.run.batch.take(pb, i, scene.params) for i in range(a.batch)]
     sharded = jax.device_count() > 1
 
     def sequential():

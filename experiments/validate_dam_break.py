@@ -3,6 +3,8 @@
     python experiments/validate_dam_break.py              # dx = a/15, a/25, a/40 (~6-12 min on 2 cores)
     python experiments/validate_dam_break.py --quick      # dx = a/10, a/15
     python experiments/validate_dam_break.py --reuse      # table + figure from the last runs' files
+    python experiments/validate_dam_break.py --fixed-dt   # the scene's fixed reference dt (time_step="fixed")
+                                                          # instead of the adaptive step: *_fixed_dt table/figure
 
 Scene defaults (``jsph/scenes/dam_break.py``): column a x 2a, a = 2.25 in = 0.05715 m, tank 5a,
 c0 = 10 sqrt(2 g 2a), alpha = 0.02, delta-SPH 0.1, no-slip Adami walls, hydrostatic start.
@@ -14,7 +16,8 @@ The a = 1.125 in series (``..._a1.125in_n2_2.csv``) is plotted for the experimen
 between column sizes. Errors: (Z_SPH - Z_exp) / Z_exp at the experimental times with T <= 3
 (signed mean > 0: SPH leads). SPH fronts typically lead M&M by ~10 % (no-slip floor friction and
 the gate release are absent in SPH; see the discussion in docs/validation.md).
-Writes docs/tables/validation_dam_break.md and docs/figures/validation_dam_break.png.
+Writes docs/tables/validation_dam_break.md and docs/figures/validation_dam_break.png
+(``--fixed-dt``: validation_dam_break_fixed_dt.md / .png, runs in results/validation/dam_break/n*_fixed).
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ def main(argv=None):
         "--n", type=int, nargs="+", default=None, help="particles across the column (default 15 25 40)"
     )
     ap.add_argument("--reuse", action="store_true", help="rebuild table and figure from the last runs' files")
+    ap.add_argument("--fixed-dt", action="store_true", help='time_step="fixed": the scene\'s fixed reference dt')
     args = ap.parse_args(argv)
     import jsph
     from jsph.io.hdf5 import read_diagnostics
@@ -45,13 +49,16 @@ def main(argv=None):
     command = "python experiments/validate_dam_break.py " + " ".join(
         argv if argv is not None else sys.argv[1:]
     )
+    mode = "fixed" if args.fixed_dt else "adaptive"
+    suffix = "_fixed" if args.fixed_dt else ""
+    name = "dam_break_fixed_dt" if args.fixed_dt else "dam_break"
     results = []
     for n in ns:
-        scene = jsph.make_scene("dam_break", dx=A / n)
+        scene = jsph.make_scene("dam_break", dx=A / n, time_step=mode)
         if args.reuse:
-            s = vl.previous_run(scene, "dam_break", f"n{n}")
+            s = vl.previous_run(scene, "dam_break", f"n{n}{suffix}")
         else:
-            s = vl.run(scene, "dam_break", f"n{n}", n_frames=64)
+            s = vl.run(scene, "dam_break", f"n{n}{suffix}", n_frames=64)
         d = read_diagnostics(s.h5_path)
         err = surge_front_error(d["T"], d["front_Z_over_a"], t_max=3.0)
         results.append(
@@ -100,7 +107,7 @@ def main(argv=None):
     n_alt = int(np.sum(T2 <= 3.0))
     text = "\n".join(
         [
-            "### 2D dam break, Martin & Moyce (1952), a = 2.25 in, n^2 = 2",
+            f"### 2D dam break, Martin & Moyce (1952), a = 2.25 in, n^2 = 2 ({mode} time step)",
             "",
             (
                 f"Relative front error (Z_SPH - Z_exp) / Z_exp at the experimental times T <= 3: {int(np.sum(T1 <= 3))} "
@@ -116,7 +123,7 @@ def main(argv=None):
     )
     for row in rows:
         print(" | ".join(vl.fmt(c) for c in row))
-    vl.write_table("dam_break", text, command.strip())
+    vl.write_table(name, text, command.strip())
 
     small = read("03_dam_break/martin_moyce_1952_surge_front_a1.125in_n2_2.csv")
     plt = vl.pyplot()
@@ -132,10 +139,10 @@ def main(argv=None):
     ax.set_xlabel("T = t sqrt(2g/a)")
     ax.set_ylabel("Z / a")
     ax.legend(fontsize=8)
-    ax.set_title("2D dam break surge front")
+    ax.set_title(f"2D dam break surge front ({mode} time step)")
     fig.tight_layout()
-    fig.savefig(vl.figure_path("dam_break"))
-    print("wrote", vl.figure_path("dam_break"))
+    fig.savefig(vl.figure_path(name))
+    print("wrote", vl.figure_path(name))
 
 
 if __name__ == "__main__":

@@ -57,10 +57,12 @@ def previous_run(scene, name: str, tag: str):
     with h5py.File(path, "r") as f:
         t = f["time"][:]
         timing = json.loads(f.attrs.get("validation_timing", "{}"))
+        # the step count of the last frame (adaptive dt: not t / dt); older files without it: t / dt
+        steps = f["diagnostics/step"][t.size - 1] if "diagnostics/step" in f else float(t[-1]) / scene.dt
     print(f"  [{name} {tag}] reusing {os.path.relpath(path, ROOT)}")
     return types.SimpleNamespace(
         h5_path=path,
-        n_steps=round(float(t[-1]) / scene.dt),
+        n_steps=round(float(steps)),
         wall_time=timing.get("wall_time", float("nan")),
         particle_steps_per_s=timing.get("particle_steps_per_s", float("nan")),
         stopped=None,

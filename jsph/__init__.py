@@ -29,6 +29,7 @@ _EXPORTS = {
     "run_batch": "run.batch", "sweep": "run.batch", "grid": "run.batch",
     "simulate": "driver", "RunSummary": "driver",
     "make_scene": "scenes", "SCENES": "scenes", "register_scene": "scenes", "scene_options": "scenes",
+    "scene_names": "scenes", "SceneBuilder": "scenes", "Material": "scenes", "GradedReachWarning": "scenes",
     "calibrate": "calibration", "CalibrationResult": "calibration",
 }
 

@@ -123,6 +123,17 @@ def check_param_names(given, names, *, where: str = "with_params") -> list[str]:
     return given
 
 
+def check_unique(items, name: str) -> list:
+    """``items`` has no repeated entry (e.g. ``jsph calibrate --param h_ratio --param h_ratio``)."""
+    items = list(items)
+    seen = set()
+    for k in items:
+        if k in seen:
+            raise ValidationError(f"{name}: {_show(k)} given more than once; valid: distinct names")
+        seen.add(k)
+    return items
+
+
 def check_param_values(name: str, value, *, where: str | None = None) -> np.ndarray:
     """A value (scalar or array) for the Params leaf ``name``: real, finite, inside PARAM_RANGES[name].
 
@@ -192,9 +203,10 @@ def check_simulate_args(*, t_end=None, n_frames=50, out="results", resume=False,
 
 
 def _check_segments(n_steps: int, checkpoint_every, save_every):
-    if checkpoint_every is not None:
+    if checkpoint_every is not None and not (isinstance(checkpoint_every, numbers.Integral)
+                                             and not isinstance(checkpoint_every, bool) and checkpoint_every == 0):
         ks = checkpoint_every if isinstance(checkpoint_every, (tuple, list)) else (checkpoint_every,)
-        for k in ks:
+        for k in ks:  # (0 alone = no checkpointing, as in the run core)
             check_int("checkpoint_every", k, lo=1, hi=n_steps)
     if save_every is not None:
         s = check_int("save_every", save_every, lo=1, hi=n_steps)

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import ast
-import dataclasses
 import os
 import sys
 
@@ -46,27 +45,15 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="parameter leaf set after the build, like scene.with_params (repeatable)")
     r.add_argument("--no-progress", action="store_true")
+    r.add_argument("--max-memory", default=None, metavar="SIZE",
+                   help="memory the run may use (e.g. 64G; default: MemAvailable; = JSPH_MAX_MEMORY)")
     r.add_argument("--resume", nargs="?", const="", default=None, metavar="FILE.h5",
                    help="continue from the last frame: of DIR/SCENE.h5 (bare flag), or of FILE.h5 alone")
     o = sub.add_parser("options", help="list a scene's options")
     o.add_argument("scene")
-    e = sub.add_parser("export", help="export a run for other tools (VTU series + .pvd; XDMF index)")
-    e.add_argument("file", metavar="FILE.h5")
-    e.add_argument("--vtk", action="store_true", help="VTU file per frame + .pvd (default if nothing else is asked)")
-    e.add_argument("--xdmf", action="store_true", help="(re)write FILE.xdmf beside FILE.h5")
-    e.add_argument("--out", default=None, help="folder of the VTU files (default: beside FILE.h5, SCENE_vtk/)")
-    e.add_argument("--stride", type=int, default=1, help="every N-th frame (default 1)")
-    p = sub.add_parser("plot", help="diagnostics time series of a run (PNG)")
-    p.add_argument("file", metavar="FILE.h5")
-    p.add_argument("--out", default=None, help="PNG path (default: FILE_diagnostics.png)")
-    p.add_argument("--field", default=None, help="also write a snapshot coloured by this field (FILE_FIELD.png)")
-    p.add_argument("--frame", type=int, default=-1, help="frame of the snapshot (default: last)")
-    a = sub.add_parser("animate", help="animation of the particles (GIF, or MP4 with ffmpeg)")
-    a.add_argument("file", metavar="FILE.h5")
-    a.add_argument("--out", default=None, help="output .gif or .mp4 (default: FILE.gif)")
-    a.add_argument("--field", default="velocity", help="colour field (default velocity; vectors: magnitude)")
-    a.add_argument("--fps", type=int, default=10)
-    a.add_argument("--stride", type=int, default=1, help="every N-th frame (default 1)")
+    from .io.commands import add_parsers as _add_io_parsers
+
+    _add_io_parsers(sub)
     from .cli_calibrate import add_parser as _add_calibrate_parser
 
     _add_calibrate_parser(sub)
@@ -115,9 +102,12 @@ def _options_from(args) -> dict:
 
 # ---------------------------------------------------------------- scenes without importing JAX
 def scene_table() -> list[tuple[str, str]]:
-    """(name, description) of the built-in scenes, read from their source (no JAX import)."""
+    """(name, description) of the scenes, read from the built-ins' source (no JAX import); scenes
+    that installed packages declare (entry points ``jsph.scenes``) are imported to describe them."""
     scenes_dir = os.path.join(HERE, "scenes")
     names = _literal(os.path.join(scenes_dir, "__init__.py"), "SCENES")
+    if not isinstance(names, (tuple, list)):
+        names = _literal(os.path.join(scenes_dir, "_registry.py"), "BUILTIN_SCENES")
     if not isinstance(names, (tuple, list)):
         from .scenes import SCENES, scene_module  # the registry is not a literal: import it
 
@@ -130,6 +120,13 @@ def scene_table() -> list[tuple[str, str]]:
 
             desc = scene_module(n).DESCRIPTION
         out.append((n, desc))
+    from importlib.metadata import entry_points
+
+    plugins = [ep.name for ep in entry_points(group="jsph.scenes") if ep.name not in names]
+    if plugins:
+        from .scenes import scene_module
+
+        out += [(n, scene_module(n).DESCRIPTION) for n in plugins]
     return out
 
 
@@ -150,6 +147,7 @@ def _literal(path: str, name: str):
 
 # ---------------------------------------------------------------- case files -> scenes
 def _load_scene_file(path: str, options: dict):
+    """The scene built by a user's Python file: its ``scene(**options)`` or ``build(**options)``."""
     import importlib.util
 
     if not os.path.isfile(path):
@@ -157,9 +155,10 @@ def _load_scene_file(path: str, options: dict):
     spec = importlib.util.spec_from_file_location(f"jsph_user_scene_{abs(hash(path))}", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    if not callable(getattr(mod, "build", None)):
-        raise UsageError(f"scene.path: {path!r} defines no build(**options) function returning a Scene")
-    return mod.build(**options)
+    factory = getattr(mod, "scene", None) or getattr(mod, "build", None)
+    if not callable(factory):
+        raise UsageError(f"scene.path: {path!r} defines no scene(**options) (or build) function returning a Scene")
+    return factory(**options)
 
 
 def scene_from_case(case: dict):
@@ -227,6 +226,9 @@ def _case_for_resume(h5_path: str) -> tuple[dict, dict]:
 
     if not os.path.isfile(h5_path):
         raise UsageError(f"--resume: file {h5_path!r} not found")
+    from .io.compat import check_jsph_file
+
+    check_jsph_file(h5_path, purpose="--resume")  # not HDF5 / not a jsph file: one line (jsph.io.compat)
     text = read_case_text(h5_path)
     if text is None:
         raise UsageError(f"--resume: {h5_path!r} holds no case (written by an older jsph); resume with "
@@ -244,22 +246,6 @@ def _check_out(out: str):
         raise UsageError(f"--out: cannot create {out!r} ({e.strerror})") from None
     if not os.access(out, os.W_OK):
         raise UsageError(f"--out: directory {out!r} is not writable")
-
-
-def _guard_validation(scene, notes: list):
-    """A missing reference folder skips the validation (with a note) instead of failing the run."""
-    validate = scene.validate
-
-    def guarded(path):
-        try:
-            return validate(path)
-        except FileNotFoundError as e:
-            from .io.console import validation_skipped_message
-
-            notes.append(validation_skipped_message(e))
-            return None
-
-    return dataclasses.replace(scene, validate=guarded)
 
 
 def _adjustments(case: dict, scene) -> list[str]:
@@ -296,23 +282,26 @@ def _run(args) -> int:
         raise UsageError(f"--resume: expected the file to be named {scene.name}.h5, got {os.path.basename(args.resume)!r}")
     for line in _adjustments(case, scene):
         print(f"note: {line}")
-    notes: list[str] = []
-    scene = _guard_validation(scene, notes)
     from . import simulate
+    from .io.compat import check_jsph_file, run_lock
 
+    h5_path = os.path.join(out, f"{scene.name}.h5")
+    if resume_file or args.resume == "":
+        if not os.path.exists(h5_path):
+            raise UsageError(f"--resume: no previous run at {h5_path!r}")
+        check_jsph_file(h5_path, scene, purpose="--resume")  # same scene, version, particles, layout
     t_end = output.get("t_end")
     frames = output.get("frames", 50)
-    summary = simulate(scene, out=out, n_frames=frames, t_end=t_end, progress=output.get("progress", True),
-                       resume=resume_file or args.resume == "", png=output.get("png", True))
+    with run_lock(h5_path):  # a second run writing the same file is refused, naming this one
+        summary = simulate(scene, out=out, n_frames=frames, t_end=t_end, progress=output.get("progress", True),
+                           resume=resume_file or args.resume == "", png=output.get("png", True))
     asked_t = float(t_end if t_end is not None else scene.t_end)
-    if summary.stopped is None and abs(summary.t_end - asked_t) > 1e-9 * asked_t:
+    if summary.stopped is None and abs(summary.t_end - asked_t) > 1e-6 * asked_t:  # float32 times
         print(f"note: t_end {asked_t:.6g} s was extended to {summary.t_end:.6g} s "
               f"(a whole number of time steps per output frame)")
     if not resume_file and args.resume is None:
         _record_case(summary.h5_path, to_toml(_resolved(case, scene, output)), case_path_for(summary.h5_path))
-    print("\n".join(summary.lines()))
-    for n in notes:
-        print(n)
+    print("\n".join(summary.lines()))  # includes the driver's notes (validation skipped, resumed from ...)
     return 1 if summary.stopped else 0
 
 
@@ -333,24 +322,6 @@ def _record_case(h5_path: str, text: str, case_path: str):
         f.attrs["case"] = text
 
 
-def _check_h5(path: str):
-    if not os.path.isfile(path):
-        raise UsageError(f"file: {path!r} not found")
-
-
-def _export(args) -> int:
-    _check_h5(args.file)
-    from .io.xdmf import write_xdmf
-
-    if args.xdmf:
-        print(f"xdmf: {write_xdmf(args.file)}")
-    if args.vtk or not args.xdmf:
-        from .io.vtk import export_vtk
-
-        print(f"vtk: {export_vtk(args.file, args.out, stride=args.stride)}")
-    return 0
-
-
 def _reference_curves(h5_path: str) -> dict:
     """Measured data to draw beside a scene's diagnostics (where the reference folder has them)."""
     from .io.hdf5 import open_h5
@@ -368,31 +339,22 @@ def _reference_curves(h5_path: str) -> dict:
     return {"front_Z_over_a": {"x": "T", "x_ref": T, "y_ref": Z, "label": "Martin & Moyce 1952"}}
 
 
-def _plot(args) -> int:
-    _check_h5(args.file)
-    from .io.plot import diagnostics_figure, snapshot
-
-    root = os.path.splitext(args.file)[0]
-    out = args.out or root + "_diagnostics.png"
-    diagnostics_figure(args.file, reference=_reference_curves(args.file)).savefig(out)
-    print(f"diagnostics: {out}")
-    if args.field:
-        print(f"snapshot: {snapshot(args.file, f'{root}_{args.field}.png', field=args.field, index=args.frame)}")
-    return 0
-
-
-def _animate(args) -> int:
-    _check_h5(args.file)
-    from .io.plot import animate
-
-    out = args.out or os.path.splitext(args.file)[0] + ".gif"
-    print(f"animation: {animate(args.file, out, field=args.field, fps=args.fps, stride=args.stride)}")
-    return 0
-
-
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
+        return _main(args)
+    except BrokenPipeError:  # e.g. `jsph options X | head -5`: end quietly, like other Unix tools
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
+
+
+def _main(args) -> int:
+    try:
+        if getattr(args, "max_memory", None) is not None:
+            from .memory import ENV, parse_bytes
+
+            os.environ[ENV] = str(parse_bytes(args.max_memory, "--max-memory"))
         if args.cmd == "scenes":
             for name, desc in scene_table():
                 print(f"{name:14s} {desc}")
@@ -401,14 +363,27 @@ def main(argv=None) -> int:
             from .scenes import scene_options
 
             for k, o in scene_options(args.scene).items():
-                print(f"{k:20s} {o.type.__name__:6s} default {o.default!r:12s} {o.help}")
+                print(f"{k:20s} {o.type.__name__:6s} default {o.default!r:12s} {' '.join(o.help.split())}")
+            from .scenes import make_scene
+
+            print("stages and terms at the default options: " + "; ".join(make_scene(args.scene).scheme.describe()))
             return 0
         if args.cmd == "calibrate":
+            from .checks import check_unique
             from .cli_calibrate import run as _run_calibrate
 
+            check_unique(args.param, "--param")
+            if str(args.target).endswith(".h5"):
+                from .io.compat import check_jsph_file
+
+                check_jsph_file(args.target, {"scene": args.scene}, purpose="--target")
+
             return _run_calibrate(args, _parser(), _options_from)
-        commands = {"run": _run, "export": _export, "plot": _plot, "animate": _animate}
-        return commands[args.cmd](args)
+        if args.cmd == "run":
+            return _run(args)
+        from .io.commands import run_command
+
+        return run_command(args, reference=_reference_curves)
     except (ValueError, FileNotFoundError) as e:
         print(f"jsph: error: {e}", file=sys.stderr)
         return 2

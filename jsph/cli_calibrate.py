@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 import os
 
+from .checks import ValidationError
+
 
 def add_parser(sub):
     c = sub.add_parser("calibrate", help="fit parameters of a scene to a target by gradient descent through the run")
@@ -29,6 +31,8 @@ def add_parser(sub):
     c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scene option (repeatable)")
     c.add_argument("--out", default="results", help="directory for calib_SCENE.json/.csv/.png (default: results)")
     c.add_argument("--no-progress", action="store_true")
+    c.add_argument("--max-memory", default=None, metavar="SIZE",
+                   help="memory the calibration may use (e.g. 64G; default: MemAvailable; = JSPH_MAX_MEMORY)")
     c.add_argument("--fast-compile", action="store_true",
                    help="compile without XLA optimisation (starts ~3x sooner, steps run slower; for short runs)")
     return c
@@ -42,6 +46,8 @@ def _pairs(items, flag, parse):
         k, v = item.split("=", 1)
         try:
             out[k.strip()] = parse(v.strip())
+        except ValidationError as e:  # readable but out of range (e.g. lo > hi): say so
+            raise ValidationError(f"{flag} {k.strip()}: {e}") from None
         except ValueError:
             raise ValueError(f"{flag} {k.strip()}: cannot read {v.strip()!r}") from None
     return out
@@ -51,7 +57,7 @@ def _interval(text):
     lo, hi = text.split(":")
     lo, hi = float(lo), (math.inf if hi.strip().lower() in ("", "inf") else float(hi))
     if not lo < hi:
-        raise ValueError(text)
+        raise ValidationError(f"{text!r}: lo = {lo:g} is not below hi = {hi:g}; valid: LO:HI with LO < HI")
     return lo, hi
 
 

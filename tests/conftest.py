@@ -85,3 +85,25 @@ needs_reference = pytest.mark.skipif(
     not reference_available() and not os.environ.get("JSPH_REFERENCE"),
     reason="../shared/reference not found (set JSPH_REFERENCE)",
 )
+
+
+def wcsph(box, n_fluid: int, n_wall: int = 0, *, artificial_viscosity: bool = True, laminar_viscosity: bool = False,
+          density_diffusion: bool = False, energy: bool = False, shifting: bool = False, **models):
+    """The standard WCSPH scheme with the terms named by the switches (public API only)."""
+    from jsph import (ArtificialViscosity, Continuity, DensityDiffusion, EnergyEquation, LaminarViscosity, Layout,
+                      ParticleShifting, PressureGradient, Scheme, wcsph_stages)
+
+    terms = [Continuity()] + [DensityDiffusion()] * density_diffusion + [PressureGradient()]
+    terms += [ArtificialViscosity()] * artificial_viscosity + [LaminarViscosity()] * laminar_viscosity
+    terms += [EnergyEquation()] * energy + [ParticleShifting()] * shifting
+    return Scheme(box=box, layout=Layout.from_counts(n_fluid, n_wall), stages=wcsph_stages(terms, walls=n_wall > 0),
+                  **models)
+
+
+def evaluate(scheme, p, nbrs, params, v, dt=None):
+    """(particles, acceleration [N, d] (zero on walls), energy rate, shift) of one ``scheme.rhs``."""
+    import jax.numpy as jnp
+
+    p2, d = scheme.rhs(p, nbrs, params, v, dt)
+    acc = jnp.zeros((p.n, p.dim), v.dtype).at[: scheme.n_fluid].set(d.acceleration)
+    return p2, acc, d.energy_rate, d.shift

@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 import jsph
-from jsph.batch import batch_axes, grid, run_batch, sweep, take
-from jsph.rollout import RolloutError, make_rollout
+from jsph.run.batch import batch_axes, grid, run_batch, sweep, take
+from jsph.run.flags import RolloutError
+from jsph.run.rollout import make_rollout
 
 FAST_COMPILE = {"xla_backend_optimization_level": 0}
 N_STEPS = 12
@@ -80,7 +81,7 @@ def test_batch_equals_unbatched_runs_and_flags_members(scene):
 
 SHARDED = textwrap.dedent("""
     import jax, numpy as np, jsph
-    from jsph.batch import sweep
+    from jsph.run.batch import sweep
     assert jax.device_count() == 2, jax.devices()
     s = jsph.make_scene("taylor_green", dx=1 / 16, dtype="float64")
     pb = sweep(s.params, h_ratio=[1.1, 1.2, 1.3])  # odd size: padded to 4 over 2 devices

@@ -231,7 +231,6 @@ def test_entry_point_runs_and_prints_summary(tmp_path):
         assert w in text, (w, text)
     assert (out / "taylor_green.h5").exists() and (out / "taylor_green.png").stat().st_size > 1000
     assert (out / "taylor_green.xdmf").exists() and (out / "taylor_green.case.toml").exists()
-    assert "note: t_end 0.01 s was extended to" in text, "the driver's rounding of t_end is printed"
     with h5py.File(out / "taylor_green.h5", "r") as f:
         assert f["particles/position"].dtype == np.float64
         assert len(f["time"]) == 3

@@ -6,7 +6,11 @@
 * a closed box without gravity: a fluid at rest under uniform (background) pressure stays at rest
   (the walls give a full, balanced kernel support, corners included), and a point-symmetric
   vortex keeps zero net momentum (the walls push back symmetrically);
-* mass: per-particle masses never change, the HDF5 total mass is identical in every frame.
+* mass: asserted only through the output round trip (the one code path that could change it in a
+  run: the HDF5 writer stores the masses and sums /diagnostics/total_mass): per-particle masses are
+  identical in every frame, and total_mass equals the float64 sum of the scene's masses exactly
+  (the writer computes it in float64 from the same float32 masses: any cast, reorder or lossy
+  storage would change the bits). No run step writes mass, so nothing else is asserted about it.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import run_quiet, tol
+from conftest import run_quiet, tol, wcsph
 
 import jsph
 from jsph.geometry import lattice
@@ -31,7 +35,8 @@ from jsph.physics.viscosity import artificial_viscosity, laminar_viscosity
 from jsph.scenes._common import assemble, resolve_options
 from jsph.scenes._scene import Scene, stable_dt
 from jsph.scenes._walls import tank_walls
-from jsph.scheme import WCSPH, _rows
+from jsph.physics import ArtificialViscosity, Continuity, LaminarViscosity, PressureGradient
+from jsph.scheme import Context, Derivatives
 from jsph.space import Box
 from jsph.state import Particles
 
@@ -64,10 +69,13 @@ def _pair_matrices(scheme, p, params):
 
     @jax.jit
     def values(p, params):
-        pressure = scheme.fluid_pressure(p.density, p.material, params)
-        view = scheme.view(p, params, pressure, p.velocity, p.velocity)
-        geom = scheme.geometry(p.position, p.h, jnp.asarray(idx), 0, n)
-        pi = _rows(view, 0, n)
+        p = eqx.tree_at(lambda q: q.pressure, p, scheme.fluid_pressure(p.density, p.material, params))
+        ctx = Context(particles=p, v=p.velocity, v_visc=p.velocity,
+                      wall_acceleration=jnp.zeros((0, p.dim), p.position.dtype), dt=None, geometry={},
+                      derivatives=Derivatives.zeros(n, p.dim, p.position.dtype))
+        view = scheme.view(ctx, params)
+        geom = scheme.geometry(p.position, p.h, jnp.asarray(idx), slice(0, n))
+        pi = view.rows(slice(0, n))
         pj = gather(view.pad(), geom.j)
         lift = lambda t: jax.vmap(jax.vmap(t, in_axes=(None, 0, 0)), in_axes=(0, 0, 0))(pi, pj, geom)
         return {k: lift(t) * p.mass[:, None, None] for k, t in TERMS.items()}
@@ -89,7 +97,7 @@ def test_pair_forces_antisymmetric(dtype, kernel, h_average):
     """m_i a_ij = -m_j a_ji for pressure, artificial and laminar viscosity (variable h, periodic)."""
     p = _random_periodic(dtype)
     box = Box([0, 0], [1, 1], periodic=(True, True))
-    scheme = WCSPH(box=box, n_fluid=p.n, n_wall=0, kernel=kernel, h_average=h_average)
+    scheme = wcsph(box, p.n, 0, kernel=kernel, h_average=h_average)
     params = Params.create(dim=2, c0=10.0, rho0=1.0, viscosity=0.01, background_pressure=1.0, dtype=dtype)
     for term, f in _pair_matrices(scheme, p, params).items():
         scale = np.abs(f).max()
@@ -178,7 +186,7 @@ def closed_box_scene(*, n_side=14, velocity="vortex", background_pressure=0.0, d
         kernel=kernel,
         h_ratio=h_ratio,
         velocity=u,
-        scheme_kwargs={"laminar_viscosity": True},
+        terms=(Continuity(), PressureGradient(), ArtificialViscosity(), LaminarViscosity()),
     )
     params = Params.create(
         dim=2,
@@ -231,11 +239,13 @@ def test_closed_box_point_symmetric_vortex_keeps_zero_momentum(outdir):
 
 
 def test_total_mass_exactly_constant_dam_break(outdir):
-    """Free-surface run with walls and delta-SPH: total mass bit-identical in every frame."""
+    """Free-surface run with walls and delta-SPH, through the HDF5 output: masses and total mass
+    bit-identical in every frame and equal to the scene's (see the module docstring)."""
     scene = jsph.make_scene("dam_break", dx=0.05715 / 8, dtype="float32")
     run_quiet(scene, outdir, t_end=60 * scene.dt, n_frames=3)
     with h5py.File(f"{outdir}/dam_break.h5", "r") as f:
         m = f["particles/mass"][:]
         tm = f["diagnostics/total_mass"][:]
     assert np.all(m == m[0]) and np.all(tm == tm[0])
-    assert tm[0] == pytest.approx(float(np.sum(np.asarray(scene.particles.mass, np.float64))))
+    assert tm[0] == float(np.sum(np.asarray(scene.particles.mass).astype(np.float64)))
+    assert np.array_equal(m[0], np.asarray(scene.particles.mass))

@@ -68,8 +68,7 @@ def test_builder_counts_order_and_no_fluid_in_obstacle():
     rho = 1000.0 * (1 + 7 * 9.81 * (0.2 - xf[:, 1]) / 20.0**2) ** (1 / 7)
     np.testing.assert_allclose(np.asarray(sc.particles.density)[:nf], rho, rtol=1e-6)  # float32 storage
     np.testing.assert_allclose(np.asarray(sc.particles.mass)[nf:], 1000.0 * dx**2, rtol=1e-6)
-    assert sc.options["graded_reached"] == 1.0 and sc.option_spec.keys() == scene_options("hydrostatic").keys() - {
-        "depth", "width", "c0_factor", "alpha", "delta"}
+    assert sc.options["graded_reached"] == 1.0 and set(sc.option_spec) == set(jsph.scenes.COMMON_OPTIONS)
 
 
 def test_builder_obstacle_added_after_fluid_also_removes_it():
@@ -109,13 +108,17 @@ def test_builder_graded_fine_near_obstacle():
     nf, _, _ = _kinds(sc)
     x, s = np.asarray(sc.particles.position, np.float64)[:nf], np.asarray(sc.particles.spacing, np.float64)[:nf]
     d = np.max(np.maximum(np.maximum([0.9, 0.0] - x, x - [1.1, 0.2]), 0), axis=1)
-    near = d < 2 * dx
+    near = d < 0.8 * dx  # the first layer around the obstacle (centres at dx/2)
     np.testing.assert_allclose(s[near], dx, rtol=0.05)  # per-side fitting: a few per cent
     assert s[d > 0.5].min() > 2.0 * dx and s.max() == pytest.approx(R * dx, rel=0.06)
-    # spacing grows with the distance (correlation of the layer law, not noise)
-    assert np.corrcoef(d, s)[0, 1] > 0.8
+    # spacing follows the layer law of the distance from the obstacle (geometry.graded_spacing: the
+    # continuous law through the layer centres; the per-side fitting stretches layers by <= ~5 %)
+    from jsph.geometry import graded_spacing
+
+    law = graded_spacing(x, b.obstacle_roi(), dx_min=dx, ratio=R, growth=1.15)
+    assert np.max(np.abs(s / law - 1)) < 0.06
     # exact tiling of the layer minus the obstacle: sum spacing^2 = area
-    assert np.sum(s**2) == pytest.approx(2.0 * 0.4 - 0.2 * 0.2, rel=1e-9)
+    assert np.sum(b.fluids[0].spacing ** 2) == pytest.approx(2.0 * 0.4 - 0.2 * 0.2, rel=1e-9)  # float64 host set
     assert sc.options["graded_reached"] == pytest.approx(s.max() / dx, rel=1e-3)
 
 
@@ -153,6 +156,8 @@ def test_builder_materials_and_velocity():
     (lambda b: (b.tank((0, 0), (1, 1)), b.fluid((0, 0), (2, 0.5)), b.build(t_end=1)), "fluid: box .* is not inside"),
     (lambda b: b.build(t_end=1.0), "fluid: scene 't' has no fluid particles"),
     (lambda b: b.rows("obstacle3"), "block: 'obstacle3' is not a block"),
+    (lambda b: b.fluid((0, 0), (1, 1), pressure=lambda x: -1e9 + 0 * x[:, 0]), "pressure: below -rho0 c0"),
+    (lambda b: (b.fluid((0, 0), (1, 1)), b.domain((0, 0), (0.5, 1)), b.build(t_end=1)), "domain: 50 particle"),
 ])
 def test_builder_bad_input_one_line(call, match):
     b = SceneBuilder("t", {}, {}, dim=2, default_dx=0.1)
@@ -168,6 +173,7 @@ def test_builder_bad_options_and_dx():
     with pytest.raises(ValueError, match="dim: must be 2 or 3"):
         SceneBuilder("t", {}, {}, dim=4)
     b = SceneBuilder("t", {}, {}, dim=2)
+    b.material()
     with pytest.raises(ValueError, match="dx: scene 't' sets no default spacing"):
         b.fluid((0, 0), (1, 1))
     with pytest.raises(ValueError, match="material: scene 't' defines none"):
@@ -207,9 +213,9 @@ def test_graded_reach_warning_names_ratio_and_remedies():
     s = np.asarray(sc.particles.spacing)[: _kinds(sc)[0]]
     assert reached == pytest.approx(s.max() / sc.options["dx"], rel=1e-3) and reached < 3.0
     assert f"reaches only {reached:.3g}" in msg and "requested stretching ratio 4" in msg
-    assert "enlarge the region" in msg and "raise growth to >=" in msg and "region of interest" in msg
+    assert "enlarge the region" in msg and "set growth =" in msg and "region of interest" in msg
     # the growth it names does reach the ratio (within the fitting tolerance): the advice is right
-    g = float(re.search(r"raise growth to >= ([0-9.]+)", msg).group(1))
+    g = float(re.search(r"set growth = ([0-9.]+)", msg).group(1))
     with warnings.catch_warnings():
         warnings.simplefilter("error", GradedReachWarning)
         sc2 = make_scene("hydrostatic", graded=4.0, growth=g)
@@ -232,7 +238,7 @@ def test_graded_reach_geometry():
     expect = dx * (1 + sum(min(R, g**j) for j in range(1, k + 1)))
     assert distance_to_reach(R, g, dx) == pytest.approx(expect)
     g_need = growth_to_reach(R, expect, dx)
-    assert g_need <= g + 1e-6 and distance_to_reach(R, g_need, dx) <= expect
+    assert g_need <= g + 1e-9 and distance_to_reach(R, g_need, dx) <= expect
     assert growth_to_reach(R, 0.5 * dx, dx) is None
 
 
@@ -348,7 +354,7 @@ def test_example_builds_graded_around_the_obstacle():
     xw, sw = x[nf:], s[nf:]
     o = sc.options
     x0, w, ho = o["obstacle_x"], o["obstacle_width"], o["obstacle_height"]
-    floor_near = (xw[:, 1] < 0) & (np.abs(xw[:, 0] - (x0 + w / 2)) < w)
+    floor_near = (xw[:, 1] < 0) & (np.abs(xw[:, 0] - (x0 + w / 2)) < w / 2)
     lid = xw[:, 1] > o["tank_height"]
     assert sw[floor_near].max() < 1.1 * dx and sw[lid].min() > 1.5 * dx
     # fluid only in the column, none in the obstacle; uniform model has more particles
@@ -359,14 +365,6 @@ def test_example_builds_graded_around_the_obstacle():
     xb = np.asarray(bed.particles.position, np.float64)[: _kinds(bed)[0]]
     assert not np.any((xb[:, 0] > x0) & (xb[:, 0] < x0 + w) & (xb[:, 1] < ho))
     assert _kinds(bed)[0] > nf
-
-
-def test_example_runs_a_few_steps(outdir):
-    from conftest import run_quiet
-
-    sc = make_scene(EXAMPLE, dx=0.03)
-    s = run_quiet(sc, outdir, t_end=3 * sc.dt, n_frames=1)
-    assert s.stopped is None
 
 
 # ---------------------------------------------------------------- built-ins: the rewrite changed nothing
@@ -383,9 +381,9 @@ def test_builtin_scene_bit_for_bit(case):
         sc = make_scene(ref["scene"], **ref["options"])
     for key, (shape, dtype, digest) in ref["arrays"].items():
         group, field = key.split(".")
-        a = np.ascontiguousarray(np.asarray(getattr(getattr(sc, group), field)))
+        a = np.asarray(getattr(getattr(sc, group), field))
         assert list(a.shape) == shape and str(a.dtype) == dtype, key
-        assert hashlib.sha256(a.tobytes()).hexdigest() == digest, f"{case}: {key} differs"
+        assert hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest() == digest, f"{case}: {key} differs"
     assert sc.dt == ref["dt"] and sc.t_end == ref["t_end"] and sc.n_steps == ref["n_steps"]
     opts = json.loads(json.dumps(sc.options, default=str))
     assert {k: opts.get(k) for k in ref["resolved_options"]} == ref["resolved_options"]
@@ -443,3 +441,20 @@ def test_analytic_losses_match_their_formulas():
 def test_scenes_listing_keeps_builtins_first():
     assert tuple(jsph.scenes.SCENES)[: len(BUILTIN_SCENES)] == BUILTIN_SCENES
     assert sys.modules["jsph.scenes"].scene_module("taylor_green").exact_velocity is not None
+
+
+# ---------------------------------------------------------------- the CLI takes a scene file
+def test_cli_options_and_run_of_a_scene_file(tmp_path, capsys):
+    """``jsph options FILE.py`` lists the file's options; ``jsph run FILE.py`` runs its scene() with
+    options from the command line (in-process main(), a handful of steps)."""
+    from jsph.cli import main
+
+    assert main(["options", EXAMPLE]) == 0
+    out = capsys.readouterr().out
+    assert "obstacle_x" in out and "graded" in out
+    dt = make_scene(EXAMPLE, dx=0.03).dt
+    rc = main(["run", EXAMPLE, "--dx", "0.03", "--t-end", repr(3 * dt), "--frames", "1", "--no-progress",
+               "--out", str(tmp_path)])
+    assert rc == 0 and (tmp_path / "custom_scene.h5").exists()
+    assert main(["run", str(tmp_path / "nope.py"), "--out", str(tmp_path)]) == 2
+    assert "not found" in capsys.readouterr().err

@@ -27,7 +27,7 @@ from conftest import run_quiet
 import jsph
 from jsph.io.hdf5 import read_config, read_diagnostics, read_frame
 from jsph.neighbors import AbstractNeighborSearch
-from jsph.run.errors import SimulationError
+from jsph.run.flags import SimulationError
 
 DOCS = os.path.join(os.path.dirname(__file__), "..", "docs", "output.md")
 
@@ -47,7 +47,7 @@ def _documented_layout():
 def hydro_run(tmp_path_factory):
     """A short hydrostatic run (fluid + walls), 4 frames."""
     out = str(tmp_path_factory.mktemp("hydro"))
-    scene = jsph.make_scene("hydrostatic", dx=1 / 10)
+    scene = jsph.make_scene("hydrostatic", dx=1 / 10, time_step="fixed")
     summary = run_quiet(scene, out, t_end=12 * scene.dt, n_frames=3)
     return scene, summary
 
@@ -118,7 +118,7 @@ def test_summary_fields(hydro_run):
 
 def test_compiled_once_per_run(tmp_path, monkeypatch):
     """Equal chunks -> the scan chunk is traced once for a whole run (no retracing per frame)."""
-    from jsph.run import chunk
+    from jsph.driver import chunk
 
     calls = []
     orig = chunk.kick_drift_kick
@@ -265,7 +265,7 @@ def _check_blowup(summary, scene, dt):
 
 
 def test_blowup_huge_gravity_stops_with_message(tmp_path):
-    scene = jsph.make_scene("hydrostatic", dx=1 / 10)
+    scene = jsph.make_scene("hydrostatic", dx=1 / 10, time_step="fixed")
     bad = scene.with_params(gravity=[0.0, -1e4])
     s = run_quiet(bad, str(tmp_path), t_end=200 * scene.dt, n_frames=20)
     _, _what, count, nf = _check_blowup(s, bad, scene.dt)
@@ -275,7 +275,7 @@ def test_blowup_huge_gravity_stops_with_message(tmp_path):
 
 
 def test_blowup_absurd_dt_stops_and_raises(tmp_path):
-    scene = jsph.make_scene("taylor_green", dx=1 / 12, shifting=False)
+    scene = jsph.make_scene("taylor_green", dx=1 / 12, shifting=False, time_step="fixed")
     bad = dataclasses.replace(scene, dt=scene.dt * 100)
     s = run_quiet(bad, str(tmp_path / "a"), t_end=400 * bad.dt, n_frames=40)
     step, _, _, _ = _check_blowup(s, bad, bad.dt)
@@ -348,7 +348,7 @@ def test_overflow_recovered_same_result(how, reference_tgv, tmp_path, monkeypatc
 def test_overflow_mid_run_by_compression(tmp_path):
     """Two fluid blocks driven into each other compress the fluid: neighbour counts grow past the
     allocated K during the run; the run reallocates and finishes without a blow-up."""
-    scene = jsph.make_scene("taylor_green", dx=1 / 20, shifting=False, c0=2.0, dtype="float64")
+    scene = jsph.make_scene("taylor_green", dx=1 / 20, shifting=False, c0=2.0, dtype="float64", alpha=0.5)
     p = scene.particles
     x = np.asarray(p.position)
     v = np.zeros_like(x)
@@ -357,8 +357,7 @@ def test_overflow_mid_run_by_compression(tmp_path):
     import jax.numpy as jnp
 
     p = eqx.tree_at(lambda s_: s_.velocity, p, jnp.asarray(v))
-    sc = dataclasses.replace(scene, particles=p).with_params(background_pressure=0.0, alpha=0.5)
-    sc = dataclasses.replace(sc, scheme=dataclasses.replace(sc.scheme, artificial_viscosity=True))
+    sc = dataclasses.replace(scene, particles=p).with_params(background_pressure=0.0)
     s = run_quiet(sc, str(tmp_path), t_end=0.06, n_frames=6)
     assert s.stopped is None
     assert s.n_reallocations >= 1
@@ -369,35 +368,46 @@ def test_overflow_mid_run_by_compression(tmp_path):
 
 
 # ---------------------------------------------------------------- resume
-def _resumed(tmp_path):
-    scene = jsph.make_scene("taylor_green", dx=1 / 12)
-    run_quiet(scene, str(tmp_path), t_end=8 * scene.dt, n_frames=4)
-    s = run_quiet(scene, str(tmp_path), t_end=16 * scene.dt, n_frames=8, resume=True)
-    assert s.stopped is None
-    with h5py.File(s.h5_path, "r") as f:
-        t = f["time"][:]
-        x = f["particles/position"][:]
-        n_diag = {k: ds.shape[0] for k, ds in f["diagnostics"].items()}
-    return scene, t, x, n_diag
+def _frames(path):
+    with h5py.File(path, "r") as f:
+        return f["time"][:], {k: f["particles"][k][:] for k in f["particles"]}
 
 
-def test_resume_appends_from_last_frame(tmp_path):
-    """``resume=True`` continues from the last frame on disk and appends frames to the same file."""
-    scene, t, x, n_diag = _resumed(tmp_path)
-    assert len(t) >= 9 and set(n_diag.values()) == {len(t)}
-    np.testing.assert_allclose(np.diff(t), 2 * scene.dt, rtol=1e-4)
-    assert np.all(np.isfinite(x))
-    assert t[-1] >= 16 * scene.dt * (1 - 1e-6)
-
-
-def test_resume_stops_at_t_end(tmp_path):
-    """The resumed run counts steps, not float32 time: it ends exactly at t_end (no extra chunk)."""
-    scene, t, _, _ = _resumed(tmp_path)
-    assert len(t) == 9
-    assert t[-1] == pytest.approx(16 * scene.dt, rel=1e-5)
+@pytest.mark.parametrize("time_step", ["fixed", "adaptive"])
+def test_resume_continues_bit_for_bit(tmp_path, time_step):
+    """A run stopped half-way and resumed from its file equals the uninterrupted run exactly: every frame
+    stores the restart state (acceleration, dt, step, neighbour reference positions and capacities)."""
+    scene = jsph.make_scene("taylor_green", dx=1 / 12, time_step=time_step)
+    t_end = 16 * scene.dt
+    full = run_quiet(scene, str(tmp_path / "full"), t_end=t_end, n_frames=8)
+    run_quiet(scene, str(tmp_path / "cut"), t_end=t_end / 2, n_frames=4)
+    res = run_quiet(scene, str(tmp_path / "cut"), t_end=t_end, n_frames=8, resume=True)
+    assert res.stopped is None and full.stopped is None
+    assert res.n_steps == full.n_steps, "the summary counts every step of the run, before and after the resume"
+    assert any("resumed from step" in line for line in res.lines())
+    t_a, a = _frames(full.h5_path)
+    t_b, b = _frames(res.h5_path)
+    np.testing.assert_array_equal(t_a, t_b)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    assert not np.array_equal(a["position"][0], a["position"][-1]), "the particles moved"
 
 
 def test_resume_without_previous_run_is_an_error(tmp_path):
     scene = jsph.make_scene("taylor_green", dx=1 / 12)
     with pytest.raises(ValueError, match="resume"):
         run_quiet(scene, str(tmp_path), t_end=4 * scene.dt, resume=True)
+
+
+# ---------------------------------------------------------------- time stepping
+def test_frames_land_on_output_times_and_run_ends_at_t_end(tmp_path):
+    """Adaptive dt: the step that reaches a frame time is shortened to end there (no overshoot of t_end)."""
+    scene = jsph.make_scene("taylor_green", dx=1 / 12)
+    t_end = 0.0123  # not a multiple of any step
+    s = run_quiet(scene, str(tmp_path), t_end=t_end, n_frames=5)
+    t, _ = _frames(s.h5_path)
+    np.testing.assert_allclose(t, t_end * np.arange(6) / 5, rtol=1e-6, atol=0)
+    assert s.t_end == pytest.approx(t_end, rel=1e-6)
+    with h5py.File(s.h5_path, "r") as f:
+        dts = f["diagnostics/dt"][1:]
+    assert np.all(dts > 0)

@@ -341,3 +341,23 @@ def test_graded_edges_bad_input():
         geo.graded_edges(1.0, 1.0, lambda u: np.ones_like(u), dx_min=0.1)
     with pytest.raises(ValueError, match="spacing"):
         geo.graded_edges(0.0, 1.0, lambda u: np.zeros_like(u), dx_min=0.1)
+
+
+def test_graded_reach_reports_short_and_full_fills():
+    """graded_reach: a region far larger than the growth distance reaches the ratio (not short); one
+    smaller than it reaches exactly the fill's largest spacing, is short, and names the distances."""
+    from jsph.geometry import BoxSurface, distance_to_reach, graded_fill, graded_reach
+
+    dx, R, g = 0.01, 3.0, 1.2
+    roi = BoxSurface(faces=("-x",), fill="inside")
+    need = distance_to_reach(R, g, dx)
+    big = graded_fill([0, 0], [3 * need, 0.2], dx_min=dx, ratio=R, growth=g, roi=roi)
+    r = graded_reach(big, dx_min=dx, ratio=R, growth=g, roi=roi, lo=[0, 0], hi=[3 * need, 0.2])
+    assert not r.short and r.reached == pytest.approx(R, rel=0.05)
+    small = graded_fill([0, 0], [0.5 * need, 0.2], dx_min=dx, ratio=R, growth=g, roi=roi)
+    r = graded_reach(small, dx_min=dx, ratio=R, growth=g, roi=roi, lo=[0, 0], hi=[0.5 * need, 0.2])
+    assert r.short and r.reached == pytest.approx(small.spacing.max() / dx)
+    # available = farthest cell centre + half its spacing; spacing = sqrt(cell area), not the cell's
+    # thickness, so within the cells' aspect (a few per cent of one cell, < 1 % of the gap)
+    assert r.available == pytest.approx(0.5 * need, rel=0.01) and r.needed == pytest.approx(need)
+    assert "reaches only" in r.message() and "\n" not in r.message()

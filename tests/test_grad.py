@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import jsph
-from jsph.rollout import TRACE_COUNT, make_rollout
+from jsph.run.rollout import make_rollout
 
 #: relative error of AD against central differences, per dtype (the issue's target for float64)
 FD_RTOL = {jnp.float64: 1e-5}
@@ -168,7 +168,9 @@ def test_nested_checkpointed_gradients_equal_plain():
     np.testing.assert_array_equal(np.asarray(out.frames.position[0]), np.asarray(s.particles.position))
     np.testing.assert_allclose(np.asarray(out.frames.velocity[-1]), np.asarray(ref.final.velocity), rtol=1e-12,
                                atol=1e-14)
-    np.testing.assert_allclose(np.asarray(out.frames.time), np.arange(3) * 6 * s.dt, rtol=1e-12)
+    # frames after 0, 6, 12 steps: at the times the per-step info reaches then (adaptive dt)
+    t_info = np.concatenate([[0.0], np.asarray(ref.info.time)])
+    np.testing.assert_allclose(np.asarray(out.frames.time), t_info[[0, 6, 12]], rtol=1e-12)
     np.testing.assert_allclose(np.asarray(out.info.kinetic_energy), np.asarray(ref.info.kinetic_energy), rtol=1e-12)
 
 
@@ -180,11 +182,10 @@ def test_grad_of_200_step_rollout_does_not_retrace():
         return fn(params).info.kinetic_energy[-1]
 
     g = jax.jit(jax.grad(loss), compiler_options=FAST_COMPILE)
-    before = TRACE_COUNT["rollout"]
     g1 = g(s.params)
-    assert TRACE_COUNT["rollout"] - before == 1
+    assert g._cache_size() == 1
     g2 = g(s.with_params(h_ratio=1.3, c0=11.0).params)
-    assert TRACE_COUNT["rollout"] - before == 1
+    assert g._cache_size() == 1, "new parameter values must not retrace the rollout"
     for gi in (g1, g2):
         assert np.isfinite(float(gi.h_ratio)) and float(gi.h_ratio) != 0.0
     assert float(g1.h_ratio) != float(g2.h_ratio)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import jsph
-from jsph.rollout import RolloutError
+from jsph.run.flags import RolloutError
 
 FAST_COMPILE = {"xla_backend_optimization_level": 0}
 
@@ -20,9 +20,10 @@ def test_overflow_and_blowup_are_flags_under_jit_and_errors_outside(scene):
     small = {"capacity_h_ratio": 1.0, "neighbor_slack": 1.0, "compiler_options": FAST_COMPILE}  # too small for 1.23
     out = jax.jit(lambda p: jsph.rollout(scene, p, 6, **small), compiler_options=FAST_COMPILE)(scene.params)
     assert int(out.overflow) != 0  # returned, not raised
-    with pytest.raises(RolloutError, match=r"neighbour capacity overflow .*h_ratio <= 1"):
+    with pytest.raises(RolloutError, match=r"neighbour list full .*allocated for h_ratio <= 1"):
         jsph.rollout(scene, scene.params, 6, **small)
-    ok = {"compiler_options": FAST_COMPILE}
+    # the fixed step: a 200x velocity must blow up (the adaptive step would shrink dt with the speed)
+    ok = {"compiler_options": FAST_COMPILE, "time_step": jsph.FixedStep(scene.dt)}
     fast = eqx.tree_at(lambda p: p.velocity, scene.particles, 200.0 * scene.particles.velocity)
     out = jsph.rollout(scene, scene.params, 6, particles=fast, raise_on_error=False, **ok)
     assert int(out.bad) != 0 and int(out.first_bad_step) >= 1
@@ -34,3 +35,17 @@ def test_overflow_and_blowup_are_flags_under_jit_and_errors_outside(scene):
     with pytest.raises(ValueError, match="particles.position: expected shape"):
         jsph.rollout(scene, scene.params, 6, particles=eqx.tree_at(lambda p: p.position, scene.particles,
                                                                    scene.particles.position[:, :1]), **ok)
+
+
+@pytest.mark.parametrize("name,dx", [("taylor_green", 0.05), ("dam_break", 0.05715 / 6), ("poiseuille", 1e-4),
+                                     ("hydrostatic", 0.1), ("dam_break_3d", 0.12)])
+@pytest.mark.parametrize("h_ratio", [1.0, 1.3, 2.0])
+def test_any_concrete_h_ratio_just_works(name, dx, h_ratio):
+    """Concrete params allocate neighbour capacity for themselves: no overflow for h/dx in [1, 2]
+    (the scene was built for 1.23; the issue's case: taylor_green dx = 0.05 with h_ratio = 1.3)."""
+    scene = jsph.make_scene(name, dx=dx)
+    params = scene.with_params(h_ratio=h_ratio).params
+    out = jsph.rollout(scene, params, 3, compiler_options=FAST_COMPILE)
+    assert bool(out.ok)
+    assert np.allclose(np.asarray(out.final.h)[: scene.scheme.n_fluid] / np.asarray(scene.particles.spacing)
+                       [: scene.scheme.n_fluid], h_ratio, rtol=1e-5) or scene.options["h_mode"] != "fixed"

@@ -134,19 +134,12 @@ def test_resume_from_file_alone(tmp_path, capsys):
     assert main([*args, "--out", str(cut)]) == 0
     h5 = cut / "taylor_green.h5"
     with h5py.File(h5, "a") as f:  # keep frames 0..2 of 5: as if the run had been killed
-        for k, ds in list(f["particles"].items()) + list(f["diagnostics"].items()) + [("time", f["time"])]:
-            ds.resize(3, axis=0)
+        n_frames = len(f["time"])
+        f.visititems(lambda k, v: v.resize(3, axis=0) if isinstance(v, h5py.Dataset) and v.ndim
+                     and v.shape[0] == n_frames and k != "time" else None)
+        f["time"].resize(3, axis=0)
     assert main(["run", "--resume", str(h5), "--no-progress"]) == 0
-    a, b = _datasets(full / "taylor_green.h5"), _datasets(h5)
-    # the driver continues to t_end = 0.02 with the original frame spacing (the full run rounded
-    # its end up to 4 whole chunks, 0.028): the frames both files hold are at the same times
-    n = len(b["time"])
-    assert n >= 4 and b["time"][-1] >= 0.02
-    np.testing.assert_array_equal(b["time"], a["time"][:n])
-    a = {k: v[:n] for k, v in a.items() if k.startswith("particles/")}
-    # the resumed part starts from the stored frame with a freshly built neighbour list (its rows
-    # are in another order, so the float32 sums round differently): agreement to a few float32 ulps
-    np.testing.assert_allclose(b["particles/position"], a["particles/position"], rtol=0, atol=1e-5)
-    np.testing.assert_allclose(b["particles/velocity"], a["particles/velocity"], rtol=0, atol=1e-4)
+    # every frame stores the full restart state (driver): the continued run is the uninterrupted one
+    _assert_same_arrays(full / "taylor_green.h5", h5)
     assert main(["run", "--resume", str(tmp_path / "none.h5")]) == 2
     assert "--resume" in capsys.readouterr().err

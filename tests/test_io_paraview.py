@@ -67,7 +67,8 @@ def test_xdmf_references_hdf5_without_copy(walled_run):
     xdmf = os.path.splitext(walled_run)[0] + ".xdmf"
     assert os.path.getsize(xdmf) < os.path.getsize(walled_run) / 2 or os.path.getsize(xdmf) < 50_000
     items = [e for e in ET.parse(xdmf).iter("DataItem") if e.get("Format") == "HDF"]
-    assert items and all(e.text.strip().startswith(os.path.basename(walled_run) + ":/particles/") for e in items)
+    assert items and all(e.text.strip().split(":/")[0] == os.path.basename(walled_run) for e in items)
+    assert all(e.text.strip().split(":/")[1].split("/")[0] in ("particles", "state") for e in items)
     assert not [e for e in ET.parse(xdmf).iter("DataItem") if e.get("Format") == "XML" and len(e.text.split()) > 12]
 
 

@@ -41,7 +41,8 @@ print("ok")
 def test_diagnostics_figure_panels(run):
     from jsph.io.plot import diagnostics_figure
 
-    ref = {"front_Z_over_a": {"x": "T", "x_ref": [0.5, 1.0], "y_ref": [1.1, 1.4], "label": "experiment"}}
+    # T reaches 0.01 s * sqrt(2 g / a) = 0.185: the point at T = 5 is beyond the run and not drawn
+    ref = {"front_Z_over_a": {"x": "T", "x_ref": [0.05, 0.1, 5.0], "y_ref": [1.1, 1.4, 9.0], "label": "experiment"}}
     fig = diagnostics_figure(run, reference=ref)
     titles = [ax.get_title() for ax in fig.axes]
     assert titles[:2] == ["kinetic energy (fluid) [J]", "total mass: relative change"]

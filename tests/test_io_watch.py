@@ -22,9 +22,20 @@ class _Params:
     alpha: np.ndarray
 
 
+class _Layout:
+    def describe(self):
+        return [{"name": "fluid", "rows": [0, 50]}, {"name": "walls", "rows": [50, 60]}]
+
+
 @dataclasses.dataclass
 class _Scheme:
+    """What FrameWriter reads of a scheme: n_fluid, describe(), layout.describe()."""
+
     n_fluid: int
+    layout: _Layout = dataclasses.field(default_factory=_Layout)
+
+    def describe(self):
+        return ["fake stage"]
 
 
 @dataclasses.dataclass
@@ -34,6 +45,7 @@ class _Scene:
     params: _Params = dataclasses.field(default_factory=lambda: _Params(np.float32(0.1)))
     scheme: _Scheme = dataclasses.field(default_factory=lambda: _Scheme(50))
     dt: float = 1e-3
+    stepper: str = "FixedStep(dt=1e-3)"
 
 
 class _Particles:

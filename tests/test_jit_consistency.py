@@ -16,10 +16,10 @@ import equinox as eqx
 import jax
 import numpy as np
 import pytest
-from conftest import tol
+from conftest import evaluate, tol
 
 import jsph
-from jsph.integrator import evaluate, kick_drift_kick
+from jsph.integrator import kick_drift_kick
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +65,7 @@ def test_rhs_jit_equals_no_jit(big_tgv):
 def test_step_jit_equals_no_jit(big_tgv):
     """One full KDK step (drift, Verlet-skin neighbour update, RHS, kick)."""
     scene, nbrs = big_tgv
-    init, step = kick_drift_kick(scene.scheme, scene.search, scene.dt)
+    init, step = kick_drift_kick(scene.scheme, scene.search, scene.stepper)
     state = eqx.filter_jit(init)(scene.particles, nbrs, scene.params)
     s_jit, info_jit = eqx.filter_jit(step)(state, scene.params)
     with jax.disable_jit():

@@ -12,8 +12,9 @@ import equinox as eqx
 import numpy as np
 import pytest
 
+from conftest import evaluate
+
 import jsph
-from jsph.integrator import evaluate
 
 METHODS = ["all_pairs", "linked_list", "improved_linked_list", "adt"]
 
@@ -27,7 +28,7 @@ def runs():
         h = scene.scheme.smoothing_length(p, scene.params)
         nbrs = scene.search.allocate(p.position, h, max_neighbors=40)  # one K: one RHS compilation
         assert int(nbrs.overflow) == 0
-        _, acc, _, _ = eqx.filter_jit(evaluate)(scene.scheme, p, nbrs, scene.params, p.velocity)
+        _, acc, _, _ = eqx.filter_jit(evaluate, )(scene.scheme, p, nbrs, scene.params, p.velocity)
         out[method] = np.asarray(acc)
     return out
 

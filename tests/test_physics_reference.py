@@ -15,13 +15,12 @@ import math
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import evaluate, wcsph
 
 from jsph.geometry import lattice
-from jsph.integrator import evaluate
 from jsph.kernels import CubicSpline
 from jsph.neighbors import AllPairs
 from jsph.params import Params
-from jsph.scheme import WCSPH
 from jsph.space import Box
 from jsph.state import FLUID, WALL, Particles
 
@@ -173,9 +172,7 @@ def test_rhs_matches_numpy_loops(delta):
     dt = 1e-3
     box = Box([-1, -1], [2, 2])
     kernel = CubicSpline()
-    scheme = WCSPH(
-        box=box, n_fluid=nf, n_wall=nw, kernel=kernel, laminar_viscosity=True, density_diffusion=delta > 0
-    )
+    scheme = wcsph(box, nf, nw, kernel=kernel, laminar_viscosity=True, density_diffusion=delta > 0)
     params = Params.create(
         dim=2,
         h_ratio=h_ratio,
@@ -227,7 +224,7 @@ def test_rhs_matches_numpy_loops_periodic_free_slip():
         "delta": 0.0,
     }
     box = Box([0, 0], [1, 1], periodic=(True, True))
-    scheme = WCSPH(box=box, n_fluid=n, n_wall=0, laminar_viscosity=True)
+    scheme = wcsph(box, n, 0, laminar_viscosity=True)
     params = Params.create(
         dim=2,
         alpha=prm["alpha"],

@@ -12,7 +12,8 @@ import pytest
 from conftest import run_quiet
 
 import jsph
-from jsph.scenes import SCENES, scene_module, scene_options
+from jsph.scenes import BUILTIN_SCENES as SCENES  # the built-ins (plug-ins may add more names)
+from jsph.scenes import scene_module, scene_options
 
 #: coarsest resolution each scene accepts (keeps the smoke runs to seconds)
 COARSE = {
@@ -22,6 +23,12 @@ COARSE = {
     "poiseuille": 1e-3 / 10,
     "hydrostatic": 0.1,
 }
+
+
+def _counts(scene):
+    """(fluid, wall) particle counts from the particle kinds ([fluid | walls] order)."""
+    kind = np.asarray(scene.particles.kind)
+    return int((kind == jsph.FLUID).sum()), int((kind == jsph.WALL).sum())
 
 
 def test_every_scene_has_a_smoke_resolution():
@@ -42,16 +49,17 @@ def test_scene_module_documents_itself(name):
 def test_scene_initial_state(name):
     scene = jsph.make_scene(name, dx=COARSE[name])
     p = scene.particles
-    nf, nw = scene.scheme.n_fluid, scene.scheme.n_wall
-    assert p.n == nf + nw and nf > 0
     kind = np.asarray(p.kind)
+    nf, nw = _counts(scene)
+    assert p.n == nf + nw and nf > 0
     assert np.all(kind[:nf] == jsph.FLUID) and np.all(kind[nf:] == jsph.WALL)
     for field in ("position", "velocity", "density", "mass", "h", "spacing"):
         assert np.all(np.isfinite(np.asarray(getattr(p, field)))), field
     assert np.all(np.asarray(p.mass) > 0) and np.all(np.asarray(p.h) > 0)
     assert scene.dt > 0 and scene.t_end > 0 and math.isfinite(scene.dt)
-    # configuration: every documented option is recorded, with the resolved dx
-    assert set(scene.options) == set(scene_options(name))
+    # configuration: every documented option is recorded, with the resolved dx and the reached graded ratio
+    assert set(scene.options) == set(scene_options(name)) | {"graded_reached"}
+    assert scene.options["graded_reached"] == 1.0
     assert scene.options["dx"] > 0
     # particles inside the box
     x = np.asarray(p.position)
@@ -75,7 +83,7 @@ def test_default_resolution_and_with_params(name):
 
 @pytest.mark.parametrize("name", SCENES)
 def test_smoke_run(name, outdir):
-    scene = jsph.make_scene(name, dx=COARSE[name])
+    scene = jsph.make_scene(name, dx=COARSE[name], time_step="fixed")  # fixed dt: exactly 4 steps
     s = run_quiet(scene, outdir, t_end=4 * scene.dt, n_frames=1)
     assert s.stopped is None and s.n_steps == 4
     with h5py.File(s.h5_path, "r") as f:
@@ -94,7 +102,7 @@ def test_smoke_other_kernels(kernel, outdir):
     s = run_quiet(scene, outdir, t_end=4 * scene.dt, n_frames=1)
     assert s.stopped is None
     with h5py.File(s.h5_path, "r") as f:
-        p = f["particles/pressure"][-1][: scene.scheme.n_fluid]
+        p = f["particles/pressure"][-1][: _counts(scene)[0]]
     assert np.all(np.isfinite(p))
 
 
@@ -125,10 +133,10 @@ def test_dam_break_graded_walls_follow_the_fluid():
     dx = A_DB / 20
     uni = jsph.make_scene("dam_break", dx=dx)
     sc = jsph.make_scene("dam_break", dx=dx, **GRADED_DB)
-    nf, nw = sc.scheme.n_fluid, sc.scheme.n_wall
+    nf, nw = _counts(sc)
     x, s = np.asarray(sc.particles.position, np.float64), np.asarray(sc.particles.spacing, np.float64)
     xw, sw = x[nf:], s[nf:]
-    assert nw < 0.7 * uni.scheme.n_wall and sc.n_particles < 0.5 * uni.n_particles
+    assert nw < 0.7 * _counts(uni)[1] and sc.n_particles < 0.5 * uni.n_particles
     # floor under the surge path (x <= 4a) at dx_min; the walls grow to the ratio elsewhere
     floor = (xw[:, 1] < 0) & (xw[:, 0] > 0) & (xw[:, 0] < 4 * A_DB)
     np.testing.assert_allclose(sw[floor], dx, rtol=0.01)
@@ -151,7 +159,7 @@ def test_dam_break_graded_walls_follow_the_fluid():
     # uniform models keep the uniform walls
     from jsph.scenes._walls import tank_walls
 
-    xu = np.asarray(uni.particles.position, np.float64)[uni.scheme.n_fluid:]
+    xu = np.asarray(uni.particles.position, np.float64)[_counts(uni)[0]:]
     np.testing.assert_allclose(xu, tank_walls([0, 0], [L, Ht], uni.options["dx"], 3), atol=1e-6)
 
 
@@ -159,14 +167,12 @@ def test_dam_break_graded_walls_follow_the_fluid():
 def test_dam_break_graded_walls_extrapolate_hydrostatic_pressure(fine_faces):
     """Adami's wall pressure on graded walls (variable h, float64): the initial hydrostatic column
     gives p_w = rho0 g (2a - y_w) at the floor and left-wall particles beside the column."""
-    from jsph.run.chunk import init_state
+    from jsph.driver.chunk import init_run
 
     sc = jsph.make_scene("dam_break", dx=A_DB / 12, nnps="all_pairs", dtype="float64", fine_faces=fine_faces,
                          **GRADED_DB)
-    p0 = sc.particles
-    nbrs = sc.search.allocate(p0.position, sc.scheme.smoothing_length(p0, sc.params))
-    p = init_state(sc.scheme, sc.search, sc.dt, p0, nbrs, sc.params).particles
-    nf = sc.scheme.n_fluid
+    p = init_run(sc)[0].particles
+    nf = _counts(sc)[0]
     xw, sw = np.asarray(p.position)[nf:], np.asarray(p.spacing)[nf:]
     pw = np.asarray(p.pressure)[nf:]
     # the two wall layers within the fluid's support, beside the column away from its free surfaces
@@ -178,7 +184,7 @@ def test_dam_break_graded_walls_extrapolate_hydrostatic_pressure(fine_faces):
 
 
 def test_dam_break_graded_smoke_and_bad_options(outdir):
-    sc = jsph.make_scene("dam_break", dx=COARSE["dam_break"], **GRADED_DB)
+    sc = jsph.make_scene("dam_break", dx=COARSE["dam_break"], time_step="fixed", **GRADED_DB)
     s = run_quiet(sc, outdir, t_end=4 * sc.dt, n_frames=1)
     assert s.stopped is None and s.n_steps == 4
     with pytest.raises(ValueError, match="fine_faces"):

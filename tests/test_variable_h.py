@@ -8,8 +8,7 @@ so every particle is an interior particle (a full kernel support of neighbours);
 from scipy's periodic KD-tree (an independent reference), pair quantities from
 ``jsph.physics.pairs.pair_geometry``. Volumes V_j = spacing_j^2 (the cells tile the box exactly).
 
-Measured in float64 (h = 1.23 dx, cubic spline; max over all particles, mean / kernel average);
-the bounds asserted are these values with >= 25 % margin:
+Measured in float64 (h = 1.23 dx, cubic spline; max over all particles, mean / kernel average):
 
 ===========  ========  ===================  ===================  ===================
 quantity     h_mode    R = 2                R = 5                R = 10 (8.9)
@@ -22,12 +21,23 @@ grad err     fixed     1.08e-1 / 1.07e-1    1.08e-1 / 1.07e-1    1.10e-1 / 1.09e
 grad err     constant  2.6e-2               1.0                  1.0
 ===========  ========  ===================  ===================  ===================
 
+The bounds asserted are NOT these figures plus a margin; they come from the grading itself. Across
+one layer step the spacing changes by the growth factor g, so a particle's neighbours have h up to
+g times its own; with the mean h_ij a kernel W(r, h_ij) ~ h_ij^-d differs in normalisation from
+W(r, h_i) by at most d (g - 1) / 2 (first order in g - 1), and so does any moment built from it.
+That gives the first-order bound eps_g = d (g - 1) / 2 = 0.2 (2D, g = 1.2) for |S0 - 1|, |S1| / h
+and the gradient error; the rms of S0 - 1 must be below eps_g / 4, because the error lives on the
+layer steps only (one particle row in ~1/(g - 1) = 5 between steps, and the rms over the set is at
+most 1/2 the maximum). Constant h breaks the bound at R = 5 and 10 (0.88, 5.3).
 S0_i = sum_j V_j W_ij (+ self term V_i W(0, h_i)) interpolates f = 1; S1_i = sum_j V_j (x_j - x_i) W_ij
 is the error of interpolating a linear field f = a.x (the interpolant is f_i S0_i + a.S1_i);
 "grad err" is max_i |<grad f>_i - a| / |a| for the difference form <grad f>_i = sum_j V_j (f_j - f_i)
-grad_i W_ij (the form of the seed's continuity equation, v_ij . grad W); the renormalised form
-B_i^-1 sum_j V_j (f_j - f_i) grad_i W_ij (Bonet & Lok 1999), B_i = sum_j V_j (x_j - x_i) (x) grad_i W_ij,
-is exact for linear fields and is checked to round-off. The uniform lattice gives
+grad_i W_ij. The code applies that form in its continuity equation (d rho_i/dt = sum_j m_j rho_i/rho_j
+v_ij . grad_i W_ij): ``test_continuity_term_on_a_linear_velocity_field`` checks the code's term against
+the moment B_i = sum_j (m_j/rho_j) (x_j - x_i) (x) grad_i W_ij (d rho_i/dt = -rho_i tr(A B_i) for
+v = A x) computed here from the pair geometry, to round-off. (The previous "renormalised form exact"
+check applied inv(B^T) to B^T a: true for any invertible B; jsph has no renormalised operator.)
+The uniform lattice gives
 |S0 - 1| = 5.3e-4, grad err 2.9e-3 (the cubic spline's discretisation error at h = 1.23 dx).
 The errors of variable h sit on the layer steps (growth 1.2 here; 2.6e-2 / 6e-2 at growth 1.1).
 A single h over a graded set ("constant", the seed's constant-h algorithm, h = 1.23 mean dx)
@@ -40,6 +50,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+
+import equinox as eqx
 
 import jax
 import jax.numpy as jnp
@@ -54,7 +66,6 @@ from jsph.physics.pairs import gather, pair_geometry
 from jsph.physics.pressure import pressure_acceleration
 from jsph.physics.view import ParticleView
 from jsph.physics.viscosity import artificial_viscosity, laminar_viscosity
-from jsph.run.chunk import init_state, run_chunk
 from jsph.space import Box
 
 RATIOS = (2.0, 5.0, 10.0)
@@ -62,8 +73,9 @@ AVERAGES = ("mean", "kernel")
 KERNEL = CubicSpline()
 H_RATIO = 1.23
 L_BOX, DX_MIN, GROWTH = 2.0, 0.02, 1.2
-#: bounds for the variable-h ("fixed") sets, see the module docstring
-BOUND = dict(S0=0.05, S0_rms=0.02, S1=0.14, grad=0.15)
+#: first-order bound of the grading (module docstring): d (g - 1) / 2 in 2D with growth g
+EPS_G = 2 * (GROWTH - 1.0) / 2
+BOUND = dict(S0=EPS_G, S0_rms=EPS_G / 4, S1=EPS_G, grad=EPS_G)
 
 
 @functools.cache
@@ -126,7 +138,8 @@ def test_graded_sets_are_graded():
 @pytest.mark.parametrize("h_average", AVERAGES)
 @pytest.mark.parametrize("ratio", RATIOS)
 def test_interpolation_constant_and_linear(ratio, h_average):
-    """Variable h: sum_j V_j W_ij f_j reproduces f = 1 to < 4 % and f = a.x to < 6 % of |a| h."""
+    """Variable h: sum_j V_j W_ij f_j reproduces f = 1 and f = a.x within the grading's first-order
+    bound d (g - 1) / 2 = 0.2 (of 1 and of |a| h), the rms of S0 - 1 within 0.05."""
     S0, S1, _, h = moments(ratio, "fixed", h_average)
     assert np.max(np.abs(S0 - 1.0)) < BOUND["S0"]
     assert np.sqrt(np.mean((S0 - 1.0) ** 2)) < BOUND["S0_rms"]  # the errors sit on the layer steps
@@ -136,14 +149,57 @@ def test_interpolation_constant_and_linear(ratio, h_average):
 @pytest.mark.parametrize("h_average", AVERAGES)
 @pytest.mark.parametrize("ratio", RATIOS)
 def test_gradient_of_linear_field(ratio, h_average):
-    """grad of f = a.x: difference form within 8.5 % of |a|; renormalised form exact to round-off."""
+    """grad of f = a.x: the difference form is within the grading bound d (g - 1) / 2 = 0.2 of |a|."""
     _, _, B, _ = moments(ratio, "fixed", h_average)
     a = np.array([1.0, -0.5])
     diff_form = np.einsum("nab,a->nb", B, a)  # sum_j V_j (f_j - f_i) grad_i W_ij, f_j - f_i = a.(x_j - x_i)
     err = np.linalg.norm(diff_form - a, axis=1) / np.linalg.norm(a)
     assert err.max() < BOUND["grad"]
-    renorm = np.einsum("nab,nb->na", np.linalg.inv(np.transpose(B, (0, 2, 1))), diff_form)
-    np.testing.assert_allclose(renorm, np.broadcast_to(a, renorm.shape), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("h_average", AVERAGES)
+def test_continuity_term_on_a_linear_velocity_field(h_average):
+    """The code's continuity pair term (``jsph.physics.continuity.continuity``), summed over the
+    scipy neighbours of a graded periodic set with random densities and masses m_j = rho0 V_j:
+    d rho_i/dt = -rho_i tr(A B_i) for v = A x, B_i = sum_j (m_j/rho_j) (x_j - x_i) (x) grad_i W_ij.
+    Same products summed in another order: float64 round-off, 1e-12 of max |d rho/dt|."""
+    from jsph.physics.continuity import continuity
+
+    x, s = graded_set(5.0)
+    n = len(x)
+    rng = np.random.default_rng(3)
+    h = H_RATIO * s
+    box = Box([0.0, 0.0], [L_BOX, L_BOX], periodic=(True, True))
+    f64 = lambda a: jnp.asarray(a, jnp.float64)  # noqa: E731
+    idx = periodic_pairs(x, h, L_BOX, h_average)
+    g = pair_geometry(KERNEL, box, f64(x), f64(h), jnp.asarray(idx), h_average=h_average)
+    rho = 1000.0 * (1.0 + 0.05 * rng.standard_normal(n))
+    m = 1000.0 * s**2
+    A = np.array([[0.3, -1.1], [0.7, 0.2]])
+    # minimum-image velocity of a linear field: v_j - v_i = A (x_j - x_i) with the periodic x_j - x_i
+    v = np.zeros((n, 2))
+    view = _view(rho, v, m, n)
+    pi = jax.tree_util.tree_map(lambda a: a[:, None], view)
+    pj = gather(view.pad(), g.j)
+    dv = np.einsum("ab,nkb->nka", A, -np.asarray(g.dx))  # v_j - v_i per pair
+    pj = dataclasses.replace(pj, v=jnp.asarray(dv))  # pi.v = 0, so v_ij = -dv
+    bcast = lambda a: jnp.broadcast_to(a, g.j.shape + a.shape[2:])  # noqa: E731
+    per_pair = jax.vmap(jax.vmap(continuity))(jax.tree_util.tree_map(bcast, pi), pj, g) * g.mask
+    drho = np.asarray(jnp.sum(per_pair, axis=1))
+    vol = (m / rho)[np.asarray(g.j)] * np.asarray(g.mask)
+    B = np.einsum("nk,nka,nkb->nab", vol, -np.asarray(g.dx), np.asarray(g.grad_w))
+    expected = -rho * np.einsum("ab,nba->n", A, B)
+    assert np.abs(drho - expected).max() < 1e-12 * np.abs(expected).max()
+    # and it approximates -rho div v = -rho tr(A) within the grading bound
+    assert np.abs(drho / (-rho * np.trace(A)) - 1).max() < 4 * EPS_G  # |A| / |tr A| = 2.5: 4 eps_g covers it
+
+
+def _view(rho, v, m, n):
+    f64 = lambda a: jnp.asarray(a, jnp.float64)  # noqa: E731
+    return ParticleView(rho=f64(rho), p=f64(np.zeros(n)), v=f64(v), v_visc=f64(v), m=f64(m),
+                        c=f64(np.full(n, 20.0)), mu=f64(np.full(n, 1e-3)), rho0=f64(np.full(n, 1000.0)),
+                        fluid=f64(np.ones(n)), material=jnp.zeros(n, jnp.int32), h=f64(np.ones(n)),
+                        w_dx=f64(np.ones(n)))
 
 
 @pytest.mark.parametrize("ratio", (5.0, 10.0))
@@ -173,9 +229,7 @@ def _pair_forces(ratio: float, h_average: str, seed: int = 0):
     geom = pair_geometry(KERNEL, box, f64(x), f64(h), jnp.asarray(idx), h_average=h_average)
     rho = 1000.0 * (1.0 + 0.02 * rng.standard_normal(n))
     v = rng.standard_normal((n, 2))
-    view = ParticleView(rho=f64(rho), p=f64(1e3 * rng.random(n)), v=f64(v), v_visc=f64(v), m=f64(rho * s**2),
-                        c=f64(np.full(n, 20.0)), mu=f64(np.full(n, 1e-3)), rho0=f64(np.full(n, 1000.0)),
-                        fluid=f64(np.ones(n)))
+    view = dataclasses.replace(_view(rho, v, rho * s**2, n), p=f64(1e3 * rng.random(n)))
     pi = jax.tree_util.tree_map(lambda a: a[:, None], view)
     pj = gather(view.pad(), geom.j)
 
@@ -211,46 +265,44 @@ def test_pair_forces_antisymmetric(h_average):
 
 # --- whole scheme: conservation in float64 -------------------------------------------------------------
 
-def _run_steps(scene, n_steps: int):
-    sch, srch, prm, dt = scene.scheme, scene.search, scene.params, scene.dt
-    p0 = scene.particles
-    nbrs = srch.allocate(p0.position, sch.smoothing_length(p0, prm))
-    s0 = init_state(sch, srch, dt, p0, nbrs, prm)
-    s1, info = run_chunk(sch, srch, dt, s0, prm, n_steps)
-    assert int(s1.nbrs.overflow) == 0 and not np.asarray(info.bad).any()
-    return s0, s1
+def _run_steps(scene, n_steps: int, particles=None):
+    """(initial Particles, final Frame) of ``n_steps`` through the public ``jsph.rollout``."""
+    out = jsph.rollout(scene, n_steps=n_steps, particles=particles)  # raises RolloutError on overflow / blow-up
+    return (scene.particles if particles is None else particles), out.final
 
 
 @pytest.mark.parametrize("h_mode,h_average", [("fixed", "mean"), ("adaptive", "kernel")])
-def test_graded_tgv_conserves_mass_and_momentum(h_mode, h_average):
-    """Periodic graded Taylor-Green (R = 2, no walls, no gravity), float64, 20 steps: the cells tile
-    the box (sum V = 1), m_i = rho0 V_i, so total mass is rho0 * area to round-off and never
-    changes; total momentum stays at its initial value to round-off relative to sum m |v|."""
+def test_graded_tgv_conserves_momentum(h_mode, h_average):
+    """Periodic graded Taylor-Green (R = 2, no walls, no gravity), float64, 20 steps: total momentum
+    stays at its initial value to round-off relative to sum m |v| (the pair forces are antisymmetric
+    with per-particle h, ``test_pair_forces_antisymmetric``; no wall or body force acts). Mass is not
+    asserted: no code path of a run writes it (it is checked where something could change it: the
+    output round trip and resume, tests/test_conservation.py)."""
     scene = jsph.make_scene("taylor_green", dx=1 / 24, graded=2.0, growth=1.2, h_mode=h_mode, h_average=h_average,
                             dtype="float64")
     p = scene.particles
     sp = np.asarray(p.spacing)
     assert sp.max() / sp.min() > 1.8
     assert np.unique(np.asarray(p.h)).size > 1 or h_mode == "adaptive"
-    s0, s1 = _run_steps(scene, 20)
-    m = np.asarray(s1.particles.mass)
-    np.testing.assert_allclose(np.sum(sp**2), 1.0, rtol=1e-14)
-    np.testing.assert_allclose(m.sum(), 1.0, rtol=1e-14)  # rho0 = 1, area 1
-    np.testing.assert_array_equal(m, np.asarray(s0.particles.mass))
-    mom = lambda s: np.sum(m[:, None] * np.asarray(s.particles.velocity), axis=0)
-    scale = np.sum(m * np.linalg.norm(np.asarray(s0.particles.velocity), axis=1))
-    drift = np.abs(mom(s1) - mom(s0)).max() / scale
+    # random velocity noise breaks the Taylor-Green symmetry, under which even asymmetric pair forces
+    # would sum to zero (an unperturbed TGV passes with a pressure term that is not antisymmetric)
+    noise = 0.2 * np.random.default_rng(5).standard_normal(np.shape(p.velocity))
+    p = eqx.tree_at(lambda q: q.velocity, p, jnp.asarray(np.asarray(p.velocity) + noise, p.velocity.dtype))
+    p0, f1 = _run_steps(scene, 20, particles=p)
+    m = np.asarray(p0.mass)
+    mom = lambda v: np.sum(m[:, None] * np.asarray(v), axis=0)  # noqa: E731
+    scale = np.sum(m * np.linalg.norm(np.asarray(p0.velocity), axis=1))
+    drift = np.abs(mom(f1.velocity) - mom(p0.velocity)).max() / scale
     assert drift < tol("float64")["momentum"]
     # the flow did move (the test is not vacuous)
-    assert np.abs(np.asarray(s1.particles.position) - np.asarray(s0.particles.position)).max() > 1e-3 * sp.min()
+    assert np.abs(np.asarray(f1.position) - np.asarray(p0.position)).max() > 1e-3 * sp.min()
 
 
 # --- uniform case unchanged ----------------------------------------------------------------------------
 
 def _final(scene, n_steps=15):
-    _, s1 = _run_steps(scene, n_steps)
-    p = s1.particles
-    return {k: np.asarray(getattr(p, k)) for k in ("position", "velocity", "density", "pressure", "h")}
+    _, f = _run_steps(scene, n_steps)
+    return {k: np.asarray(getattr(f, k)) for k in ("position", "velocity", "density", "pressure", "h")}
 
 
 def test_uniform_scene_same_for_every_h_mode_and_average():

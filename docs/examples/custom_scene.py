@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 
+from jsph.physics import ArtificialViscosity, Continuity, DensityDiffusion, PressureGradient
 from jsph.scenes import BoxSurface, Option, SceneBuilder, positive
 
 DESCRIPTION = "2D water column hitting a rectangular obstacle in a closed tank, graded around the obstacle"
@@ -89,5 +90,8 @@ def scene(**options):
                 "obstacle_front_pressure": float(np.mean(po[front_face])),
                 "max_speed": float(np.max(np.linalg.norm(frame["velocity"][:nf], axis=1)))}
 
+    # the physics this scene needs and nothing else (delta-SPH only when delta > 0)
+    terms = (Continuity(), *([DensityDiffusion()] if o["delta"] > 0 else []), PressureGradient(),
+             ArtificialViscosity())
     return b.build(t_end=1.0, alpha=o["alpha"], delta=o["delta"], u_ref=math.sqrt(2 * G * h),
-                   scheme_kwargs=dict(density_diffusion=o["delta"] > 0), diagnostics=diagnostics)
+                   terms=terms, diagnostics=diagnostics)

@@ -82,9 +82,5 @@ def resolve_bounds(names, given: dict | None) -> dict[str, Bounds]:
     return out
 
 
-def to_constrained_tree(z: dict, bounds: dict[str, Bounds]) -> dict:
-    return {k: bounds[k].to_constrained(v) for k, v in z.items()}
-
-
 def as_array(value, like):
     return jnp.asarray(value, like.dtype).reshape(like.shape)

@@ -75,7 +75,7 @@ def simulate(scene, out: str = "results", *, t_end: float | None = None, n_frame
     times = [t for t in times if dtype.type(t) > state.time]
     writer = FrameWriter(h5_path, scene, resume=resume, run={"frames": n_frames, "t_end": t_end, "dir": out})
     if not resume:
-        writer.write(state.particles, float(state.time), scene.diagnostics, **restart_arrays(state))
+        writer.write(state.particles, float(state.time), _diagnostics(scene, state), **restart_arrays(state))
     bar = ProgressBar(t_end, enabled=progress, desc=scene.name)
     bar.update_to(float(state.time))
     loop = _Loop(scene, state, _chunk_length(scene, t_end / n_frames), bar)
@@ -84,7 +84,7 @@ def simulate(scene, out: str = "results", *, t_end: float | None = None, n_frame
         for tk in times:
             if not loop.advance_to(dtype.type(tk), raise_on_blowup, h5_path):
                 break
-            writer.write(loop.state.particles, float(loop.state.time), scene.diagnostics,
+            writer.write(loop.state.particles, float(loop.state.time), _diagnostics(scene, loop.state),
                          **restart_arrays(loop.state))
             bar.update_to(float(loop.state.time))
     finally:
@@ -163,6 +163,12 @@ def _finish(scene, out, h5_path, loop: _Loop, t_wall0, notes, png: bool) -> RunS
                       st.particles.n * loop.steps / max(loop.compute, 1e-9), loop.n_realloc, loop.n_builds, h5_path,
                       png_path, validation, loop.stopped, notes, min(dts, default=float("nan")),
                       max(dts, default=float("nan")))
+
+
+def _diagnostics(scene, state):
+    """The scene's per-frame diagnostics plus the time step and the step count of the frame."""
+    extra = {"dt": float(state.dt), "step": float(state.step)}
+    return lambda frame: {**scene.diagnostics(frame), **extra}
 
 
 def _check_finite(p):

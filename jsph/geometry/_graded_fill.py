@@ -256,15 +256,7 @@ def graded_fill(
     dx_min = check_positive(dx_min, "dx_min", where=where)
     ratio = check_ratio(ratio, where=where)
     growth = check_growth(growth, where=where)
-    if band is not None:
-        band = float(band)
-        if not (np.isfinite(band) and band >= 0):
-            raise ValueError(f"{where}: band (width kept at dx_min) must be None or >= 0, got {band!r}")
-    smooth = float(smooth)
-    if not (np.isfinite(smooth) and smooth >= 0):
-        raise ValueError(
-            f"{where}: smooth (layers the growth ramp is averaged over) must be >= 0, got {smooth!r}"
-        )
+    band, smooth = _check_band_smooth(band, smooth, where)
     if dx_min > np.min(hi - lo):
         raise ValueError(f"{where}: dx_min={dx_min} must be <= the smallest box edge {np.min(hi - lo)}")
     if inside is not None and not callable(inside):
@@ -278,30 +270,8 @@ def graded_fill(
         x = x[_filled(x, spec)]
         spacing = np.full(x.shape[0], dx_min)
     else:
-        cells: list = []
-        scale = float(np.max(hi - lo))
         law = {"dx_min": dx_min, "ratio": ratio, "growth": growth, "smooth": smooth}
-        if spec.inside:
-            b_in = 0.0 if band is None else band
-            _inside_cells(
-                spec.lo,
-                spec.hi,
-                spec.faces,
-                dict(law, n_band=band_layers(b_in + spec.band_inside, dx_min)),
-                scale,
-                cells,
-            )
-        if spec.outside:
-            b_out = self_similar_band(spec.lo, spec.hi, lo, hi, dx_min, growth) if band is None else band
-            _outside_cells(
-                spec.lo,
-                spec.hi,
-                lo,
-                hi,
-                dict(law, n_band=band_layers(b_out + spec.band_outside, dx_min)),
-                scale,
-                cells,
-            )
+        cells = _graded_cells(spec, lo, hi, law, band)
         if not cells:
             raise ValueError(
                 f"{where}: the roi {roi!r} leaves nothing to fill in [{lo.tolist()}, {hi.tolist()}]"
@@ -314,3 +284,33 @@ def graded_fill(
             raise ValueError(f"{where}: inside must return one bool per particle, got shape {keep.shape}")
         x, spacing = x[keep], spacing[keep]
     return GradedSet(x, spacing)
+
+
+def _check_band_smooth(band, smooth, where: str):
+    """``band`` (None or a finite float >= 0) and ``smooth`` (a finite float >= 0)."""
+    if band is not None:
+        band = float(band)
+        if not (np.isfinite(band) and band >= 0):
+            raise ValueError(f"{where}: band (width kept at dx_min) must be None or >= 0, got {band!r}")
+    smooth = float(smooth)
+    if not (np.isfinite(smooth) and smooth >= 0):
+        raise ValueError(
+            f"{where}: smooth (layers the growth ramp is averaged over) must be >= 0, got {smooth!r}"
+        )
+    return band, smooth
+
+
+def _graded_cells(spec: ShellSpec, lo, hi, law: dict, band) -> list:
+    """The cells (position, spacing) of the inside and outside layers of a resolved ROI."""
+    cells: list = []
+    scale = float(np.max(hi - lo))
+    dx_min = law["dx_min"]
+    if spec.inside:
+        b_in = 0.0 if band is None else band
+        n_band = band_layers(b_in + spec.band_inside, dx_min)
+        _inside_cells(spec.lo, spec.hi, spec.faces, dict(law, n_band=n_band), scale, cells)
+    if spec.outside:
+        b_out = self_similar_band(spec.lo, spec.hi, lo, hi, dx_min, law["growth"]) if band is None else band
+        n_band = band_layers(b_out + spec.band_outside, dx_min)
+        _outside_cells(spec.lo, spec.hi, lo, hi, dict(law, n_band=n_band), scale, cells)
+    return cells

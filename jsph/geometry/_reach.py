@@ -42,20 +42,19 @@ def distance_to_reach(ratio: float, growth: float, dx_min: float) -> float:
 
 
 def growth_to_reach(ratio: float, available: float, dx_min: float) -> float | None:
-    """Smallest growth in (1, 2] whose layers reach ``ratio`` within ``available`` (None: not even 2)."""
-    if distance_to_reach(ratio, 2.0, dx_min) > available:
-        return None
-    lo, hi = 1.0 + 1e-6, 2.0
-    for _ in range(50):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if distance_to_reach(ratio, mid, dx_min) <= available else (mid, hi)
-    return hi
+    """Smallest growth (on a 0.005 grid in (1, 2]) whose layers reach ``ratio`` within ``available``
+    (None: not even 2). D is not monotone in the growth (it rises while the layer count K stays and
+    drops when K does), so the grid is scanned rather than bisected."""
+    for g in np.arange(1.005, 2.0 + 1e-9, 0.005):
+        if distance_to_reach(ratio, float(g), dx_min) <= available:
+            return float(round(g, 3))
+    return None
 
 
 class GradedReach(NamedTuple):
     """requested / reached: dx_max/dx_min asked for and obtained (max spacing / dx_min); available:
-    how far the region extends from its ROI; needed: D(requested, growth); growth, growth_needed
-    (None: no growth <= 2 reaches it); where: the region, for the message."""
+    how far the region extends from its ROI; needed: D(requested, growth); growth; growth_needed: the
+    smallest growth that fits the ratio into ``available`` (None: none <= 2 does); where: the region."""
 
     requested: float
     reached: float
@@ -75,7 +74,7 @@ class GradedReach(NamedTuple):
         dx = self.dx_min
         fix = [f"enlarge the region to extend >= {self.needed:.4g} ({self.needed / dx:.0f} dx) from its fine region"]
         if self.growth_needed is not None:
-            fix.append(f"raise growth to >= {math.ceil(self.growth_needed * 100) / 100:.2f} (--set growth=...)")
+            fix.append(f"set growth = {self.growth_needed:g} (--set growth=...)")
         fix.append("make fewer faces fine (region of interest) so that the region is farther from them")
         fix.append(f"or ask for graded <= {self.reached:.3g}")
         return (f"graded: requested stretching ratio {self.requested:g} but {self.where} reaches only "

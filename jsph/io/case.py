@@ -41,12 +41,14 @@ def params_dict(params) -> dict:
 
 def case_from_scene(scene, *, output: dict | None = None, scene_path: str | None = None) -> dict:
     """The resolved case of ``scene``: name (or source file), resolved options, actual params."""
-    from .. import __version__
+    from .._version import __version__
 
     sc = {"name": scene.name}
     if scene_path is not None:
         sc["path"] = scene_path
-    case = {"case": {"jsph_version": __version__}, "scene": sc, "options": _plain(dict(scene.options)),
+    spec = getattr(scene, "option_spec", None)  # what the scene accepts (it may record more, e.g. graded_reached)
+    options = {k: v for k, v in scene.options.items() if not spec or k in spec}
+    case = {"case": {"jsph_version": __version__}, "scene": sc, "options": _plain(options),
             "params": params_dict(scene.params)}
     if output:
         case["output"] = {k: v for k, v in output.items() if v is not None}

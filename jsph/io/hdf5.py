@@ -75,7 +75,7 @@ class FrameWriter:
 
     def __init__(self, path: str, scene, *, resume: bool = False, run: dict | None = None, xdmf: bool = True,
                  case_file: bool = True):
-        from .. import __version__
+        from .._version import __version__
         from .case import case_from_scene, case_path_for, params_dict, to_toml
 
         self.path, self.xdmf, self.f = path, xdmf, None
@@ -94,6 +94,9 @@ class FrameWriter:
             f.attrs["scene"] = scene.name
             f.attrs["dt"] = scene.dt
             f.attrs["n_fluid"] = scene.scheme.n_fluid
+            f.attrs["scheme"] = json.dumps(scene.scheme.describe())  # the stages and terms, in order
+            f.attrs["layout"] = json.dumps(scene.scheme.layout.describe())  # row blocks
+            f.attrs["time_step"] = repr(scene.stepper)
             f.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8")
             f.create_group("particles")
             f.create_group("diagnostics")

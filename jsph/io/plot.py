@@ -2,7 +2,7 @@
 
 Every figure is a ``matplotlib.figure.Figure`` object, never a pyplot figure, and the global
 backend is never switched: in Jupyter, ``plt.plot`` cells after a run still show their plots, and
-the functions returning a Figure display inline when they are a cell's last expression.
+the Figures returned display inline (as PNG) when they are a cell's last expression.
 
     snapshot(h5, png, field="pressure", index=-1)     -> png path
     particles_figure(h5, field=..., index=...)          -> Figure
@@ -26,7 +26,17 @@ KIND_LABELS = {0: "fluid", 1: "walls", 2: "bodies"}
 def _figure(size=(7, 5), dpi=110):
     from matplotlib.figure import Figure
 
-    return Figure(figsize=size, dpi=dpi)
+    class JsphFigure(Figure):
+        """A plain Figure that also displays itself in Jupyter (PNG) without pyplot or a backend."""
+
+        def _repr_png_(self):
+            import io
+
+            buf = io.BytesIO()
+            self.savefig(buf, format="png")
+            return buf.getvalue()
+
+    return JsphFigure(figsize=size, dpi=dpi)
 
 
 def _field_values(frame_field: np.ndarray) -> np.ndarray:
@@ -113,8 +123,10 @@ def diagnostics_figure(h5_path: str, *, reference: dict | None = None):
         ax.plot(xs, d[k], label="jsph")
         if k + "_exact" in d:
             ax.plot(xs, d[k + "_exact"], "k--", label="exact")
-        if ref:
-            ax.plot(ref["x_ref"], ref["y_ref"], "o", ms=3, color="tab:red", label=ref.get("label", "reference"))
+        if ref:  # the measured points over the simulated range (plus a margin)
+            xr, yr = np.asarray(ref["x_ref"], float), np.asarray(ref["y_ref"], float)
+            keep = xr <= np.nanmax(xs) * 1.15 if len(xs) and np.nanmax(xs) > 0 else np.ones(len(xr), bool)
+            ax.plot(xr[keep], yr[keep], "o", ms=3, color="tab:red", label=ref.get("label", "reference"))
         if ref or k + "_exact" in d:
             ax.legend(fontsize=8)
         ax.set_title(k)

@@ -129,20 +129,7 @@ class BalancedADT(AbstractNeighborSearch):
         every gather, which runs ~3x slower.
         """
         n, d = x.shape
-        ib = bit_length(p)
-        kb = 32 - ib
-        if kb < 6:
-            raise ValueError(f"BalancedADT: too many particles ({n}) for 32-bit sort keys")
-        valid = jnp.arange(p) < n
-        xp = jnp.concatenate([x, jnp.zeros((p - n, d), x.dtype)], axis=0)
-        ids = jnp.arange(p, dtype=jnp.uint32)
-        orders, keys, spans = [], [], []
-        for a in range(d):
-            q, span = quantised_keys(xp[:, a], valid, kb)
-            packed = jnp.sort(jnp.left_shift(q, jnp.uint32(ib)) | ids)  # uint32 fast path
-            orders.append((packed & jnp.uint32((1 << ib) - 1)).astype(jnp.int32))
-            keys.append(jnp.right_shift(packed, jnp.uint32(ib)).astype(jnp.int32))
-            spans.append(span)
+        orders, keys, spans = _axis_orders(x, p)
         if d == 1 or levels == 0:
             return orders[0]
         pos = jnp.arange(p, dtype=jnp.int32)
@@ -350,3 +337,24 @@ def _new_position(w, wp, split: _Split, q):
     excl = g - node * half  # flagged slots before q in its segment (each earlier one holds half)
     local = q - node * (2 * half)
     return node * (2 * half) + jnp.where(flagged, excl, half + local - excl)
+
+
+def _axis_orders(x, p: int):
+    """Per axis: the order of the P padded particles by quantised coordinate, the sorted keys and the
+    key span (packed key|id sorts on the uint32 fast path)."""
+    n, d = x.shape
+    ib = bit_length(p)
+    kb = 32 - ib
+    if kb < 6:
+        raise ValueError(f"BalancedADT: too many particles ({n}) for 32-bit sort keys")
+    valid = jnp.arange(p) < n
+    xp = jnp.concatenate([x, jnp.zeros((p - n, d), x.dtype)], axis=0)
+    ids = jnp.arange(p, dtype=jnp.uint32)
+    orders, keys, spans = [], [], []
+    for a in range(d):
+        q, span = quantised_keys(xp[:, a], valid, kb)
+        packed = jnp.sort(jnp.left_shift(q, jnp.uint32(ib)) | ids)
+        orders.append((packed & jnp.uint32((1 << ib) - 1)).astype(jnp.int32))
+        keys.append(jnp.right_shift(packed, jnp.uint32(ib)).astype(jnp.int32))
+        spans.append(span)
+    return orders, keys, spans

@@ -61,6 +61,3 @@ class NeighborList(eqx.Module):
     def mask(self):
         """[N, K] bool: True where the slot holds a real neighbour."""
         return self.idx < self.idx.shape[0]
-
-    def did_overflow(self):
-        return self.overflow != 0

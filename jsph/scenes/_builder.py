@@ -162,7 +162,8 @@ class SceneBuilder:
         x, s = fluid_fill({**self.options, "scene": self.name}, lo, hi, self.dx, roi=roi)
         if self.graded > 1.0:
             where = f"fluid region {np.round(lo, 6).tolist()}-{np.round(hi, 6).tolist()}"
-            self.reaches.append(graded_reach(GradedSet(x, s), **self.law, roi=roi_eff, lo=lo, hi=hi, where=where))
+            self.reaches.append(graded_reach(GradedSet(x, s), **self.law, roi=roi_eff, lo=lo, hi=hi,
+                                             where=where))
         rho = self._density(x, m, density, pressure, surface if surface is not None else float(hi[-1]))
         vel = self._velocity(x, velocity)
         rho_mass = rho if mass == "initial" else np.full(len(x), m.rho0)
@@ -178,7 +179,12 @@ class SceneBuilder:
             if density is not None:
                 raise ValueError("density: give density or pressure, not both")
             p = np.broadcast_to(np.asarray(pressure(x) if callable(pressure) else pressure, np.float64), (n,))
-            return m.rho0 * (p * m.gamma / (m.rho0 * m.c0**2) + 1.0) ** (1.0 / m.gamma)
+            with np.errstate(invalid="ignore"):
+                rho = m.rho0 * (p * m.gamma / (m.rho0 * m.c0**2) + 1.0) ** (1.0 / m.gamma)
+            if not np.all(np.isfinite(rho) & (rho > 0)):
+                raise ValueError(f"pressure: below -rho0 c0^2/gamma = {-m.rho0 * m.c0**2 / m.gamma:.4g} somewhere "
+                                 "(no Tait density); raise c0 or add a background pressure")
+            return rho
         if density is None:
             return np.full(n, m.rho0)
         if isinstance(density, str):
@@ -264,10 +270,12 @@ class SceneBuilder:
         return self._domain
 
     # ------------------------------------------------------------------ build
-    def stable_dt(self, *, u_ref: float = 0.0, cfl: float = 0.25) -> float:
+    def stable_dt(self, *, u_ref: float = 0.0, cfl: float | None = None) -> float:
         """Fixed time step from the CFL, viscous and body-force limits (``stable_dt``) at the finest
-        nominal spacing (dx or an obstacle's), the largest c0 and nu of the materials and |gravity|."""
+        nominal spacing (dx or an obstacle's), the largest c0 and nu of the materials and |gravity|;
+        ``cfl`` defaults to the option ``cfl`` (0.25), the one the adaptive step uses."""
         self._need_materials()
+        cfl = float(self.options.get("cfl", 0.25)) if cfl is None else float(cfl)
         h_min = self.h_ratio * min([self.dx] + [w.dx_nominal for w in self.walls])
         g = math.hypot(*self.gravity) if self.gravity is not None else 0.0
         return stable_dt(h_min=h_min, c0=max(m.c0 for m in self.materials), u_ref=u_ref,
@@ -287,6 +295,17 @@ class SceneBuilder:
             hi[-1] += self.tank_box[1][-1] - self.tank_box[0][-1]
         return Box(lo, hi)
 
+    def _box_for(self, x: np.ndarray, spacing: np.ndarray) -> Box:
+        if self._domain is None:
+            return self.default_domain(x, spacing)
+        lo, hi = np.asarray(self._domain.lo), np.asarray(self._domain.hi)
+        tol = 1e-9 * float(np.max(hi - lo))
+        out = np.any((x < lo - tol) | (x > hi + tol), axis=1)
+        if out.any():
+            raise ValueError(f"domain: {int(out.sum())} particle(s) outside the box {lo.tolist()}-{hi.tolist()}, "
+                             f"e.g. at {x[out][0].tolist()}; enlarge it (or leave domain() out for the default)")
+        return self._domain
+
     def graded_reached(self) -> float:
         """max fluid spacing / dx (1 for uniform models), warning when below the request (the fluid is
         the graded model: walls follow it, ``tank(fine=...)``)."""
@@ -300,9 +319,9 @@ class SceneBuilder:
                 warnings.warn(worst.message() + f" (scene {self.name!r})", GradedReachWarning, stacklevel=3)
         return round(reached, 4)
 
-    def build(self, *, t_end: float, dt: float | None = None, u_ref: float = 0.0, cfl: float = 0.25,
+    def build(self, *, t_end: float, dt: float | None = None, u_ref: float = 0.0, cfl: float | None = None,
               alpha: float = 0.0, beta: float = 0.0, delta: float = 0.0, shifting: float = 0.0,
-              surface_tension: float = 0.0, scheme_kwargs: dict | None = None, terms=None, diagnostics=None,
+              surface_tension: float = 0.0, terms=None, wall_bc: str = "no_slip", diagnostics=None,
               validate=None, analytic_loss=None) -> Scene:
         """The Scene: particles [fluid | walls], scheme, neighbour search, params, dt.
 
@@ -310,8 +329,10 @@ class SceneBuilder:
         dt           fixed reference step (default :meth:`stable_dt` with ``u_ref``, ``cfl``).
         alpha, beta  artificial viscosity; delta: delta-SPH coefficient; shifting: particle-shifting
                      coefficient; surface_tension: sigma (Params leaves, differentiable).
-        scheme_kwargs  scheme switches (density_diffusion, laminar_viscosity, artificial_viscosity,
-                     shifting, energy, wall_bc); terms: the scene's physics terms (passed to the scheme).
+        terms        the scene's physics terms in any order (``jsph.physics``: Continuity, DensityDiffusion,
+                     PressureGradient, ArtificialViscosity, LaminarViscosity, EnergyEquation, ParticleShifting;
+                     default continuity + pressure + artificial viscosity), arranged by ``wcsph_stages``.
+        wall_bc      "no_slip" | "free_slip": the velocity walls show to the viscous terms.
         diagnostics(frame) -> dict, validate(h5 path) -> dict, analytic_loss(out, p0) -> scalar: see Scene.
         """
         self._need_materials()
@@ -327,11 +348,11 @@ class SceneBuilder:
                                   + [np.full(len(w.position), w.material) for w in self.walls]).astype(np.int32)
         rho_wall = np.concatenate([np.full(len(w.position), mats[w.material].rho0) for w in self.walls]
                                   + [np.zeros(0)])
-        box = self._domain or self.default_domain(np.concatenate([fx, wx]), np.concatenate([fs, ws]))
+        box = self._box_for(np.concatenate([fx, wx]), np.concatenate([fs, ws]))
         p, scheme, search, dtype = assemble(
             fluid_x=fx, fluid_dx=fs, wall_x=wx, wall_dx=ws, rho_fluid=np.concatenate([f.density for f in self.fluids]),
             rho_wall=rho_wall, box=box, opts=self.options, kernel=self.kernel, h_ratio=self.h_ratio,
-            velocity=np.concatenate([f.velocity for f in self.fluids]), scheme_kwargs=scheme_kwargs,
+            velocity=np.concatenate([f.velocity for f in self.fluids]), wall_bc=wall_bc,
             material=material, rho_mass=np.concatenate([f.rho_mass for f in self.fluids]), terms=terms)
         dt = self.stable_dt(u_ref=u_ref, cfl=cfl) if dt is None else float(dt)
         params = Params.create(dim=self.dim, h_ratio=self.h_ratio, alpha=alpha, beta=beta,

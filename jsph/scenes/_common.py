@@ -7,7 +7,7 @@ import numpy as np
 from ..kernels import KERNELS
 from ..neighbors import METHODS
 from ..layout import Layout
-from ..scheme import Scheme, wcsph_stages
+from ..scheme import DEFAULT_TERMS, Scheme, wcsph_stages
 from ..space import Box
 from ..state import FLUID, WALL, Particles
 from ._scene import COMMON_OPTIONS, Option, Scene, make_search_for
@@ -47,22 +47,8 @@ def dtype_of(opts: dict):
     return jnp.float32
 
 
-def terms_from_switches(*, artificial_viscosity: bool = True, laminar_viscosity: bool = False,
-                        density_diffusion: bool = False, energy: bool = False, shifting: bool = False) -> tuple:
-    """The WCSPH term list for on/off switches (continuity and the pressure gradient always)."""
-    from ..physics import (ArtificialViscosity, Continuity, DensityDiffusion, EnergyEquation, LaminarViscosity,
-                           ParticleShifting, PressureGradient)
-
-    terms = [Continuity()] + ([DensityDiffusion()] if density_diffusion else []) + [PressureGradient()]
-    terms += [ArtificialViscosity()] if artificial_viscosity else []
-    terms += [LaminarViscosity()] if laminar_viscosity else []
-    terms += [EnergyEquation()] if energy else []
-    terms += [ParticleShifting()] if shifting else []
-    return tuple(terms)
-
-
 def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Box, opts: dict, kernel,
-             h_ratio: float, velocity=None, scheme_kwargs=None, material=None, rho_mass=None, terms=None):
+             h_ratio: float, velocity=None, material=None, rho_mass=None, terms=None, wall_bc="no_slip"):
     """Particles ordered [fluid | walls], the scheme and the neighbour search for them.
 
     Masses are rho_mass * spacing^d (Shi et al. 2017: proportional to the particle's own area or
@@ -88,9 +74,7 @@ def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Bo
     mass = rho0 * spacing**dim
     p = Particles.create(x, spacing=spacing, density=rho, mass=mass, velocity=vel, h_ratio=h_ratio, kind=kind,
                          material=material, dtype=dtype)
-    switches = dict(scheme_kwargs or {})
-    wall_bc = switches.pop("wall_bc", "no_slip")
-    terms = terms_from_switches(**switches) if terms is None else tuple(terms)
+    terms = DEFAULT_TERMS if terms is None else tuple(terms)
     scheme = Scheme(box=box, layout=Layout.from_counts(nf, nw), stages=wcsph_stages(terms, walls=nw > 0),
                     kernel=kernel, h_mode=opts["h_mode"], h_average=opts["h_average"], wall_bc=wall_bc)
     search = make_search_for(opts["nnps"], box, kappa=kernel.support, h_min=float(h_ratio * spacing.min()),

@@ -156,8 +156,15 @@ class Scene:
         import equinox as eqx
         import jax.numpy as jnp
 
+        import jax
+
+        from ..checks import check_param_names, check_param_values
+
         params = self.params
+        check_param_names(changes, [f.name for f in dataclasses.fields(params)], where="with_params")
         for k, v in changes.items():
+            if not isinstance(v, jax.core.Tracer):  # concrete values: the ranges of jsph.checks.PARAM_RANGES
+                check_param_values(k, v, where="with_params")
             leaf = getattr(params, k)
             value = jnp.asarray(v, leaf.dtype)
             if k == "h_ratio" and value.shape in ((), (2,)):

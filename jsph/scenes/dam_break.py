@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from ..geometry import BoxSurface
+from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, PressureGradient
 from ._builder import SceneBuilder
 from ._common import check_resolution
 from ._scene import Option, Scene, positive
@@ -100,7 +101,7 @@ def build(**given) -> Scene:
         return surge_front_error(d["T"], d["front_Z_over_a"], t_max=3.0)
 
     return b.build(t_end=3.2 / t_scale, alpha=opts["alpha"], delta=opts["delta"], u_ref=math.sqrt(2 * G * H),
-                   scheme_kwargs=dict(density_diffusion=opts["delta"] > 0), diagnostics=diagnostics,
+                   terms=_terms(opts), diagnostics=diagnostics,
                    validate=validate)
 
 
@@ -157,3 +158,9 @@ def surge_front_error(T_sim, Z_sim, *, t_max: float = 3.0) -> dict:
                     f"front_max_rel_error{suffix}": float(np.abs(rel).max()),
                     f"front_mean_signed_rel_error{suffix}": float(rel.mean()), f"n_points{suffix}": int(sel.sum())})
     return out
+
+
+def _terms(opts: dict) -> tuple:
+    """Continuity (+ delta-SPH when delta > 0), pressure gradient, Monaghan viscosity."""
+    return (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),
+            ArtificialViscosity())

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, PressureGradient
 from ._builder import SceneBuilder
 from ._common import check_resolution
 from ._scene import Option, Scene
@@ -62,7 +63,7 @@ def build(**given) -> Scene:
         return height_errors(read_diagnostics(path))
 
     return b.build(t_end=1.2, alpha=opts["alpha"], delta=opts["delta"], u_ref=math.sqrt(2 * G * H0),
-                   scheme_kwargs=dict(density_diffusion=opts["delta"] > 0), diagnostics=diagnostics,
+                   terms=_terms(opts), diagnostics=diagnostics,
                    validate=validate)
 
 
@@ -88,3 +89,9 @@ def height_errors(diag: dict) -> dict:
         sim = np.interp(t_ref[sel], diag["time"], diag[name])
         out[f"{name}_mean_abs_error_m"] = float(np.mean(np.abs(sim - ref[col][sel])))
     return out
+
+
+def _terms(opts: dict) -> tuple:
+    """Continuity (+ delta-SPH when delta > 0), pressure gradient, Monaghan viscosity."""
+    return (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),
+            ArtificialViscosity())

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from ._analytic import HydrostaticPressure
+from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, PressureGradient
 from ._builder import SceneBuilder
 from ._common import check_resolution
 from ._scene import Option, Scene, positive
@@ -64,9 +65,9 @@ def build(**given) -> Scene:
                 "max_speed_over_sqrt_gH": diagnostics(fr)["max_speed"] / math.sqrt(G * H)}
 
     scene = b.build(t_end=1.0, alpha=opts["alpha"], delta=opts["delta"], u_ref=0.0,
-                    scheme_kwargs=dict(density_diffusion=opts["delta"] > 0), diagnostics=diagnostics,
+                    terms=_terms(opts), diagnostics=diagnostics,
                     validate=validate)
-    loss = HydrostaticPressure.create("hydrostatic: final pressure vs rho0 g (H - y)", scene.particles, nf,
+    loss = HydrostaticPressure.create("final pressure vs rho0 g (H - y)", scene.particles, nf,
                                       depth=H, g=G, rho0=RHO0, dx=dx)
     return dataclasses.replace(scene, analytic_loss=loss)
 
@@ -86,3 +87,9 @@ def pressure_profile(y, p, H, bins=10):
             yc = 0.5 * (a + b)
             out.append((yc / H, float(p[sel].mean() / (RHO0 * G * H)), 1 - yc / H))
     return out
+
+
+def _terms(opts: dict) -> tuple:
+    """Continuity (+ delta-SPH when delta > 0), pressure gradient, Monaghan viscosity."""
+    return (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),
+            ArtificialViscosity())

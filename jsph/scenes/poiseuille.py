@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from ._analytic import PoiseuilleProfile
+from ..physics import Continuity, LaminarViscosity, PressureGradient
 from ._builder import SceneBuilder
 from ._common import check_resolution
 from ._scene import Option, Scene
@@ -69,8 +70,8 @@ def build(**given) -> Scene:
                 out[f"u_max_error_over_umax_t{t_ref:g}"] = float(err.max() / U_MAX)
         return out
 
-    loss = PoiseuilleProfile("poiseuille: final u(y) vs the start-up series", nf, F, L, NU, U_MAX)
-    return b.build(t_end=0.25, u_ref=U_MAX, scheme_kwargs=dict(laminar_viscosity=True, artificial_viscosity=False),
+    loss = PoiseuilleProfile("final u(y) vs the start-up series", nf, F, L, NU, U_MAX)
+    return b.build(t_end=0.25, u_ref=U_MAX, terms=(Continuity(), PressureGradient(), LaminarViscosity()),
                    diagnostics=diagnostics, validate=validate, analytic_loss=loss)
 
 

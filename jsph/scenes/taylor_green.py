@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from ._analytic import KineticEnergyDecay
+from ..physics import ArtificialViscosity, Continuity, LaminarViscosity, ParticleShifting, PressureGradient
 from ._builder import SceneBuilder
 from ._common import check_resolution
 from ._scene import Option, Scene
@@ -59,10 +60,10 @@ def build(**given) -> Scene:
 
         return decay_errors(read_diagnostics(path), re)
 
-    loss = KineticEnergyDecay("taylor_green: kinetic-energy decay vs exp(-16 pi^2 t/Re)", b.n_fluid, float(re))
+    loss = KineticEnergyDecay("kinetic-energy decay vs exp(-16 pi^2 t/Re)", b.n_fluid, float(re))
     return b.build(t_end=0.5, dt=dt, alpha=opts["alpha"], shifting=U * dt / (b.h_ratio * dx),
-                   scheme_kwargs=dict(laminar_viscosity=True, artificial_viscosity=opts["alpha"] > 0,
-                                      shifting=opts["shifting"]),
+                   terms=(Continuity(), PressureGradient(), *([ArtificialViscosity()] if opts["alpha"] > 0 else []),
+                          LaminarViscosity(), *([ParticleShifting()] if opts["shifting"] else [])),
                    diagnostics=diagnostics, validate=validate, analytic_loss=loss)
 
 

@@ -1,0 +1,219 @@
+"""Adaptive vs fixed time step on the 2D dam break: which runs survive a faster sound speed, a stronger
+gravity, a stiffer fluid.
+
+    python experiments/adaptive_dt.py              # dx = a/10, 2 x 8 runs to the default t_end (~10-20 min on 2 cores)
+    python experiments/adaptive_dt.py --n 15       # finer
+    python experiments/adaptive_dt.py --reuse      # table + figure from the last runs' records
+
+The scene ``jsph.make_scene("dam_break", dx=a/n)`` runs to its default t_end (T = t sqrt(2 g / a) = 3.2)
+with ``jsph.simulate(..., progress=False, png=False)``, once with ``time_step="fixed"`` (the scene's
+reference dt = 0.25 h / (c0 + sqrt(2 g 2a)), computed at set-up for the scene's own c0) and once with
+``time_step="adaptive"`` (dt = min of the acoustic 0.25 h / (c + |v|), viscous, force 0.25 sqrt(h / |a|)
+limits, every step), for
+  (a) ``scene.with_params(c0=k c0)``, k = 1, 2, 4, 8: the fixed dt stays that of the original c0, so its
+      acoustic CFL number grows to ~0.25 k;
+  (b) ``scene.with_params(gravity=[0, -k 9.81])``, k = 1, 5, 25: faster flow, larger accelerations and
+      (c0 unchanged) a Mach number sqrt(k) times higher;
+  (c) the scene option ``c0_factor=40`` (``jsph run dam_break --set c0_factor=40``): the fixed dt is
+      computed from it at set-up, so both modes should run.
+Per run: finished or stopped (``summary.stopped``), steps, dt (the mean step of each output interval,
+(t_k - t_(k-1)) / (step_k - step_(k-1)) from the HDF5 ``/diagnostics/time`` and ``/diagnostics/step``:
+its minimum and median over the run; the last step before each frame is shortened to land on the
+frame time, so ``/diagnostics/dt`` itself is the shortened step), process CPU time and wall time of
+``simulate`` (compilation included), and the surge-front error against Martin & Moyce (primary
+digitisation, T <= 3; for the gravity runs T = t sqrt(2 k g / a), i.e. Froude scaling).
+Writes docs/tables/adaptive_dt.md and docs/figures/adaptive_dt.png; runs and records in
+results/adaptive_dt/ (git-ignored).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import re
+import sys
+import time
+
+import numpy as np
+import validate_lib as vl
+
+A = 0.05715
+G = 9.81
+RUNS = os.path.join(vl.ROOT, "results", "adaptive_dt")
+RECORDS = os.path.join(RUNS, "records.json")
+MODES = ("fixed", "adaptive")
+N_FRAMES = 64
+
+
+def cases():
+    """(tag, label, make_scene options, with_params builder or None, gravity factor)."""
+    out = []
+    for k in (1, 2, 4, 8):
+        out.append((f"c0x{k}", "baseline (c0 x 1 = gravity x 1)" if k == 1 else f"c0 x {k}", {}, ("c0", k), 1.0))
+    for k in (5, 25):
+        out.append((f"gx{k}", f"gravity x {k}", {}, ("gravity", k), float(k)))
+    out.append(("c0f40", "c0_factor=40", {"c0_factor": 40.0}, None, 1.0))
+    return out
+
+
+def build(n: int, mode: str, opts: dict, change):
+    import jsph
+
+    scene = jsph.make_scene("dam_break", dx=A / n, time_step=mode, **opts)
+    if change is None:
+        return scene
+    what, k = change
+    if what == "c0":
+        return scene.with_params(c0=k * np.asarray(scene.params.c0))
+    return scene.with_params(gravity=[0.0, -k * G])
+
+
+def one(n: int, tag: str, mode: str, opts: dict, change, g_factor: float) -> dict:
+    import jsph
+
+    scene = build(n, mode, opts, change)
+    out = os.path.join(RUNS, f"n{n}", f"{tag}_{mode}")
+    c0, w0 = time.process_time(), time.perf_counter()
+    s = jsph.simulate(scene, out=out, progress=False, png=False, n_frames=N_FRAMES)
+    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    rec = {
+        "tag": tag, "mode": mode, "n": n, "h5_path": os.path.relpath(s.h5_path, vl.ROOT),
+        "particles": scene.particles.n, "fluid": scene.scheme.n_fluid, "t_end": scene.t_end,
+        "stopped": s.stopped, "steps": int(s.n_steps), "dt_scene": float(scene.dt),
+        "dt_summary_min": s.dt_min, "dt_summary_max": s.dt_max, "cpu_s": cpu, "wall_s": wall,
+        "compute_s": s.compute_time, "c0": float(np.asarray(scene.params.c0).ravel()[0]), "g_factor": g_factor,
+    }
+    rec.update(derive(rec))
+    status = "finished" if s.stopped is None else f"STOPPED: {s.stopped}"
+    print(f"  [{tag} {mode}] {rec['steps']} steps to t = {rec['t_reached']:.4g} / {scene.t_end:.4g}, dt median "
+          f"{rec['dt_median']:.3g} min {rec['dt_min']:.3g}, {cpu:.0f} s CPU, {wall:.0f} s wall; {status}", flush=True)
+    return rec
+
+
+def derive(rec: dict) -> dict:
+    """From the run's HDF5 file: time/step of every frame, the mean step of each output interval (its
+    min and median), the largest density deviation |rho/rho0 - 1| of the fluid, and the surge-front error
+    (primary digitisation, T <= 3; T = t sqrt(2 k g / a)) if the frames reach T = 3."""
+    import h5py
+
+    from jsph.io.hdf5 import read_diagnostics
+    from jsph.scenes.dam_break import RHO0, surge_front_error
+
+    path = os.path.join(vl.ROOT, rec["h5_path"])
+    d = read_diagnostics(path)
+    t, step = np.asarray(d["time"], float), np.asarray(d["step"], float)
+    with h5py.File(path, "r") as f:
+        rho = f["particles/density"][: t.size, : rec["fluid"]]
+    ds = np.diff(step)
+    dt_int = np.diff(t)[ds > 0] / ds[ds > 0]
+    out = {
+        "time": t.tolist(), "step": step.tolist(), "dt_frames": np.asarray(d["dt"], float).tolist(),
+        "t_reached": float(t[-1]), "rho_dev_max": float(np.max(np.abs(rho / RHO0 - 1.0))),
+        "dt_min": float(dt_int.min()) if dt_int.size else float("nan"),
+        "dt_median": float(np.median(dt_int)) if dt_int.size else float("nan"),
+    }
+    m = re.search(r"blow-up at step (\d+) \(t = ([0-9.eE+-]+)\)", rec["stopped"] or "")
+    if m:
+        out["blowup_step"], out["blowup_t"] = int(m.group(1)), float(m.group(2))
+    T = t * math.sqrt(2 * rec["g_factor"] * G / A)
+    if T[-1] >= 3.0:
+        err = surge_front_error(T, np.asarray(d["front_Z_over_a"], float), t_max=3.0)
+        out["front_mean_rel_error"] = float(err["front_mean_rel_error"])
+        out["front_max_rel_error"] = float(err["front_max_rel_error"])
+    return out
+
+
+def table(records: list, n: int, command: str) -> str:
+    header = ["case", "time step", "result", "steps", "t reached / t_end", "dt median [s]", "dt min [s]",
+              "CPU [s]", "wall [s]", "front mean abs err", "front max abs err"]
+    labels = {tag: label for tag, label, *_ in cases()}
+    rows = []
+    for r in records:
+        result = "finished" if r["stopped"] is None else "stopped (blow-up)"
+        rows.append([labels.get(r["tag"], r["tag"]), r["mode"], result, r["steps"],
+                     f"{r['t_reached']:.4g} / {r['t_end']:.4g}", r["dt_median"], r["dt_min"], round(r["cpu_s"]),
+                     round(r["wall_s"]), r.get("front_mean_rel_error"), r.get("front_max_rel_error")])
+    r0 = records[0]
+    stops = [f"- {labels.get(r['tag'], r['tag'])}, {r['mode']}: {r['stopped']}" for r in records if r["stopped"]]
+    return "\n".join([
+        f"<!-- written by `{command}`; do not edit by hand -->",
+        f"### Adaptive vs fixed time step, 2D dam break, dx = a/{n} ({r0['particles']} particles, "
+        f"{r0['fluid']} fluid), t_end = {r0['t_end']:.4g} s",
+        "",
+        f"Fixed dt = the scene's reference step {r0['dt_scene']:.3g} s (0.25 h / (c0 + sqrt(2 g 2a)) for the "
+        "scene's own c0; with `with_params(c0=k c0)` it stays that of the original c0). dt: the mean step of "
+        "each output interval (64 frames). CPU: process CPU time of `simulate` (compilation included). Front: "
+        "(Z_SPH - Z_exp) / Z_exp against Martin & Moyce (primary digitisation, T <= 3); gravity runs at "
+        "T = t sqrt(2 k g / a).",
+        "",
+        vl.md_table(header, rows),
+        "",
+        *(["Why the stopped runs stopped:", "", *stops, ""] if stops else []),
+        f"Command: `{command}` ({vl.environment()}).",
+        "",
+    ])
+
+
+def figure(records: list, n: int):
+    plt = vl.pyplot()
+    pick = [("c0x4", "c0 x 4"), ("gx25", "gravity x 25"), ("c0f40", "c0_factor = 40")]
+    fig, axes = plt.subplots(1, len(pick), figsize=(12, 3.8), dpi=110, sharey=False)
+    for ax, (tag, label) in zip(axes, pick):
+        for r in (r for r in records if r["tag"] == tag):
+            t, step = np.asarray(r["time"]), np.asarray(r["step"])
+            ds = np.diff(step)
+            ok = ds > 0
+            dt = np.diff(t)[ok] / ds[ok]
+            style = "-" if r["mode"] == "adaptive" else "--"
+            end = "finished" if r["stopped"] is None else f"blew up at t = {r['t_reached']:.3g} s"
+            ax.step(t[1:][ok], dt, style, where="post", label=f"{r['mode']} ({r['steps']} steps, {end})")
+            if r["stopped"] is not None:
+                ax.plot([r["t_reached"]], [dt[-1] if dt.size else r["dt_scene"]], "rx", ms=9)
+        ax.set_title(f"dam break a/{n}: {label}")
+        ax.set_xlabel("t [s]")
+        ax.set_yscale("log")
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("dt [s] (mean of each output interval)")
+    fig.tight_layout()
+    path = os.path.join(vl.FIGURES, "adaptive_dt.png")
+    os.makedirs(vl.FIGURES, exist_ok=True)
+    fig.savefig(path)
+    print("wrote", os.path.relpath(path, vl.ROOT))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=10, help="particles across the column (default 10)")
+    ap.add_argument("--reuse", action="store_true", help="table and figure from results/adaptive_dt/records.json")
+    args = ap.parse_args(argv)
+    command = "python experiments/adaptive_dt.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = command.strip()
+    if args.reuse:
+        with open(RECORDS) as f:
+            records = json.load(f)[str(args.n)]
+    else:
+        records = []
+        for tag, _label, opts, change, g_factor in cases():
+            for mode in MODES:
+                records.append(one(args.n, tag, mode, opts, change, g_factor))
+                os.makedirs(RUNS, exist_ok=True)
+                old = {}
+                if os.path.exists(RECORDS):
+                    with open(RECORDS) as f:
+                        old = json.load(f)
+                old[str(args.n)] = records
+                with open(RECORDS, "w") as f:
+                    json.dump(old, f)
+    text = table(records, args.n, command)
+    path = os.path.join(vl.TABLES, "adaptive_dt.md")
+    with open(path, "w") as f:
+        f.write(text)
+    print(text)
+    print("wrote", os.path.relpath(path, vl.ROOT))
+    figure(records, args.n)
+
+
+if __name__ == "__main__":
+    main()

@@ -38,12 +38,9 @@ nav:
       - Core types: api/core.md
       - Input / output: api/io.md
 
-# pages other agents are writing (docs/custom_scene.md, docs/reliability.md) join the nav when they
-# exist; until then a nav entry that is not found is reported, not fatal (tests/test_docs.py checks
-# that every other nav entry exists)
+# a missing nav page or a broken link fails `mkdocs build --strict` (tests/test_docs.py)
 validation:
   nav:
-    not_found: info
     omitted_files: info
   links:
     not_found: warn

@@ -126,27 +126,41 @@ def derive(rec: dict) -> dict:
 
 
 def table(records: list, n: int, command: str) -> str:
-    header = ["case", "time step", "result", "steps", "t reached / t_end", "dt median [s]", "dt min [s]",
-              "CPU [s]", "wall [s]", "front mean abs err", "front max abs err"]
+    header = ["case", "time step", "result", "steps", "t reached", "dt median [s]", "dt min [s]",
+              "dt max [s]", "max abs(rho/rho0 - 1)", "CPU [s]", "wall [s]", "front mean abs err",
+              "front max abs err"]
     labels = {tag: label for tag, label, *_ in cases()}
     rows = []
     for r in records:
-        result = "finished" if r["stopped"] is None else "stopped (blow-up)"
-        rows.append([labels.get(r["tag"], r["tag"]), r["mode"], result, r["steps"],
-                     f"{r['t_reached']:.4g} / {r['t_end']:.4g}", r["dt_median"], r["dt_min"], round(r["cpu_s"]),
+        if r["stopped"] is None:
+            result = "finished"
+        elif "blowup_step" in r:
+            result = f"stopped at step {r['blowup_step']}, t = {r['blowup_t']:.3g} s"
+        else:
+            result = "stopped"
+        rows.append([labels.get(r["tag"], r["tag"]), r["mode"], result, r["steps"], f"{r['t_reached']:.4g}",
+                     r["dt_median"], r["dt_min"], r["dt_summary_max"], r["rho_dev_max"], round(r["cpu_s"]),
                      round(r["wall_s"]), r.get("front_mean_rel_error"), r.get("front_max_rel_error")])
     r0 = records[0]
-    stops = [f"- {labels.get(r['tag'], r['tag'])}, {r['mode']}: {r['stopped']}" for r in records if r["stopped"]]
+    per = r0["t_end"] / N_FRAMES / r0["dt_scene"]
+    stops = [f"- {labels.get(r['tag'], r['tag'])}, {r['mode']}: {r['stopped'].split('; frames')[0]}"
+             for r in records if r["stopped"]]
     return "\n".join([
         f"<!-- written by `{command}`; do not edit by hand -->",
         f"### Adaptive vs fixed time step, 2D dam break, dx = a/{n} ({r0['particles']} particles, "
         f"{r0['fluid']} fluid), t_end = {r0['t_end']:.4g} s",
         "",
-        f"Fixed dt = the scene's reference step {r0['dt_scene']:.3g} s (0.25 h / (c0 + sqrt(2 g 2a)) for the "
-        "scene's own c0; with `with_params(c0=k c0)` it stays that of the original c0). dt: the mean step of "
-        "each output interval (64 frames). CPU: process CPU time of `simulate` (compilation included). Front: "
-        "(Z_SPH - Z_exp) / Z_exp against Martin & Moyce (primary digitisation, T <= 3); gravity runs at "
-        "T = t sqrt(2 k g / a).",
+        f"Fixed dt = the scene's reference step {r0['dt_scene']:.4g} s (0.25 h / (c0 + sqrt(2 g 2a)) for the "
+        "scene's own c0; `with_params(c0=k c0)` keeps that of the original c0, so its acoustic CFL number "
+        f"is ~0.25 k; `c0_factor=40` computes it from the new c0). {N_FRAMES} output frames. 'dt median/min': "
+        "the mean step of each output interval, (t_k - t_(k-1)) / (step_k - step_(k-1)) from "
+        "`/diagnostics/time` and `/diagnostics/step`; the step that reaches a frame time is shortened to end "
+        f"there, so a fixed-dt interval of {per:.3g} dt takes {math.ceil(per - 1e-9)} steps and its mean step "
+        "is below dt. 'dt max': the largest step taken (`summary.dt_max`). rho: over all fluid particles and "
+        "frames. CPU: process CPU time of `simulate` (a run that compiles a new step function, i.e. the "
+        "first one and every new fixed dt, includes the compilation). Front: (Z_SPH - Z_exp) / Z_exp against "
+        "Martin & Moyce (primary digitisation, T <= 3; gravity x k runs at T = t sqrt(2 k g / a), Froude "
+        "scaling), wherever the frames reach T = 3.",
         "",
         vl.md_table(header, rows),
         "",
@@ -156,26 +170,40 @@ def table(records: list, n: int, command: str) -> str:
     ])
 
 
+def _interval_dt(r):
+    t, step = np.asarray(r["time"]), np.asarray(r["step"])
+    ds = np.diff(step)
+    ok = ds > 0
+    return t[1:][ok], np.diff(t)[ok] / ds[ok]
+
+
 def figure(records: list, n: int):
     plt = vl.pyplot()
-    pick = [("c0x4", "c0 x 4"), ("gx25", "gravity x 25"), ("c0f40", "c0_factor = 40")]
-    fig, axes = plt.subplots(1, len(pick), figsize=(12, 3.8), dpi=110, sharey=False)
-    for ax, (tag, label) in zip(axes, pick):
-        for r in (r for r in records if r["tag"] == tag):
-            t, step = np.asarray(r["time"]), np.asarray(r["step"])
-            ds = np.diff(step)
-            ok = ds > 0
-            dt = np.diff(t)[ok] / ds[ok]
-            style = "-" if r["mode"] == "adaptive" else "--"
-            end = "finished" if r["stopped"] is None else f"blew up at t = {r['t_reached']:.3g} s"
-            ax.step(t[1:][ok], dt, style, where="post", label=f"{r['mode']} ({r['steps']} steps, {end})")
-            if r["stopped"] is not None:
-                ax.plot([r["t_reached"]], [dt[-1] if dt.size else r["dt_scene"]], "rx", ms=9)
-        ax.set_title(f"dam break a/{n}: {label}")
+    panels = [("sound speed c0 x k (with_params)", ["c0x1", "c0x2", "c0x4", "c0x8"]),
+              ("gravity x k (with_params), c0_factor = 40", ["c0x1", "gx5", "gx25", "c0f40"])]
+    labels = {tag: label.split(" (")[0] for tag, label, *_ in cases()}
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.6), dpi=110, sharey=True)
+    for ax, (title, tags) in zip(axes, panels):
+        for i, tag in enumerate(tags):
+            color = f"C{i}"
+            for r in (r for r in records if r["tag"] == tag):
+                style = "-" if r["mode"] == "adaptive" else "--"
+                end = "finished" if r["stopped"] is None else f"stopped t = {r.get('blowup_t', r['t_reached']):.3g} s"
+                tt, dt = _interval_dt(r)
+                lab = f"{labels[tag]}, {r['mode']}: {r['steps']} steps, {end}"
+                if tt.size:
+                    ax.step(tt, dt, style, color=color, where="post", label=lab)
+                if r["stopped"] is not None:
+                    y = dt[-1] if dt.size else r["dt_summary_max"] if math.isfinite(r["dt_summary_max"]) else r["dt_scene"]
+                    ax.plot([r.get("blowup_t", r["t_reached"])], [y], "x", color=color, ms=10, mew=2,
+                            label=None if tt.size else lab)
+        ax.set_title(f"dam break a/{n}: {title}", fontsize=10)
         ax.set_xlabel("t [s]")
         ax.set_yscale("log")
-        ax.legend(fontsize=7)
-    axes[0].set_ylabel("dt [s] (mean of each output interval)")
+        ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
+    axes[0].set_ylabel("dt [s] (mean step of each output interval)")
+    fig.suptitle("dashed: fixed dt (the scene's reference step), solid: adaptive; x: run stopped (blow-up check)",
+                 fontsize=9)
     fig.tight_layout()
     path = os.path.join(vl.FIGURES, "adaptive_dt.png")
     os.makedirs(vl.FIGURES, exist_ok=True)
@@ -186,26 +214,24 @@ def figure(records: list, n: int):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=10, help="particles across the column (default 10)")
-    ap.add_argument("--reuse", action="store_true", help="table and figure from results/adaptive_dt/records.json")
+    ap.add_argument("--reuse", action="store_true", help="table and figure from the last runs (records + HDF5)")
     args = ap.parse_args(argv)
     command = "python experiments/adaptive_dt.py " + " ".join(argv if argv is not None else sys.argv[1:])
-    command = command.strip()
+    command = command.strip().replace(" --reuse", "")
     if args.reuse:
         with open(RECORDS) as f:
             records = json.load(f)[str(args.n)]
+        for r in records:
+            r.setdefault("h5_path", os.path.join("results", "adaptive_dt", f"n{r['n']}", f"{r['tag']}_{r['mode']}",
+                                                 "dam_break.h5"))
+            r.update(derive(r))
     else:
         records = []
         for tag, _label, opts, change, g_factor in cases():
             for mode in MODES:
                 records.append(one(args.n, tag, mode, opts, change, g_factor))
-                os.makedirs(RUNS, exist_ok=True)
-                old = {}
-                if os.path.exists(RECORDS):
-                    with open(RECORDS) as f:
-                        old = json.load(f)
-                old[str(args.n)] = records
-                with open(RECORDS, "w") as f:
-                    json.dump(old, f)
+                _save(args.n, records)
+    _save(args.n, records)
     text = table(records, args.n, command)
     path = os.path.join(vl.TABLES, "adaptive_dt.md")
     with open(path, "w") as f:
@@ -213,6 +239,17 @@ def main(argv=None):
     print(text)
     print("wrote", os.path.relpath(path, vl.ROOT))
     figure(records, args.n)
+
+
+def _save(n: int, records: list):
+    os.makedirs(RUNS, exist_ok=True)
+    old = {}
+    if os.path.exists(RECORDS):
+        with open(RECORDS) as f:
+            old = json.load(f)
+    old[str(n)] = records
+    with open(RECORDS, "w") as f:
+        json.dump(old, f)
 
 
 if __name__ == "__main__":

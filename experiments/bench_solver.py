@@ -39,15 +39,17 @@ def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
     import equinox as eqx
 
     import jsph
-    from jsph.integrator import evaluate
-    from jsph.run.chunk import init_state, run_chunk
+    from jsph.driver.chunk import init_run
+    from jsph.driver.chunk import run_chunk as _driver_chunk
 
     scene_name = {"tgv": "taylor_green", "db": "dam_break"}[case]
     opts = {"dx": dx, "dtype": dtype}
-    sc = jsph.make_scene(scene_name, **opts)
-    h0 = sc.scheme.smoothing_length(sc.particles, sc.params)
-    nbrs = sc.search.allocate(sc.particles.position, h0)
-    st = init_state(sc.scheme, sc.search, sc.dt, sc.particles, nbrs, sc.params)
+    sc = jsph.make_scene(scene_name, time_step="fixed", **opts)  # the same steps as the peers' fixed dt
+    st, _ = init_run(sc)
+    no_stop = jnp.asarray(jnp.inf, st.time.dtype)
+
+    def run_chunk(scheme, search, dt, state, params, n):
+        return _driver_chunk(scheme, search, sc.stepper, (), state, params, n, no_stop)
     cpu_times = []
 
     def checked(st):
@@ -85,7 +87,7 @@ def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
                umax_ratio=None)
     if profile:
         build = jax.jit(lambda x, h, nb: sc.search.build(x, h, nb))
-        ev = eqx.filter_jit(lambda p, nb, prm: evaluate(sc.scheme, p, nb, prm, p.velocity, sc.dt))
+        ev = eqx.filter_jit(lambda p, nb, prm: sc.scheme.rhs(p, nb, prm, p.velocity, jnp.asarray(sc.dt, p.h.dtype)))
         x, h = st.particles.position, st.particles.h
         jax.block_until_ready(build(x, h, st.nbrs))
         jax.block_until_ready(ev(st.particles, st.nbrs, sc.params))

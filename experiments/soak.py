@@ -1,6 +1,6 @@
 """Soak test: a small scene for >= 10^6 steps (or a wall-time limit), RSS and invariants every chunk.
 
-    taskset -c 1 nice -n 10 python experiments/soak.py --steps 1000000 --chunk 20000 --hours 1
+    taskset -c 1 nice -n 10 python experiments/soak.py --steps 1000000 --chunk 5000 --re 10000 --hours 1
 
 Public API only: ``jsph.make_scene`` and ``jsph.rollout`` (one compiled rollout of ``--chunk`` steps,
 called again and again from the previous chunk's final frame). Recorded per chunk (CSV
@@ -112,8 +112,11 @@ def plot(rows, png):
     ax[1].semilogy(s, [max(r["mass_change"], 1e-20) for r in rows], ".-", label="mass change (0 -> 1e-20)")
     ax[1].set(xlabel="steps", title="invariants")
     ax[1].legend()
-    ax[2].plot(s, [r["ke_ratio"] for r in rows], ".-")
-    ax[2].set(xlabel="steps", ylabel="E / E_exact", title="kinetic energy vs exp(-16 pi^2 t/Re)")
+    ax[2].semilogy(s, [r["ke"] for r in rows], ".-", label="SPH")
+    ax[2].semilogy(s, [r["ke"] / r["ke_ratio"] if r["ke_ratio"] == r["ke_ratio"] else float("nan") for r in rows],
+                   "--", label="E0 exp(-16 pi^2 t / Re)")
+    ax[2].set(xlabel="steps", ylabel="kinetic energy", title="energy vs the analytic decay")
+    ax[2].legend()
     fig.tight_layout()
     os.makedirs(os.path.dirname(png) or ".", exist_ok=True)
     fig.savefig(png, dpi=110)

@@ -2,6 +2,7 @@
 
     python experiments/validate_hydrostatic.py            # dx = H/20, H/30, H/40 to t = 1 s (~4-8 min)
     python experiments/validate_hydrostatic.py --quick    # dx = H/15, H/20 to t = 0.5 s
+    python experiments/validate_hydrostatic.py --fixed-dt # the scene's fixed reference dt (time_step="fixed")
 
 Scene defaults (``jsph/scenes/hydrostatic.py``): H = W = 1 m, c0 = 10 sqrt(2 g H), alpha = 0.05,
 delta-SPH 0.1 (Fourtakas hydrostatic correction), initial density = exact Tait hydrostatic state.
@@ -9,7 +10,8 @@ Reference: ``../shared/reference/05_analytic/hydrostatic_tank_profile.csv`` (p/(
 Measured in the last frame: the RMS and max of (p - rho0 g (H - y)) / (rho0 g H) over the fluid
 (interior: 3 dx from the bottom and the surface; all: every fluid particle), the binned mean profile
 against the CSV, the largest speed / sqrt(g H), and the mean pressure of the bottom particle row.
-Writes docs/tables/validation_hydrostatic.md and docs/figures/validation_hydrostatic.png.
+Writes docs/tables/validation_hydrostatic.md and docs/figures/validation_hydrostatic.png
+(``--fixed-dt``: validation_hydrostatic_fixed_dt.md / .png, runs in results/validation/hydrostatic/n*_fixed).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ def main(argv=None):
         "--n", type=int, nargs="+", default=None, help="particles over the depth (default 20 30 40)"
     )
     ap.add_argument("--t-end", type=float, default=None)
+    ap.add_argument("--fixed-dt", action="store_true", help='time_step="fixed": the scene\'s fixed reference dt')
     args = ap.parse_args(argv)
     import h5py
 
@@ -46,10 +49,13 @@ def main(argv=None):
     )
     ref = read("05_analytic/hydrostatic_tank_profile.csv")
     H = 1.0
+    mode = "fixed" if args.fixed_dt else "adaptive"
+    suffix = "_fixed" if args.fixed_dt else ""
+    name = "hydrostatic_fixed_dt" if args.fixed_dt else "hydrostatic"
     results = []
     for n in ns:
-        scene = jsph.make_scene("hydrostatic", dx=H / n, t_end=t_end)
-        s = vl.run(scene, "hydrostatic", f"n{n}", n_frames=40)
+        scene = jsph.make_scene("hydrostatic", dx=H / n, t_end=t_end, time_step=mode)
+        s = vl.run(scene, "hydrostatic", f"n{n}{suffix}", n_frames=40)
         nf = scene.scheme.n_fluid
         fr = read_frame(s.h5_path, -1)
         # time average over the second half of the run: filters the acoustic oscillation
@@ -144,7 +150,8 @@ def main(argv=None):
         )
     text = "\n".join(
         [
-            f"### Hydrostatic tank, H = W = 1 m, t = {t_end:g} s after start (initial state: exact Tait hydrostatic)",
+            f"### Hydrostatic tank, H = W = 1 m, t = {t_end:g} s after start (initial state: exact Tait hydrostatic"
+            + ("; fixed time step)" if args.fixed_dt else ")"),
             "",
             (
                 "Errors are (p - rho0 g (H - y)) / (rho0 g H) per fluid particle in the last frame; 'time-avg': "
@@ -164,7 +171,7 @@ def main(argv=None):
     )
     for row in rows:
         print(" | ".join(vl.fmt(c) for c in row))
-    vl.write_table("hydrostatic", text, command.strip())
+    vl.write_table(name, text, command.strip())
 
     plt = vl.pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2), dpi=110)
@@ -187,8 +194,8 @@ def main(argv=None):
     ax[1].legend(fontsize=7)
     ax[1].set_title("settling")
     fig.tight_layout()
-    fig.savefig(vl.figure_path("hydrostatic"))
-    print("wrote", vl.figure_path("hydrostatic"))
+    fig.savefig(vl.figure_path(name))
+    print("wrote", vl.figure_path(name))
 
 
 if __name__ == "__main__":

@@ -73,10 +73,15 @@ def sensitivity(command: str):
         ("no shifting", scene(shifting=False)),
         ("background pressure x4", base.with_params(background_pressure=base.params.background_pressure * 4)),
         ("c0 = 20 U", scene(c0=20.0)),
-        ("float64", scene(dtype="float64")),
+        ("float64", None),  # built last: needs JAX's 64-bit mode, which the library never switches on itself
     ]
     rows = []
     for k, (label, sc) in enumerate(variants):
+        if sc is None:
+            import jax
+
+            jax.config.update("jax_enable_x64", True)
+            sc = scene(dtype="float64")
         s = vl.run(sc, "taylor_green_sensitivity", f"v{k}", n_frames=10)
         v = s.validation
         rows.append(
@@ -108,6 +113,10 @@ def main(argv=None):
     )
     if args.sensitivity:
         return sensitivity(command)
+    if args.dtype == "float64":  # the library never switches JAX's 64-bit mode on by itself
+        import jax
+
+        jax.config.update("jax_enable_x64", True)
     results = [one(1.0 / n, t_end, args.dtype, n_frames=40) for n in ns]
 
     from jsph.reference import read

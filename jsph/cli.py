@@ -146,21 +146,6 @@ def _literal(path: str, name: str):
 
 
 # ---------------------------------------------------------------- case files -> scenes
-def _load_scene_file(path: str, options: dict):
-    """The scene built by a user's Python file: its ``scene(**options)`` or ``build(**options)``."""
-    import importlib.util
-
-    if not os.path.isfile(path):
-        raise UsageError(f"scene.path: file {path!r} not found")
-    spec = importlib.util.spec_from_file_location(f"jsph_user_scene_{abs(hash(path))}", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    factory = getattr(mod, "scene", None) or getattr(mod, "build", None)
-    if not callable(factory):
-        raise UsageError(f"scene.path: {path!r} defines no scene(**options) (or build) function returning a Scene")
-    return factory(**options)
-
-
 def scene_from_case(case: dict):
     """The scene a (checked) case dict describes: built-in name or user file, options, then params."""
     from .scenes import make_scene
@@ -170,7 +155,9 @@ def scene_from_case(case: dict):
         import jax
 
         jax.config.update("jax_enable_x64", True)
-    scene = _load_scene_file(sc["path"], options) if sc.get("path") else make_scene(sc["name"], **options)
+    if sc.get("path") and not os.path.isfile(sc["path"]):
+        raise UsageError(f"scene.path: file {sc['path']!r} not found")
+    scene = make_scene(sc.get("path") or sc["name"], **options)  # a path: the file's scene(**options)
     params = case.get("params", {})
     if params:
         import dataclasses as dc
@@ -192,6 +179,10 @@ def _case_for_run(args) -> tuple[dict, dict]:
         raise UsageError("run: give a scene name, a case file CASE.toml, or --resume FILE.h5")
     if target.endswith(".toml"):
         case = read_case(target)
+    elif target.endswith(".py"):  # a scene file: the resolved case points at it
+        if not os.path.isfile(target):
+            raise UsageError(f"scene: file {target!r} not found")
+        case = {"scene": {"path": os.path.abspath(target)}, "options": {}, "params": {}, "output": {}}
     else:
         from .scenes import scene_module
 

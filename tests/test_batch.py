@@ -41,15 +41,16 @@ def test_sweep_grid_and_axes(scene):
 
 def test_batch_equals_unbatched_runs_and_flags_members(scene):
     """Three members differing in h_ratio AND initial velocity; the third exceeds the capacity
-    (allocated for h_ratio <= 1.3): it alone is flagged, and a non-traced call names it. The chunked
-    form (lax.map over groups) gives the same members."""
+    (allocated for h_ratio <= 1.3): without reallocation it alone is flagged, and a non-traced call names
+    it; by default the batch grows the list on the host and reruns, so every member then equals its own
+    run. The chunked form (lax.map over groups) gives the same members."""
     hs = [1.1, 1.23, 1.6]
     scales = [1.0, 0.8, 1.2]
     pb = sweep(scene.params, h_ratio=hs)
     p0 = scene.particles
     qb = eqx.tree_at(lambda p: p.velocity, p0, jnp.stack([s * p0.velocity for s in scales]))
     out = run_batch(scene, pb, N_STEPS, particles_batch=qb, capacity_h_ratio=1.3, raise_on_error=False,
-                    compiler_options=FAST_COMPILE, save_every=6)
+                    compiler_options=FAST_COMPILE, save_every=6, max_reallocations=0)
     assert out.final.position.shape == (3,) + p0.position.shape
     assert out.frames.position.shape == (3, 3) + p0.position.shape
     np.testing.assert_array_equal(np.asarray(out.overflow) != 0, [False, False, True])
@@ -65,12 +66,19 @@ def test_batch_equals_unbatched_runs_and_flags_members(scene):
                                    rtol=RTOL[jnp.float64])
         # the batch rebuilds when any member needs it: at least as often as each member alone
         assert int(np.sum(got.info.rebuilt)) >= int(np.sum(ref.info.rebuilt))
-    with pytest.raises(RolloutError, match="batch member 2: neighbour capacity overflow"):
+    with pytest.raises(RolloutError, match="batch member 2: neighbour list full"):
         run_batch(scene, pb, N_STEPS, particles_batch=qb, capacity_h_ratio=1.3, compiler_options=FAST_COMPILE,
-                  save_every=6)
+                  save_every=6, max_reallocations=0)
+    healed = run_batch(scene, pb, N_STEPS, particles_batch=qb, capacity_h_ratio=1.3, compiler_options=FAST_COMPILE,
+                       save_every=6)
+    assert np.all(np.asarray(healed.overflow) == 0)
+    ref2 = make_rollout(scene, N_STEPS, capacity_h_ratio=1.6, compiler_options=FAST_COMPILE, save_every=6)(
+        take(pb, 2, scene.params), take(qb, 2, p0))
+    np.testing.assert_allclose(np.asarray(healed.final.position[2]), np.asarray(ref2.final.position),
+                               rtol=RTOL[jnp.float64], atol=1e-12)
     # groups of 2 vmapped members one after another (lax.map; 3 members -> one padded group)
     out_c = run_batch(scene, pb, N_STEPS, particles_batch=qb, capacity_h_ratio=1.3, raise_on_error=False,
-                      compiler_options=FAST_COMPILE, save_every=6, chunk=2)
+                      compiler_options=FAST_COMPILE, save_every=6, chunk=2, max_reallocations=0)
     np.testing.assert_array_equal(np.asarray(out_c.overflow), np.asarray(out.overflow))
     for i in range(2):
         np.testing.assert_allclose(np.asarray(out_c.final.position[i]), np.asarray(out.final.position[i]),
@@ -80,7 +88,9 @@ def test_batch_equals_unbatched_runs_and_flags_members(scene):
 
 
 SHARDED = textwrap.dedent("""
-    import jax, numpy as np, jsph
+    import jax, numpy as np
+    jax.config.update("jax_enable_x64", True)
+    import jsph
     from jsph.run.batch import sweep
     assert jax.device_count() == 2, jax.devices()
     s = jsph.make_scene("taylor_green", dx=1 / 16, dtype="float64")

@@ -115,7 +115,9 @@ def test_scenes_lists_every_scene(capsys):
 @pytest.mark.parametrize("scene", SCENES)
 def test_options_lists_scene_options(scene, capsys):
     assert main(["options", scene]) == 0
-    names = [ln.split()[0] for ln in capsys.readouterr().out.splitlines() if ln.strip()]
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.strip()]
+    assert lines[-1].startswith("stages and terms at the default options: ")  # the scheme in words
+    names = [ln.split()[0] for ln in lines[:-1]]
     assert {"dx", "t_end", "dtype", "kernel"} <= set(names)
     assert set(names) == set(jsph.scenes.scene_options(scene))
 

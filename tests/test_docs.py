@@ -9,8 +9,6 @@ import subprocess
 import sys
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
-#: pages other agents are still writing: in the nav, reported (not fatal) while missing
-PENDING = {"custom_scene.md", "reliability.md"}
 
 
 def _nav_files():
@@ -22,7 +20,7 @@ def _nav_files():
 def test_nav_entries_exist():
     files = _nav_files()
     assert "index.md" in files and "getting_started.md" in files and "benchmarks.md" in files
-    missing = [f for f in files if not os.path.exists(os.path.join(ROOT, "docs", f)) and f not in PENDING]
+    missing = [f for f in files if not os.path.exists(os.path.join(ROOT, "docs", f))]
     assert not missing, f"nav entries without a page: {missing}"
 
 

@@ -236,16 +236,16 @@ def _api_rows():
         ("sweep unknown", lambda s: jsph.sweep(s.params, foo=[1.0, 2.0]), "foo", True),
         ("sweep alpha negative", lambda s: jsph.sweep(s.params, alpha=[0.1, -1.0]), "alpha", True),
         ("simulate n_frames 0", lambda s: jsph.simulate(s, out=files_dir(), n_frames=0, progress=False), "n_frames",
-         True),
+         False),
         ("simulate n_frames -5", lambda s: jsph.simulate(s, out=files_dir(), n_frames=-5, progress=False),
-         "n_frames", True),
+         "n_frames", False),
         ("simulate n_frames float", lambda s: jsph.simulate(s, out=files_dir(), n_frames=2.5, progress=False),
-         "n_frames", True),
+         "n_frames", False),
         ("simulate t_end nan", lambda s: jsph.simulate(s, out=files_dir(), t_end=math.nan, progress=False),
          "t_end", False),
         ("simulate t_end negative", lambda s: jsph.simulate(s, out=files_dir(), t_end=-1.0, progress=False),
          "t_end", False),
-        ("simulate out is a file", lambda s: jsph.simulate(s, out=FILES["a_file"], progress=False), "out", True),
+        ("simulate out is a file", lambda s: jsph.simulate(s, out=FILES["a_file"], progress=False), "out", False),
         ("simulate scene not a scene", lambda s: jsph.simulate("hydrostatic", out=files_dir()), "scene", True),
         ("rollout params text", lambda s: jsph.rollout(s, "x", 3), "params", False),
         ("rollout n_steps 0", lambda s: jsph.rollout(s, n_steps=0), "n_steps", False),
@@ -272,10 +272,10 @@ def _api_rows():
          "bounds", False),
         ("calibrate target foreign h5", lambda s: _cal(s, "h_ratio", FILES["foreign"], iterations=1),
          "target", True),
-        ("find_pairs h N-1", _pairs("adt", h=np.full(19, 0.1)), "h", True),
-        ("find_pairs h N x 2", _pairs("linked_list", h=np.full((20, 2), 0.1)), "h", True),
+        ("find_pairs h N-1", _pairs("adt", h=np.full(19, 0.1)), "h", False),
+        ("find_pairs h N x 2", _pairs("linked_list", h=np.full((20, 2), 0.1)), "h", False),
         ("find_pairs complex", _pairs("all_pairs", positions=np.ones((20, 2)) * (1 + 1j)), "positions", True),
-        ("find_pairs text", _pairs("all_pairs", positions="points"), "positions", True),
+        ("find_pairs text", _pairs("all_pairs", positions="points"), "positions", False),
         ("find_pairs 1-D positions", _pairs("all_pairs", positions=np.zeros(20)), "positions", False),
         ("find_pairs nan positions", _pairs("adt", positions=np.full((20, 2), np.nan)), "positions", False),
         ("find_pairs h negative", _pairs("adt", h=-0.1), "h", False),
@@ -283,7 +283,8 @@ def _api_rows():
     ]
     for method in ("all_pairs", "linked_list", "improved_linked_list", "adt"):
         for kappa in (0.0, -1.0, math.nan, math.inf):
-            rows.append((f"find_pairs {method} kappa {kappa}", _pairs(method, kappa=kappa), "kappa", True))
+            wired = method in ("all_pairs", "adt") and kappa != math.inf  # refused clearly today
+            rows.append((f"find_pairs {method} kappa {kappa}", _pairs(method, kappa=kappa), "kappa", not wired))
     for label, key in (("zero-byte", "zero"), ("random", "random"), ("time only", "time_only"),
                        ("foreign", "foreign")):
         rows.append((f"check_jsph_file {label}",
@@ -369,3 +370,34 @@ def test_check_functions_accept_good_input():
     x, h, k = checks.check_find_pairs_inputs(np.zeros((4, 3), np.float32), np.full((4, 1), 0.1), 2, "adt")
     assert x.dtype == np.float32 and h.shape == (4,) and k == 2.0
     assert parse_bytes("1.5G") == int(1.5 * 2**30) and parse_bytes("512") == 512
+
+
+def test_second_writer_is_refused_naming_the_first(tmp_path):
+    """Two runs writing the same output file: the second is refused, naming the first (pid, host);
+    a lock left by a dead pid (kill -9) is taken over."""
+    import json
+    import socket
+    import time
+
+    from jsph.cli import main
+    from jsph.io.compat import lock_path
+
+    h5 = tmp_path / "hydrostatic.h5"
+    first = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        with open(lock_path(str(h5)), "w") as f:
+            json.dump({"pid": first.pid, "host": socket.gethostname(), "started": time.time(),
+                       "argv": "jsph run hydrostatic"}, f)
+        err = io.StringIO()
+        with redirect_stderr(err), redirect_stdout(io.StringIO()):
+            rc = main(["run", *HYDRO, "--out", str(tmp_path)])
+        assert rc == 2
+        _one_line_naming(err.getvalue(), f"pid {first.pid}")
+        assert "being written by another run" in err.getvalue()
+    finally:
+        first.kill()
+        first.wait()
+    # the first is dead now: its lock is stale and the next run takes it over and finishes
+    with redirect_stderr(io.StringIO()), redirect_stdout(io.StringIO()):
+        assert main(["run", *HYDRO, "--out", str(tmp_path), "--frames", "1"]) == 0
+    assert not os.path.exists(lock_path(str(h5)))

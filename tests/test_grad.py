@@ -20,14 +20,17 @@ N_STEPS = 12
 #: the test rollouts are tiny: compile with XLA's optimisation off (about 3x faster to compile)
 FAST_COMPILE = {"xla_backend_optimization_level": 0}
 
-#: scene -> (options, {parameter: relative central-difference step}, velocity scale U). "velocity" is
+#: scene -> (options, {parameter: relative central-difference step}, velocity scale U). The small Verlet skin
+#: makes the neighbour list rebuild inside the differentiated window (asserted), so the FD check covers
+#: steps whose list changed. "velocity" is
 #: the initial fluid velocity along a random direction field of size U. Each step lies inside the
 #: plateau of a step scan (docs/gradients.md): larger steps straddle the kinks of Monaghan's
 #: viscosity switch (v_ij . x_ij = 0), smaller ones drown in the round-off of the pressure sums.
 CASES = {
-    "taylor_green": ({"dx": 1 / 16, "alpha": 0.05}, {"h_ratio": 1e-6, "alpha": 1e-4, "velocity": 1e-6}, 1.0),
-    "hydrostatic": ({"dx": 1 / 12}, {"h_ratio": 1e-6, "alpha": 1e-4, "velocity": 1e-7}, math.sqrt(9.81)),
-    "poiseuille": ({"dx": 1e-3 / 8}, {"h_ratio": 1e-4, "viscosity": 1e-4, "velocity": 1e-6}, 2.5e-5),
+    "taylor_green": ({"dx": 1 / 16, "alpha": 0.05, "skin": 0.05}, {"h_ratio": 1e-6, "alpha": 1e-4, "velocity": 1e-6},
+                     1.0),
+    "hydrostatic": ({"dx": 1 / 12, "skin": 0.02}, {"h_ratio": 1e-6, "alpha": 1e-4, "velocity": 1e-7}, math.sqrt(9.81)),
+    "poiseuille": ({"dx": 1e-3 / 8, "skin": 0.02}, {"h_ratio": 1e-4, "viscosity": 1e-4, "velocity": 1e-6}, 2.5e-5),
 }
 
 
@@ -123,6 +126,8 @@ def test_gradients_match_central_differences_and_are_finite(name):
     ad = float(jnp.sum(g_particles.velocity * dv))
     errors["initial velocity"] = (ad, fd, abs(ad - fd) / abs(fd))
     print(f"\n{name}: " + "; ".join(f"{k}: AD {v[0]:.10g} FD {v[1]:.10g} rel {v[2]:.2e}" for k, v in errors.items()))
+    (_, out), _ = c.value_and_grad(params, p0)
+    assert int(np.sum(np.asarray(out.info.rebuilt))) >= 1, "no neighbour rebuild inside the differentiated window"
     for k, (ad, fd, rel) in errors.items():
         assert abs(fd) > 1e-8, f"{k}: derivative too small to test ({fd})"
         assert rel <= FD_RTOL[jnp.float64], f"{name} d/d{k}: AD {ad} vs FD {fd} (rel {rel:.2e})"
@@ -189,3 +194,28 @@ def test_grad_of_200_step_rollout_does_not_retrace():
     for gi in (g1, g2):
         assert np.isfinite(float(gi.h_ratio)) and float(gi.h_ratio) != 0.0
     assert float(g1.h_ratio) != float(g2.h_ratio)
+
+
+def test_float32_gradient_matches_central_differences():
+    """The default dtype: d/d h_ratio of the final-state functional of a 12-step Taylor-Green rollout (adaptive
+    dt) against central differences with a relative step of 1e-3. float32 round-off of the two losses is
+    ~eps_32 |L| ~ 1e-7 |L|, divided by 2e-3 h_ratio; the truncation error is O(step^2) ~ 1e-6: the
+    tolerance 2e-2 leaves room for |L| / |dL/dh| up to ~100 (measured ratio printed)."""
+    s = jsph.make_scene("taylor_green", dx=1 / 16, dtype="float32", alpha=0.05, skin=0.05)
+    fn = make_rollout(s, N_STEPS)
+    rng = np.random.default_rng(0)
+    nf = s.scheme.n_fluid
+    wx = jnp.asarray(rng.normal(size=(nf, 2)), jnp.float32)
+
+    def loss(params):
+        return jnp.sum(wx * fn(params).final.velocity[:nf])
+
+    g = jax.jit(jax.grad(loss), compiler_options=FAST_COMPILE)(s.params)
+    f = jax.jit(loss, compiler_options=FAST_COMPILE)
+    h = float(s.params.h_ratio)
+    step = 1e-3 * h
+    fd = (float(f(_shift(s.params, "h_ratio", step))) - float(f(_shift(s.params, "h_ratio", -step)))) / (2 * step)
+    ad = float(g.h_ratio)
+    print(f"float32 d/dh_ratio: AD {ad:.6g} FD {fd:.6g}, |L|/|dL| = {abs(float(f(s.params))) / abs(fd):.3g}")
+    assert abs(fd) > 1e-3
+    assert abs(ad - fd) <= 2e-2 * abs(fd)

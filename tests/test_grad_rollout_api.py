@@ -37,13 +37,15 @@ def test_overflow_and_blowup_are_flags_under_jit_and_errors_outside(scene):
                                                                    scene.particles.position[:, :1]), **ok)
 
 
-@pytest.mark.parametrize("name,dx", [("taylor_green", 0.05), ("dam_break", 0.05715 / 6), ("poiseuille", 1e-4),
-                                     ("hydrostatic", 0.1), ("dam_break_3d", 0.12)])
+@pytest.mark.parametrize("name,opts", [("taylor_green", {"dx": 0.05}), ("dam_break", {"dx": 0.05715 / 6}),
+                                       ("poiseuille", {"dx": 5e-5, "length": 0.5}), ("hydrostatic", {"dx": 0.1}),
+                                       ("dam_break_3d", {"dx": 0.1})])
 @pytest.mark.parametrize("h_ratio", [1.0, 1.3, 2.0])
-def test_any_concrete_h_ratio_just_works(name, dx, h_ratio):
+def test_any_concrete_h_ratio_just_works(name, opts, h_ratio):
     """Concrete params allocate neighbour capacity for themselves: no overflow for h/dx in [1, 2]
-    (the scene was built for 1.23; the issue's case: taylor_green dx = 0.05 with h_ratio = 1.3)."""
-    scene = jsph.make_scene(name, dx=dx)
+    (the scene was built for 1.23; the issue's case: taylor_green dx = 0.05 with h_ratio = 1.3). Poiseuille's
+    periodic channel is made 10 dx long: minimum image needs a period > 2 (2 h + skin) at h = 2 dx."""
+    scene = jsph.make_scene(name, **opts)
     params = scene.with_params(h_ratio=h_ratio).params
     out = jsph.rollout(scene, params, 3, compiler_options=FAST_COMPILE)
     assert bool(out.ok)

@@ -143,3 +143,15 @@ def test_resume_from_file_alone(tmp_path, capsys):
     _assert_same_arrays(full / "taylor_green.h5", h5)
     assert main(["run", "--resume", str(tmp_path / "none.h5")]) == 2
     assert "--resume" in capsys.readouterr().err
+
+
+def test_scene_file_run_directly_records_its_path(tmp_path):
+    """`jsph run my_scene.py`: the resolved case names the file, and rerunning it gives the same arrays."""
+    src = tmp_path / "my_scene.py"
+    src.write_text("import jsph\n\ndef scene(**options):\n    return jsph.make_scene('taylor_green', **options)\n")
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["run", str(src), *TINY, "--out", str(a)]) == 0
+    case = read_case(str(a / "taylor_green.case.toml"))
+    assert case["scene"]["path"] == str(src)
+    assert main(["run", str(a / "taylor_green.case.toml"), "--out", str(b), "--no-progress"]) == 0
+    _assert_same_arrays(a / "taylor_green.h5", b / "taylor_green.h5")

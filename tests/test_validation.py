@@ -1,8 +1,17 @@
 """Validation at small resolution against ``../shared/reference`` (analytic solutions, experiments).
 
-Tolerances are set from measured errors with a margin (numbers in docs/validation.md), and are
-tight enough that a broken solver fails: the Taylor-Green and Poiseuille cases also run a
-deliberately wrong viscosity and check that it FAILS the same tolerance (a test of the test).
+Each tolerance has a criterion that does not come from the code's own output:
+* Taylor-Green: half the effect of the smallest viscosity error the test must detect (x 1.4: the
+  decay rate +40 % -> 0.20; the mode amplitude at t = 0.5, exp(-0.4 * 8 pi^2 t / Re) - 1 = -15 %
+  -> 0.08; the max speed, noisier (one particle), 0.12); negative control: viscosity x 1.5 fails.
+* Poiseuille: 2 % of u_max, below the 5-10 % effect of viscosity x 1.5 on the start-up profile
+  at the three reference times; negative control: viscosity x 1.5 fails.
+* hydrostatic: starts from the wrong (uniform-density) state; tolerances = half a 2 % weight error;
+  negative control: g x 1.02 fails (see HYD).
+* dam break: the literature band -- SPH and the experiment agree to within ~10-20 % on the front
+  (the gate-opening delay of Martin & Moyce makes SPH lead, Colagrossi & Landrini 2003): lead in
+  (-2 %, +20 %), max error 20 %.
+Measured figures: docs/validation.md.
 Higher resolutions, tables and plots: ``experiments/validate_*.py``.
 """
 
@@ -104,50 +113,70 @@ def test_poiseuille_series_matches_reference_csv():
 
 
 # ---------------------------------------------------------------- hydrostatic tank
-#: dx = H/15, t = 0.5 s: measured interior RMS 0.41 % (last frame), max 0.53 % over all fluid
-#: particles, RMS 0.40 % time-averaged over t >= 0.25 s, max speed 4.5e-4 sqrt(gH)
-HYD = {"dx": 1 / 15, "t_end": 0.5, "rms": 0.015, "max_err": 0.02, "speed": 0.003, "rms_avg": 0.01}
+#: dx = H/15 to t = 1 s. The run starts at the WRONG state (uniform density rho0: p = 0 everywhere, an
+#: rms error of ~58 % of rho0 g H), so the solver has to build the hydrostatic pressure itself
+#: (walls carry the weight). The acoustic oscillation this starts (period ~ 4 H / c0 = 0.09 s) is
+#: averaged over t >= 0.5 s. Tolerance: half the pressure change of a 2 % error in g (the smallest
+#: weight error this test must detect): 0.02 (1 - y/H) has rms 0.02/sqrt(3) = 1.15 % -> 0.6 %, max 2 %
+#: -> 1 % (of rho0 g H); the negative control runs g x 1.02 and must FAIL it. Measured: rms 0.14 %,
+#: max 0.32 %; g x 1.02: rms 1.05 %, max 1.95 %. Binned profile vs the CSV: the same 1 %.
+HYD = {"dx": 1 / 15, "t_end": 1.0, "rms_avg": 0.006, "max_avg": 0.01, "profile": 0.01}
 
 
-def test_hydrostatic_pressure_profile(tmp_path):
-    scene = jsph.make_scene("hydrostatic", dx=HYD["dx"], t_end=HYD["t_end"])
-    s = run_quiet(scene, str(tmp_path), n_frames=10)
-    assert s.stopped is None
-    v = s.validation
-    print("\nhydrostatic dx=H/15:", {k: x for k, x in v.items() if k != "profile"})
-    assert v["pressure_rms_error_rel"] < HYD["rms"], v
-    assert v["max_speed_over_sqrt_gH"] < HYD["speed"], v
-    # every fluid particle, including the rows next to the bottom wall (Adami extrapolation); the
-    # last frame carries an acoustic oscillation (period ~ 4 H / c0 = 0.09 s), so also check the
-    # pressure averaged over the second half of the run
+def _hydrostatic_average(outdir, gravity_factor=1.0):
+    """Time-averaged (t >= t_end / 2) fluid pressure error (p - rho0 g (H - y)) / (rho0 g H), from rest
+    at uniform density; returns (error [n_fluid], y [n_fluid], summary)."""
+    import dataclasses
+
+    import equinox as eqx
     import h5py
+    import jax.numpy as jnp
 
+    scene = jsph.make_scene("hydrostatic", dx=HYD["dx"], t_end=HYD["t_end"])
     nf = scene.scheme.n_fluid
+    p = scene.particles
+    rho = np.asarray(p.density).copy()
+    rho[:nf] = 1000.0  # uniform density: zero pressure, the hydrostatic state is NOT the start
+    scene = dataclasses.replace(scene, particles=eqx.tree_at(lambda q: q.density, p, jnp.asarray(rho, p.density.dtype)))
+    if gravity_factor != 1.0:
+        scene = scene.with_params(gravity=np.asarray(scene.params.gravity) * gravity_factor)
+    s = run_quiet(scene, outdir, n_frames=20)
+    assert s.stopped is None
     g, rho0, H = 9.81, 1000.0, 1.0
-    fr = read_frame(s.h5_path, -1)
-    y, p = fr["position"][:nf, 1], fr["pressure"][:nf]
-    err = (p - rho0 * g * (H - y)) / (rho0 * g * H)
     with h5py.File(s.h5_path, "r") as f:
         late = f["time"][:] >= 0.5 * HYD["t_end"]
         p_avg = f["particles/pressure"][late, :nf].mean(axis=0)
         y_avg = f["particles/position"][late, :nf, 1].mean(axis=0)
-    err_avg = (p_avg - rho0 * g * (H - y_avg)) / (rho0 * g * H)
-    print(
-        "hydrostatic dx=H/15: max |p err| over all fluid particles",
-        np.abs(err).max(),
-        "time-averaged: max",
-        np.abs(err_avg).max(),
-        "rms",
-        np.sqrt(np.mean(err_avg**2)),
-    )
-    assert np.abs(err).max() < HYD["max_err"], np.abs(err).max()
-    assert np.sqrt(np.mean(err_avg**2)) < HYD["rms_avg"]
-    # against the reference CSV profile (binned means)
+        p_first = f["particles/pressure"][0, :nf]
+    err = (p_avg - rho0 * g * (H - y_avg)) / (rho0 * g * H)
+    err0 = (p_first - rho0 * g * (H - y_avg)) / (rho0 * g * H)
+    return err, y_avg, {"rms": float(np.sqrt(np.mean(err**2))), "max": float(np.abs(err).max()),
+                        "rms_start": float(np.sqrt(np.mean(err0**2))), "summary": s}
+
+
+def _hyd_passes(r):
+    return r["rms"] < HYD["rms_avg"] and r["max"] < HYD["max_avg"]
+
+
+def test_hydrostatic_pressure_profile(tmp_path):
+    err, y, r = _hydrostatic_average(str(tmp_path))
+    print("\nhydrostatic dx=H/15 from uniform density:", {k: v for k, v in r.items() if k != "summary"})
+    assert r["rms_start"] > 0.3  # the start is far from the answer (the test is not "stays exact")
+    assert _hyd_passes(r), r
+    # binned time-averaged profile against the reference CSV (Adami et al. 2012 tank, p = rho g (H - y))
     from jsph.reference import read
 
     ref = read("05_analytic/hydrostatic_tank_profile.csv")
-    for yc, p_sim, _ in v["profile"]:
-        assert abs(p_sim - np.interp(yc, ref["y_over_H"], ref["p_over_rho_g_H"])) < 0.03, (yc, p_sim)
+    p_sim = err + (1.0 - y)
+    edges = np.linspace(0.0, 1.0, 11)
+    p_ref = np.interp(y, ref["y_over_H"], ref["p_over_rho_g_H"])  # the CSV at each particle's height
+    for a, b in zip(edges[:-1], edges[1:]):
+        sel = (y >= a) & (y < b)
+        assert abs(p_sim[sel].mean() - p_ref[sel].mean()) < HYD["profile"], (a, b)
+    # negative control: 2 % more weight must fail the same tolerance
+    _, _, broken = _hydrostatic_average(str(tmp_path / "broken"), gravity_factor=1.02)
+    print("hydrostatic, g x 1.02:", {k: v for k, v in broken.items() if k != "summary"})
+    assert not _hyd_passes(broken), broken
 
 
 # ---------------------------------------------------------------- 2D dam break vs Martin & Moyce (1952)

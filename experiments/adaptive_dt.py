@@ -157,8 +157,8 @@ def table(records: list, n: int, command: str) -> str:
         "`/diagnostics/time` and `/diagnostics/step`; the step that reaches a frame time is shortened to end "
         f"there, so a fixed-dt interval of {per:.3g} dt takes {math.ceil(per - 1e-9)} steps and its mean step "
         "is below dt. 'dt max': the largest step taken (`summary.dt_max`). rho: over all fluid particles and "
-        "frames. CPU: process CPU time of `simulate` (a run that compiles a new step function, i.e. the "
-        "first one and every new fixed dt, includes the compilation). Front: (Z_SPH - Z_exp) / Z_exp against "
+        "frames. CPU: process CPU time of `simulate`, compilation included where the run compiled its step "
+        "(the first run and the `c0_factor=40` scenes; the `with_params` variants reuse the compiled step). Front: (Z_SPH - Z_exp) / Z_exp against "
         "Martin & Moyce (primary digitisation, T <= 3; gravity x k runs at T = t sqrt(2 k g / a), Froude "
         "scaling), wherever the frames reach T = 3.",
         "",

@@ -49,7 +49,6 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     import equinox as eqx
-    import jax.numpy as jnp
 
     import jsph
 

@@ -145,7 +145,7 @@ def check_param_values(name: str, value, *, where: str | None = None) -> np.ndar
         expected(label, f"a number ({text})", value)
     try:
         arr = np.asarray(value)
-    except Exception:  # ragged lists etc.
+    except (TypeError, ValueError):  # ragged lists etc.
         expected(label, f"a number or array of numbers ({text})", value)
     if arr.dtype == object or arr.dtype.kind not in "biuf":
         if arr.dtype.kind == "c":
@@ -329,7 +329,7 @@ def _real_array(name: str, value) -> np.ndarray:
         expected(name, "a real array", value)
     try:
         a = np.asarray(value)
-    except Exception:
+    except (TypeError, ValueError):
         expected(name, "a real array (not ragged)", value)
     if a.dtype.kind == "c":
         raise ValidationError(f"{name}: complex values are not accepted (dtype {a.dtype}); valid: real numbers")

@@ -6,6 +6,7 @@
     grad_bytes(n, dim, K, n_steps, checkpoint_every=None, itemsize=4) -> dict (+ checkpointed residuals)
     check_memory(estimate: dict, what: str) -> raises MemoryLimitError if sum > available_bytes()
     check_scene_size(opts, lo, hi, dx, dim, name=) -> the estimate (called where a scene resolves dx)
+    check_rollout_memory(scene, n_steps, checkpoint_every=, grad=, batch=) -> refuse a gradient / batch
 
 Estimates (order of magnitude, deliberately on the generous side of the measured peak):
 * particles: the fluid box volume / dx^d for a uniform model; for a graded model of ratio R and
@@ -106,7 +107,7 @@ def estimate_particles(dim: int, extents, dx: float, graded: float = 1.0, growth
         fluid = volume / dx**dim
     else:
         area = float(sum(np.prod(np.delete(ext, a)) for a in range(dim))) * 2.0
-        n_layers = int(math.ceil(math.log(graded) / math.log(growth))) if growth > 1 else 0
+        n_layers = math.ceil(math.log(graded) / math.log(growth)) if growth > 1 else 0
         band = sum(area / (dx * growth**k) ** (dim - 1) for k in range(n_layers + 1))
         fluid = band + volume / (graded * dx) ** dim
     shell = float(np.prod(ext + 2 * wall_layers * dx)) - volume
@@ -117,7 +118,7 @@ def neighbor_capacity(dim: int, kappa: float = 2.0, h_ratio: float = 1.23) -> in
     """K: 2.5 x the kernel's neighbour count at uniform spacing, rounded up to a multiple of 8."""
     r = kappa * h_ratio
     count = math.pi * r * r if dim == 2 else (4.0 / 3.0 * math.pi * r**3 if dim == 3 else 2 * r)
-    return int(8 * math.ceil(2.5 * count / 8))
+    return 8 * math.ceil(2.5 * count / 8)
 
 
 def run_bytes(n: int, dim: int, K: int, itemsize: int = 4) -> dict:
@@ -132,7 +133,7 @@ def grad_bytes(n: int, dim: int, K: int, n_steps: int, checkpoint_every=None, it
     segment the pair quantities, per segment boundary one state)."""
     ks = checkpoint_every if isinstance(checkpoint_every, (tuple, list)) else (checkpoint_every or n_steps,)
     seg = max(1, int(min(ks)))
-    n_seg = int(math.ceil(n_steps / seg)) + sum(int(k) for k in ks[1:])
+    n_seg = math.ceil(n_steps / seg) + sum(int(k) for k in ks[1:])
     out = run_bytes(n, dim, K, itemsize)
     out["checkpointed residuals"] = (seg * n * K * (2 * dim + 8) * itemsize + n_seg * n * (4 * dim + 10) * itemsize)
     return out
@@ -163,3 +164,22 @@ def check_scene_size(opts: dict, lo, hi, dx: float, dim: int | None = None, name
     itemsize = 8 if opts.get("dtype") == "float64" else 4
     check_memory(run_bytes(n, dim, K, itemsize), f"{name} at dx = {dx:.4g} (about {n:,} particles, K = {K})")
     return n
+
+
+def check_rollout_memory(scene, n_steps: int, *, checkpoint_every=None, grad: bool = True, batch: int = 1,
+                         capacity_h_ratio: float | None = None) -> dict:
+    """Refuse a rollout (``grad=True``: a gradient through it, e.g. ``calibrate``) of ``batch`` members
+    whose estimate exceeds the available memory. Reads only shapes and a few scalars of the scene
+    (no JAX computation). Returns the estimate (bytes by array)."""
+    pos = scene.particles.position
+    n, dim = int(pos.shape[0]), int(pos.shape[1])
+    itemsize = int(np.dtype(pos.dtype).itemsize)
+    kernel = getattr(scene.scheme, "kernel", None)
+    kappa = float(getattr(kernel, "support", 2.0))
+    h_ratio = capacity_h_ratio or float(np.max(np.asarray(scene.params.h_ratio)))
+    K = neighbor_capacity(dim, kappa, h_ratio)
+    est = grad_bytes(n, dim, K, n_steps, checkpoint_every, itemsize) if grad else run_bytes(n, dim, K, itemsize)
+    est = {k: v * batch for k, v in est.items() if not k.startswith("host")}
+    what = (f"{'gradient through ' if grad else ''}{n_steps} steps of {scene.name} ({n:,} particles, K = {K}"
+            + (f", batch {batch}" if batch > 1 else "") + ")")
+    return check_memory(est, what)

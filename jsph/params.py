@@ -21,7 +21,8 @@ class Params(eqx.Module):
     background_pressure [M]: added to the Tait pressure (0 for free-surface flow).
     gravity [d]: body acceleration. delta: delta-SPH density diffusion coefficient (0 = off).
     surface_tension: sigma (reserved for the multiphase scheme).
-    shifting: particle-shifting coefficient C = U_ref dt / h (physics/shifting.py; used if the scheme shifts).
+    shifting: particle-shifting Mach number Ma = U_ref / c0 (Sun et al. 2017: C = CFL Ma with CFL = c0 dt / h;
+        physics/shifting.py; used if the scheme shifts).
     """
 
     h_ratio: jnp.ndarray

@@ -151,7 +151,7 @@ def _accelerated(a_wall):
         aa = jnp.asarray(a)
         return 0.5 * aa * t**2, aa * t, aa
 
-    return scene, PrescribedMotion("walls", trajectory)
+    return scene, PrescribedMotion("tank", trajectory)
 
 
 def test_wall_acceleration_enters_the_wall_pressure_as_g_minus_a():
@@ -223,3 +223,25 @@ def test_bodies_pytree_is_empty_without_bodies():
     b = jsph.Bodies.empty(2)
     assert b.n == 0 and b.orientation.shape == (0, 1) and jsph.Bodies.empty(3).orientation.shape == (0, 4)
     assert isinstance(eqx.filter(b, eqx.is_array), jsph.Bodies)
+
+
+def test_scene_builder_names_wall_blocks_and_takes_motions():
+    """A user scene: tank and obstacle are named layout blocks; a lid-driven cavity's lid is a sliding block."""
+    from jsph.integrator import SlidingWall
+    from jsph.scenes import SceneBuilder
+
+    b = SceneBuilder("cavity", given={"dx": 0.1}, dim=2)
+    b.material(rho0=1.0, c0=10.0, nu=0.01)
+    b.fluid([0.0, 0.0], [1.0, 1.0])
+    b.tank([0.0, 0.0], [1.0, 1.0], open_top=False)
+    b.obstacle([0.4, 0.4], [0.6, 0.6])
+    sc = b.build(t_end=0.01, motions=(SlidingWall("obstacle0", (1.0, 0.0)),))
+    names = [blk.name for blk in sc.scheme.layout.blocks]
+    assert names == ["fluid", "tank", "obstacle0"]
+    out = jsph.rollout(sc, sc.params, 2)
+    rows = sc.scheme.layout.block("obstacle0").rows
+    np.testing.assert_allclose(np.asarray(out.final.velocity[rows]), np.broadcast_to([1.0, 0.0], (rows.stop - rows.start, 2)))
+    np.testing.assert_array_equal(np.asarray(out.final.position[rows]), np.asarray(sc.particles.position[rows]))
+    with pytest.raises(ValueError, match="motion: block 'fluid' is a fluid block"):
+        SlidingWall("fluid", (1.0, 0.0)).apply(sc.scheme.layout, sc.particles, jnp.zeros_like(sc.particles.position),
+                                               0.0, 1.0)

@@ -29,13 +29,13 @@ import jsph
 from jsph.geometry import lattice
 from jsph.kernels import CubicSpline, QuinticSpline, WendlandC2
 from jsph.params import Params
+from jsph.physics import ArtificialViscosity, Continuity, LaminarViscosity, PressureGradient
 from jsph.physics.pairs import gather
 from jsph.physics.pressure import pressure_acceleration
 from jsph.physics.viscosity import artificial_viscosity, laminar_viscosity
 from jsph.scenes._common import assemble, resolve_options
 from jsph.scenes._scene import Scene, stable_dt
 from jsph.scenes._walls import tank_walls
-from jsph.physics import ArtificialViscosity, Continuity, LaminarViscosity, PressureGradient
 from jsph.scheme import Context, Derivatives
 from jsph.space import Box
 from jsph.state import Particles

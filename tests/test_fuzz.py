@@ -165,7 +165,7 @@ def test_cli_bad_input_subprocess(row, files):
     _, argv, name = row
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
     p = subprocess.run([sys.executable, "-m", "jsph.cli", *_fill(argv, files)], capture_output=True, text=True,
-                       timeout=300, env=env)
+                       timeout=300, env=env, check=False)
     assert p.returncode == 2, p.stderr[-2000:]
     assert p.stderr.startswith("jsph: error: "), p.stderr[-2000:]
     _one_line_naming(p.stderr, name)
@@ -174,7 +174,7 @@ def test_cli_bad_input_subprocess(row, files):
 def test_options_into_closed_pipe_is_quiet():
     """`jsph options dam_break_3d | head -1`: the closed pipe ends the command without a traceback."""
     p = subprocess.run(f"{sys.executable} -m jsph.cli options dam_break_3d | head -1", shell=True,
-                       capture_output=True, text=True, timeout=120)
+                       capture_output=True, text=True, timeout=120, check=False)
     assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr
     assert len(p.stdout.splitlines()) == 1
 
@@ -198,8 +198,8 @@ def _pairs(method, **kw):
 
 
 def _api_rows():
-    ms = lambda **kw: (lambda s: jsph.make_scene("hydrostatic", **kw))  # noqa: E731
-    md = lambda **kw: (lambda s: jsph.make_scene("dam_break", **kw))  # noqa: E731
+    ms = lambda **kw: (lambda s: jsph.make_scene("hydrostatic", **kw))
+    md = lambda **kw: (lambda s: jsph.make_scene("dam_break", **kw))
     rows = [
         ("make_scene unknown", lambda s: jsph.make_scene("nope"), "scene", False),
         ("make_scene unknown option", ms(foo=1), "foo", False),
@@ -233,8 +233,8 @@ def _api_rows():
         ("with_params h_ratio 10", lambda s: s.with_params(h_ratio=10.0), "h_ratio", False),
         ("with_params delta inf", lambda s: s.with_params(delta=math.inf), "delta", False),
         ("with_params gravity shape", lambda s: s.with_params(gravity=[0.0, 1.0, 2.0]), "gravity", False),
-        ("sweep unknown", lambda s: jsph.sweep(s.params, foo=[1.0, 2.0]), "foo", True),
-        ("sweep alpha negative", lambda s: jsph.sweep(s.params, alpha=[0.1, -1.0]), "alpha", True),
+        ("sweep unknown", lambda s: jsph.sweep(s.params, foo=[1.0, 2.0]), "foo", False),
+        ("sweep alpha negative", lambda s: jsph.sweep(s.params, alpha=[0.1, -1.0]), "alpha", False),
         ("simulate n_frames 0", lambda s: jsph.simulate(s, out=files_dir(), n_frames=0, progress=False), "n_frames",
          False),
         ("simulate n_frames -5", lambda s: jsph.simulate(s, out=files_dir(), n_frames=-5, progress=False),
@@ -246,7 +246,7 @@ def _api_rows():
         ("simulate t_end negative", lambda s: jsph.simulate(s, out=files_dir(), t_end=-1.0, progress=False),
          "t_end", False),
         ("simulate out is a file", lambda s: jsph.simulate(s, out=FILES["a_file"], progress=False), "out", False),
-        ("simulate scene not a scene", lambda s: jsph.simulate("hydrostatic", out=files_dir()), "scene", True),
+        ("simulate scene not a scene", lambda s: jsph.simulate("hydrostatic", out=files_dir()), "scene", False),
         ("rollout params text", lambda s: jsph.rollout(s, "x", 3), "params", False),
         ("rollout n_steps 0", lambda s: jsph.rollout(s, n_steps=0), "n_steps", False),
         ("rollout n_steps -1", lambda s: jsph.rollout(s, n_steps=-1), "n_steps", False),
@@ -255,26 +255,26 @@ def _api_rows():
         ("rollout checkpoint -1", lambda s: jsph.rollout(s, n_steps=4, checkpoint_every=-1), "checkpoint_every",
          False),
         ("rollout save_every 3 of 4", lambda s: jsph.rollout(s, n_steps=4, save_every=3), "save_every", False),
-        ("rollout scene text", lambda s: jsph.rollout("hydrostatic", n_steps=3), "scene", True),
+        ("rollout scene text", lambda s: jsph.rollout("hydrostatic", n_steps=3), "scene", False),
         ("run_batch nothing batched", lambda s: jsph.run_batch(s, s.params, 3), "batch", False),
-        ("run_batch params text", lambda s: jsph.run_batch(s, "x", 3), "params", True),
+        ("run_batch params text", lambda s: jsph.run_batch(s, "x", 3), "params", False),
         ("run_batch chunk 0", lambda s: jsph.run_batch(s, jsph.sweep(s.params, alpha=[0.1, 0.2]), 3, chunk=0),
          "chunk", False),
-        ("calibrate target None", lambda s: _cal(s, "h_ratio", None, iterations=1), "target", True),
+        ("calibrate target None", lambda s: _cal(s, "h_ratio", None, iterations=1), "target", False),
         ("calibrate unknown param", lambda s: _cal(s, "foo", "analytic", iterations=1), "foo", False),
         ("calibrate duplicate", lambda s: _cal(s, ["c0", "c0"], "analytic", iterations=1), "c0", False),
         ("calibrate iterations 0", lambda s: _cal(s, "h_ratio", "analytic", iterations=0), "iterations",
          False),
         ("calibrate lr negative", lambda s: _cal(s, "h_ratio", "analytic", learning_rate=-1.0, n_steps=2,
                                                             iterations=1, out=None, progress=False),
-         "learning_rate", "costly"),
+         "learning_rate", False),
         ("calibrate bounds lo>hi", lambda s: _cal(s, "h_ratio", "analytic", bounds={"h_ratio": (2, 1)}),
          "bounds", False),
         ("calibrate target foreign h5", lambda s: _cal(s, "h_ratio", FILES["foreign"], iterations=1),
          "target", True),
         ("find_pairs h N-1", _pairs("adt", h=np.full(19, 0.1)), "h", False),
         ("find_pairs h N x 2", _pairs("linked_list", h=np.full((20, 2), 0.1)), "h", False),
-        ("find_pairs complex", _pairs("all_pairs", positions=np.ones((20, 2)) * (1 + 1j)), "positions", True),
+        ("find_pairs complex", _pairs("all_pairs", positions=np.ones((20, 2)) * (1 + 1j)), "positions", False),
         ("find_pairs text", _pairs("all_pairs", positions="points"), "positions", False),
         ("find_pairs 1-D positions", _pairs("all_pairs", positions=np.zeros(20)), "positions", False),
         ("find_pairs nan positions", _pairs("adt", positions=np.full((20, 2), np.nan)), "positions", False),
@@ -283,8 +283,7 @@ def _api_rows():
     ]
     for method in ("all_pairs", "linked_list", "improved_linked_list", "adt"):
         for kappa in (0.0, -1.0, math.nan, math.inf):
-            wired = method in ("all_pairs", "adt") and kappa != math.inf  # refused clearly today
-            rows.append((f"find_pairs {method} kappa {kappa}", _pairs(method, kappa=kappa), "kappa", not wired))
+            rows.append((f"find_pairs {method} kappa {kappa}", _pairs(method, kappa=kappa), "kappa", False))
     for label, key in (("zero-byte", "zero"), ("random", "random"), ("time only", "time_only"),
                        ("foreign", "foreign")):
         rows.append((f"check_jsph_file {label}",
@@ -401,3 +400,17 @@ def test_second_writer_is_refused_naming_the_first(tmp_path):
     with redirect_stderr(io.StringIO()), redirect_stdout(io.StringIO()):
         assert main(["run", *HYDRO, "--out", str(tmp_path), "--frames", "1"]) == 0
     assert not os.path.exists(lock_path(str(h5)))
+
+
+def test_gradient_memory_is_estimated_and_refused(scene):
+    """A gradient through every step keeps one step's pair quantities per step: the estimate grows
+    with n_steps, checkpointing brings it down, and above the limit it is refused in one line."""
+    from jsph.memory import check_rollout_memory, max_memory
+
+    full = sum(check_rollout_memory(scene, 1000).values())
+    ckpt = sum(check_rollout_memory(scene, 1000, checkpoint_every=50).values())
+    assert full > 10 * ckpt
+    with max_memory(int(ckpt * 2)), pytest.raises(ValidationError) as e:
+        check_rollout_memory(scene, 1000)
+    _one_line_naming(str(e.value), "memory")
+    assert "checkpoint_every" in str(e.value) and "JSPH_MAX_MEMORY" in str(e.value)

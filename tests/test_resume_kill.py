@@ -85,7 +85,8 @@ def test_kill9_then_resume_is_bit_identical(tmp_path, mode):
           f"{n_killed} frames committed")
     assert n_killed < 31, "the kill came after the last frame: nothing left to resume"
     XFAIL_IF_DIFFERENT = []
-    res = subprocess.run(_cmd(out, *opts, "--resume"), capture_output=True, text=True, env=_env(), timeout=600)
+    res = subprocess.run(_cmd(out, *opts, "--resume"), capture_output=True, text=True, env=_env(), timeout=600,
+                         check=False)
     assert res.returncode == 0, res.stderr[-2000:]
     a, b = read_frame(str(tmp_path / "ref" / "hydrostatic.h5"), -1), read_frame(str(h5), -1)
     assert a["time"] == b["time"]

@@ -17,6 +17,7 @@ Higher resolutions, tables and plots: ``experiments/validate_*.py``.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -24,7 +25,7 @@ import pytest
 from conftest import needs_reference, run_quiet
 
 import jsph
-from jsph.io.hdf5 import read_diagnostics, read_frame
+from jsph.io.hdf5 import read_diagnostics
 
 pytestmark = needs_reference
 
@@ -170,7 +171,7 @@ def test_hydrostatic_pressure_profile(tmp_path):
     p_sim = err + (1.0 - y)
     edges = np.linspace(0.0, 1.0, 11)
     p_ref = np.interp(y, ref["y_over_H"], ref["p_over_rho_g_H"])  # the CSV at each particle's height
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in itertools.pairwise(edges):
         sel = (y >= a) & (y < b)
         assert abs(p_sim[sel].mean() - p_ref[sel].mean()) < HYD["profile"], (a, b)
     # negative control: 2 % more weight must fail the same tolerance

@@ -52,7 +52,6 @@ import dataclasses
 import functools
 
 import equinox as eqx
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -75,7 +74,7 @@ H_RATIO = 1.23
 L_BOX, DX_MIN, GROWTH = 2.0, 0.02, 1.2
 #: first-order bound of the grading (module docstring): d (g - 1) / 2 in 2D with growth g
 EPS_G = 2 * (GROWTH - 1.0) / 2
-BOUND = dict(S0=EPS_G, S0_rms=EPS_G / 4, S1=EPS_G, grad=EPS_G)
+BOUND = {"S0": EPS_G, "S0_rms": EPS_G / 4, "S1": EPS_G, "grad": EPS_G}
 
 
 @functools.cache
@@ -170,7 +169,7 @@ def test_continuity_term_on_a_linear_velocity_field(h_average):
     rng = np.random.default_rng(3)
     h = H_RATIO * s
     box = Box([0.0, 0.0], [L_BOX, L_BOX], periodic=(True, True))
-    f64 = lambda a: jnp.asarray(a, jnp.float64)  # noqa: E731
+    f64 = lambda a: jnp.asarray(a, jnp.float64)
     idx = periodic_pairs(x, h, L_BOX, h_average)
     g = pair_geometry(KERNEL, box, f64(x), f64(h), jnp.asarray(idx), h_average=h_average)
     rho = 1000.0 * (1.0 + 0.05 * rng.standard_normal(n))
@@ -183,7 +182,7 @@ def test_continuity_term_on_a_linear_velocity_field(h_average):
     pj = gather(view.pad(), g.j)
     dv = np.einsum("ab,nkb->nka", A, -np.asarray(g.dx))  # v_j - v_i per pair
     pj = dataclasses.replace(pj, v=jnp.asarray(dv))  # pi.v = 0, so v_ij = -dv
-    bcast = lambda a: jnp.broadcast_to(a, g.j.shape + a.shape[2:])  # noqa: E731
+    bcast = lambda a: jnp.broadcast_to(a, g.j.shape + a.shape[2:])
     per_pair = jax.vmap(jax.vmap(continuity))(jax.tree_util.tree_map(bcast, pi), pj, g) * g.mask
     drho = np.asarray(jnp.sum(per_pair, axis=1))
     vol = (m / rho)[np.asarray(g.j)] * np.asarray(g.mask)
@@ -195,7 +194,7 @@ def test_continuity_term_on_a_linear_velocity_field(h_average):
 
 
 def _view(rho, v, m, n):
-    f64 = lambda a: jnp.asarray(a, jnp.float64)  # noqa: E731
+    f64 = lambda a: jnp.asarray(a, jnp.float64)
     return ParticleView(rho=f64(rho), p=f64(np.zeros(n)), v=f64(v), v_visc=f64(v), m=f64(m),
                         c=f64(np.full(n, 20.0)), mu=f64(np.full(n, 1e-3)), rho0=f64(np.full(n, 1000.0)),
                         fluid=f64(np.ones(n)), material=jnp.zeros(n, jnp.int32), h=f64(np.ones(n)),
@@ -290,7 +289,7 @@ def test_graded_tgv_conserves_momentum(h_mode, h_average):
     p = eqx.tree_at(lambda q: q.velocity, p, jnp.asarray(np.asarray(p.velocity) + noise, p.velocity.dtype))
     p0, f1 = _run_steps(scene, 20, particles=p)
     m = np.asarray(p0.mass)
-    mom = lambda v: np.sum(m[:, None] * np.asarray(v), axis=0)  # noqa: E731
+    mom = lambda v: np.sum(m[:, None] * np.asarray(v), axis=0)
     scale = np.sum(m * np.linalg.norm(np.asarray(p0.velocity), axis=1))
     drift = np.abs(mom(f1.velocity) - mom(p0.velocity)).max() / scale
     assert drift < tol("float64")["momentum"]
@@ -310,10 +309,10 @@ def test_uniform_scene_same_for_every_h_mode_and_average():
     (float64, 15 steps of a walled hydrostatic tank: walls, EOS, delta-SPH, artificial viscosity).
     Not asserted bitwise: the two averages compile to differently fused code, so the runs agree to
     ``tol["jit"]`` (1e-12; measured 4e-14 in pressure relative to rho0 g H)."""
-    kw = dict(dx=1 / 12, graded=1.0, dtype="float64", t_end=0.05)
+    kw = {"dx": 1 / 12, "graded": 1.0, "dtype": "float64", "t_end": 0.05}
     # physical scales of the tank (H = 1 m, rho0 = 1000, g = 9.81): errors relative to these
     g, rho0 = 9.81, 1000.0
-    scale = dict(position=1.0, velocity=np.sqrt(g), density=rho0, pressure=rho0 * g, h=1.0)
+    scale = {"position": 1.0, "velocity": np.sqrt(g), "density": rho0, "pressure": rho0 * g, "h": 1.0}
     ref = _final(jsph.make_scene("hydrostatic", h_mode="fixed", h_average="mean", **kw))
     for h_mode, h_average in (("constant", "mean"), ("fixed", "kernel")):
         got = _final(jsph.make_scene("hydrostatic", h_mode=h_mode, h_average=h_average, **kw))

@@ -86,9 +86,12 @@ class SeriesTarget(AbstractTarget):
             q = jnp.concatenate([e0[None], out.info.kinetic_energy])
             if self.quantity == "kinetic_energy_ratio":
                 q = q / e0
-        sim = jnp.interp(jnp.asarray(self.times, t.dtype), t, q)
+        times = jnp.asarray(self.times, t.dtype)
+        sim = jnp.interp(times, t, q)
         ref = jnp.asarray(self.values, t.dtype)
-        return jnp.mean((sim - ref) ** 2) / jnp.mean(ref**2)
+        # only the reference points the rollout reached (its end time depends on the adaptive step)
+        w = (times <= t[-1] * (1 + 1e-6)).astype(t.dtype)
+        return jnp.sum(w * (sim - ref) ** 2) / jnp.maximum(jnp.sum(w * ref**2), jnp.finfo(t.dtype).tiny)
 
     def within(self, t_end: float) -> SeriesTarget:
         """Only the points with t <= t_end (the rollout cannot be compared beyond its end)."""

@@ -12,8 +12,9 @@ cosine-decayed step and b1 = 0.5) sees only z. The history (loss, parameter valu
 per iteration) is kept and, with ``out``, saved as ``calib_<scene>.json``/``.csv`` plus a plot.
 
 Neighbour capacity: when h_ratio is fitted the lists are sized for the upper bound of its range
-(``capacity_h_ratio``), so no value the optimiser can reach overflows; dt stays the scene's
-(fixed at set-up). A rollout that overflows or blows up stops the loop with the reason in
+(``capacity_h_ratio``), so no value the optimiser can reach overflows; an overflow all the same grows the
+list and redoes the iteration. The time step is the scene's control (adaptive by default, the gradient
+flowing through the dt choice): a series target is compared at the times the rollout reached. A rollout that overflows or blows up stops the loop with the reason in
 ``CalibrationResult.stopped`` (the iterate is kept out of ``best``).
 """
 
@@ -27,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..run.flags import describe_bad
+from ..run.flags import describe_bad, needs_reallocation
 from ..neighbors import describe_overflow
 from ..run.rollout import capacity_ratio, jitted, make_rollout
 from ._bounds import Bounds, as_array, resolve_bounds
@@ -71,7 +72,7 @@ def _with(params, x: dict):
 
 def _loss(x, fn, target, base):
     out = fn(_with(base, x))
-    return target(out, fn.particles), (out.overflow, out.bad)
+    return target(out, fn.particles), (out.overflow, out.bad, out.info)
 
 
 _value_and_grad = jax.value_and_grad(_loss, has_aux=True)
@@ -124,9 +125,9 @@ class _Problem:
     def __call__(self, x):
         while True:
             loss_and_grad = jitted(_value_and_grad, self.fn.compiler_options)
-            (loss, (overflow, bad)), gx = loss_and_grad(x, self.fn, self.tgt, self.base)
+            (loss, (overflow, bad, info)), gx = loss_and_grad(x, self.fn, self.tgt, self.base)
             overflow, bad = int(overflow), int(bad)
-            if not overflow or bad or self.left == 0:
+            if not needs_reallocation(overflow, info) or self.left == 0:
                 return float(loss), gx, overflow, bad
             self.left -= 1
             self.n_reallocations += 1
@@ -167,6 +168,13 @@ def calibrate(scene, params_to_fit, target="analytic", *, n_steps: int | None = 
     """
     import optax
 
+    from ..checks import check_calibrate_args
+
+    check_calibrate_args(scene, list(params_to_fit) if isinstance(params_to_fit, dict) else params_to_fit, target,
+                         iterations=iterations, learning_rate=learning_rate, n_steps=n_steps,
+                         bounds={**(bounds or {}), **({k: v for k, v in params_to_fit.items() if v is not None}
+                                                      if isinstance(params_to_fit, dict) else {})},
+                         init=init, checkpoint_every=checkpoint_every)
     names, bnd = _names_and_bounds(scene, params_to_fit, bounds)
     if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
         raise ValueError(f"iterations: must be an integer >= 1, got {iterations!r}")

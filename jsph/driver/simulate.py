@@ -22,28 +22,25 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from ..io.compat import check_jsph_file, run_lock
 from ..io.console import ProgressBar, overflow_message, validation_skipped_message
 from ..io.hdf5 import FrameWriter
 from ..neighbors import describe_overflow
-from ..run.flags import SimulationError, blew_up_first, blowup_message
+from ..run.flags import SimulationError, blowup_message, needs_reallocation
 from .chunk import init_run, run_chunk
 from .restart import read_restart, restart_arrays, restore_state
 from .summary import RunSummary
 
 
-def _check_args(scene, out, t_end, n_frames):
-    t_end = float(scene.t_end if t_end is None else t_end)
-    if not (t_end > 0 and math.isfinite(t_end)):
-        raise ValueError(f"t_end: must be a finite number > 0, got {t_end}")
-    if isinstance(n_frames, bool) or not isinstance(n_frames, (int, np.integer)) or n_frames < 1:
-        raise ValueError(f"n_frames: must be an integer >= 1, got {n_frames!r}")
-    if os.path.exists(out) and not os.path.isdir(out):
-        raise ValueError(f"out: {out!r} exists and is not a directory")
-    os.makedirs(out, exist_ok=True)
-    if not os.access(out, os.W_OK):
-        raise ValueError(f"out: directory {out!r} is not writable")
+def _check_args(scene, out, t_end, n_frames, resume, progress, png):
+    """The validation layer's checks (``jsph.checks``: the same ranges and messages as the CLI)."""
+    from ..checks import check_scene, check_simulate_args
+
+    check_scene(scene)
+    a = check_simulate_args(t_end=t_end, n_frames=n_frames, out=out, resume=resume, progress=progress, png=png)
+    os.makedirs(a["out"], exist_ok=True)
     _check_finite(scene.particles)
-    return t_end, int(n_frames)
+    return float(scene.t_end if a["t_end"] is None else a["t_end"]), a["n_frames"], a["out"]
 
 
 def _chunk_length(scene, interval: float) -> int:
@@ -59,14 +56,21 @@ def simulate(scene, out: str = "results", *, t_end: float | None = None, n_frame
 
     ``resume=True`` continues from the last frame of an existing ``out/<scene>.h5`` (e.g. after a crash or
     a blow-up: the last good state), appending frames to the same file."""
-    t_end, n_frames = _check_args(scene, out, t_end, n_frames)
+    t_end, n_frames, out = _check_args(scene, out, t_end, n_frames, resume, progress, png)
     h5_path = os.path.join(out, f"{scene.name}.h5")
+    with run_lock(h5_path):  # a second run writing the same file is refused, naming this one
+        return _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blowup, resume)
+
+
+def _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blowup, resume) -> RunSummary:
     t_wall0 = _time.perf_counter()
-    state, n_realloc = init_run(scene)
-    notes = []
     if resume:
         if not os.path.exists(h5_path):
             raise ValueError(f"resume: no previous run at {h5_path!r}")
+        check_jsph_file(h5_path, scene, purpose="resume")  # says exactly what differs
+    state, n_realloc = init_run(scene)
+    notes = []
+    if resume:
         frame, arrays = read_restart(h5_path)
         state = restore_state(frame, arrays, state, scene.search)
         notes.append(f"resumed from step {int(state.step)} at t = {float(state.time):.6g}")
@@ -114,6 +118,14 @@ class _Loop:
                     raise SimulationError(self.stopped)
                 return False
             active = np.asarray(infos.active)
+            if not float(new.time) > float(self.state.time):  # dt below the time's resolution: no progress
+                self.stopped = (f"time step collapsed at step {int(new.step)} (t = {float(new.time):.6g}, dt = "
+                                f"{float(new.dt):.3g}): time no longer advances in {np.dtype(new.time.dtype).name}; "
+                                f"frames up to t = {float(self.state.time):.6g} are in {h5_path} (try --dtype float64 "
+                                "or check the scene for a collapsing adaptive step)")
+                if raise_on_blowup:
+                    raise SimulationError(self.stopped)
+                return False
             self.n_builds += int(np.sum(np.asarray(infos.rebuilt) & active))
             self.steps += int(np.sum(active))
             self.dts += [float(np.min(np.asarray(infos.dt)[active], initial=np.inf)),
@@ -130,7 +142,7 @@ class _Loop:
                                    self.chunk, jnp.asarray(t_stop))
             overflow = int(new.nbrs.overflow)
             self.compute += _time.perf_counter() - t0
-            if overflow == 0 or blew_up_first(infos):
+            if not needs_reallocation(overflow, infos):
                 return new, infos
             self.n_realloc += 1
             old_k = start.nbrs.max_neighbors

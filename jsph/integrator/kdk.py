@@ -57,12 +57,12 @@ def kick_drift_kick(scheme, search, time_step: AbstractTimeStep | float, motions
 
     def step(state: SimState, params, t_stop=None):
         p = state.particles
-        dt = time_step(scheme, state, params)
-        t_new = state.time + dt
-        if t_stop is not None:  # end exactly at t_stop
+        dt_control = time_step(scheme, state, params)
+        dt, t_new = dt_control, state.time + dt_control
+        if t_stop is not None:  # end exactly at t_stop; a step up to 0.1 % long rather than a sliver step
             t_stop = jnp.asarray(t_stop, dt.dtype)
-            last = state.time + dt >= t_stop
-            dt = jnp.where(last, t_stop - state.time, dt)
+            last = t_stop - state.time <= dt_control * (1.0 + 1e-3)
+            dt = jnp.where(last, t_stop - state.time, dt_control)
             t_new = jnp.where(last, t_stop, state.time + dt)
         v_half = p.velocity.at[f].add(0.5 * dt * state.acceleration[f])
         x = scheme.box.wrap(p.position.at[f].add(dt * v_half[f]))
@@ -76,19 +76,19 @@ def kick_drift_kick(scheme, search, time_step: AbstractTimeStep | float, motions
             p = eqx.tree_at(lambda s: s.position, p, scheme.box.wrap(p.position.at[f].add(d.shift)))
         if scheme.produces("energy_rate"):
             p = eqx.tree_at(lambda s: s.energy, p, p.energy.at[f].add(dt * d.energy_rate))
-        new = SimState(p, acc, nbrs, state.bodies, t_new, state.step + 1, dt)
-        return new, step_info(scheme, new, params, rebuilt=nbrs.n_builds != state.nbrs.n_builds)
+        new = SimState(p, acc, nbrs, state.bodies, t_new, state.step + 1, dt_control)
+        return new, step_info(scheme, new, params, rebuilt=nbrs.n_builds != state.nbrs.n_builds, dt=dt)
 
     return init, step
 
 
-def step_info(scheme, state: SimState, params, rebuilt=False, active=True) -> StepInfo:
-    """Diagnostics and blow-up flags of the fluid rows after a step."""
+def step_info(scheme, state: SimState, params, rebuilt=False, active=True, dt=None) -> StepInfo:
+    """Diagnostics and blow-up flags of the fluid rows after a step (``dt``: the step taken)."""
     p = state.particles
     f = scheme.layout.fluid
     v = p.velocity[f]
     speed2 = jnp.sum(v * v, axis=-1)
     bad, n_bad = blowup_bits(scheme, p, params)
-    return StepInfo(time=state.time, dt=state.dt, kinetic_energy=0.5 * jnp.sum(p.mass[f] * speed2),
+    return StepInfo(time=state.time, dt=state.dt if dt is None else dt, kinetic_energy=0.5 * jnp.sum(p.mass[f] * speed2),
                     max_speed=jnp.sqrt(jnp.max(speed2, initial=0.0)), bad=bad, n_bad=n_bad,
                     overflow=state.nbrs.overflow, rebuilt=jnp.asarray(rebuilt), active=jnp.asarray(active))

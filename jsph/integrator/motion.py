@@ -34,7 +34,10 @@ class AbstractMotion(eqx.Module):
 
     def apply(self, layout, particles, acceleration, t0, t1):
         """Rows of the block moved from t0 to t1: (particles, acceleration [N, d])."""
-        rows = layout.block(self.block).rows
+        block = layout.block(self.block)
+        if block.kind == 0:
+            raise ValueError(f"motion: block {self.block!r} is a fluid block; motions move wall or body blocks")
+        rows = block.rows
         d0, _, _ = self.kinematics(t0)
         d1, u1, a1 = self.kinematics(t1)
         x = particles.position

@@ -13,7 +13,8 @@ from ..state import Particles
 class SimState(eqx.Module):
     """What the next step needs: particles, acceleration [N, d] (fluid: a^n of the last evaluation; walls and
     bodies: their own prescribed/computed acceleration), the neighbour list, the rigid bodies (empty without
-    bodies), time, step count and the last time step ``dt``."""
+    bodies), time, step count and ``dt``, the time-step control's step of the last step (before any
+    shortening to land on a stop time; ``StepInfo.dt`` is the step taken)."""
 
     particles: Particles
     acceleration: jnp.ndarray

@@ -149,7 +149,7 @@ class RunLock:
         started = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(owner.get("started", 0)))
         return f"pid {owner.get('pid')} on {owner.get('host')} (started {started}: {owner.get('argv', '')})"
 
-    def acquire(self) -> "RunLock":
+    def acquire(self) -> RunLock:
         me = {"pid": os.getpid(), "host": socket.gethostname(), "started": time.time(),
               "argv": " ".join(sys.argv)[:200]}
         for _ in range(20):

@@ -40,21 +40,12 @@ def find_pairs(positions, h, *, method: str, kappa: float = 2.0, pad: bool = Tru
 
     Returns (i, j): int64 NumPy arrays of equal length, sorted by (i, j).
     """
-    if method not in METHODS:
-        raise ValueError(f"method: unknown {method!r}; valid: {', '.join(sorted(METHODS))}")
-    x = np.asarray(positions)
-    if x.ndim != 2 or not 1 <= x.shape[1] <= 3:
-        raise ValueError(f"positions: expected shape [N, d] with d in 1..3, got {x.shape}")
-    if not np.issubdtype(x.dtype, np.floating):
-        x = x.astype(np.float64)
+    from ..checks import check_find_pairs_inputs
+
+    x, h, kappa = check_find_pairs_inputs(positions, h, kappa, method, METHODS)  # one-line errors
     n, d = x.shape
-    h = np.broadcast_to(np.asarray(h, x.dtype), (n,)).copy()
     if n == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    if not np.all(np.isfinite(x)):
-        raise ValueError("positions: contains NaN or inf")
-    if not (np.all(np.isfinite(h)) and np.all(h > 0)):
-        raise ValueError(f"h: must be finite and > 0, got range [{h.min()}, {h.max()}]")
     reach = kappa * float(h.max())
     if method == "linked_list" and search_kwargs.get("h_const") is not None:
         reach = max(reach, kappa * float(search_kwargs["h_const"]))

@@ -1,9 +1,10 @@
 """Particle shifting (Sun, Colagrossi, Marrone & Zhang 2017, the delta+-SPH shift):
 
     delta r_i = - C (2 h_i)^2 sum_j [1 + R (W_ij / W(dx_i))^n] grad_i W_ij V_j,
-    R = 0.2, n = 4, C = CFL * Ma = U_ref dt / h (their CFL = c0 dt / h),
+    R = 0.2, n = 4, C = CFL * Ma with CFL = c0 dt / h_i and Ma = ``params.shifting`` (= U_ref / c0),
 
-applied to the fluid after each step; dx_i = h_i / (h/dx)_i is the spacing implied by the
+applied to the fluid after each step. C carries the step dt (the shift is a displacement per step of
+a shifting velocity), so the shift per unit time does not change with the adaptive step; dx_i = h_i / (h/dx)_i is the spacing implied by the
 particle's own h (= its spacing for FIXED h; finite for CONSTANT/ADAPTIVE h on graded models,
 where W(dx_i, h) could otherwise be 0). It keeps the particle distribution regular where
 standard SPH degrades (the Taylor-Green vortex started from a lattice loses accuracy after
@@ -23,7 +24,7 @@ def shifting_sum(pi, pj, g, w_dx):
 
 
 class ParticleShifting(AbstractTerm):
-    """The delta+-SPH shift of Sun et al. (2017) with C = ``params.shifting``; every neighbour."""
+    """The delta+-SPH shift of Sun et al. (2017), C = Ma c0 dt / h_i with Ma = ``params.shifting``."""
 
     produces: ClassVar[str] = "shift"
     neighbours: ClassVar[str] = "all"
@@ -31,5 +32,6 @@ class ParticleShifting(AbstractTerm):
     def pair(self, pi, pj, g, params):
         return shifting_sum(pi, pj, g, pi.w_dx)
 
-    def row_scale(self, pi, params):
-        return -params.shifting * (2.0 * pi.h) ** 2
+    def row_scale(self, pi, params, dt):
+        c0 = params.c0[pi.material]
+        return -params.shifting * c0 * dt / pi.h * (2.0 * pi.h) ** 2

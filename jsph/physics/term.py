@@ -10,8 +10,8 @@ A term is a small ``eqx.Module`` with
   per-particle field that later stages read (e.g. a colour-gradient normal);
 * ``neighbours``: which neighbours j contribute (a pair mask): ``"all"``, ``"fluid"`` (j is a fluid
   particle), ``"same_material"`` (j fluid of i's material), ``"other_material"``;
-* ``row_scale(pi, params)`` (optional): a per-row factor applied after the neighbour sum
-  (e.g. the shifting prefactor -C (2 h_i)^2).
+* ``row_scale(pi, params, dt)`` (optional): a per-row factor applied after the neighbour sum
+  (e.g. the shifting prefactor -Ma c0 dt (2 h_i)^2 / h_i; dt is the step of the evaluation, 0 at init).
 
 The rows a term acts on are those of its stage (``scheme.stages.PairStage.rows``).
 """
@@ -36,8 +36,8 @@ class AbstractTerm(eqx.Module):
     def pair(self, pi, pj, g, params):
         """One pair's contribution to ``produces`` of particle i."""
 
-    def row_scale(self, pi, params):
-        """Per-row factor applied to the neighbour sum (None: 1)."""
+    def row_scale(self, pi, params, dt):
+        """Per-row factor applied to the neighbour sum (None: 1); ``dt`` the step of this evaluation."""
         return None
 
     @property

@@ -33,7 +33,7 @@ import numpy as np
 
 from ..params import Params
 from ..state import Particles
-from .flags import RolloutError
+from .flags import RolloutError, needs_reallocation
 from .rollout import Rollout, RolloutFn, check, is_traced, jitted, make_rollout, options_key
 
 AXIS = "batch"
@@ -86,6 +86,11 @@ def batch_axes(batched, reference):
 
 def sweep(params: Params, **values) -> Params:
     """Params with the named leaves replaced by arrays of B values each (zipped; equal lengths)."""
+    from ..checks import check_param_names, check_param_values
+
+    check_param_names(values, params.__dataclass_fields__, where="sweep")
+    for k, v in values.items():
+        check_param_values(k, v, where="sweep")
     n = {len(np.atleast_1d(v)) for v in values.values()}
     if len(n) != 1:
         raise ValueError(f"sweep: the value lists must have equal lengths, got {sorted(n)}")
@@ -185,6 +190,9 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
     neighbour overflow (particles clumping beyond the capacity) grows the capacity on the host and reruns
     the batch, up to ``max_reallocations`` times; under a transformation it is returned as flags.
     """
+    from ..checks import check_run_batch_args
+
+    check_run_batch_args(scene, params_batch, n_steps, chunk=chunk, params_type=Params)
     params_batch = scene.params if params_batch is None else params_batch
     particles_batch = scene.particles if particles_batch is None else particles_batch
     n_steps = scene.n_steps if n_steps is None else n_steps
@@ -219,9 +227,11 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
         out = run(fn, params_batch, particles_batch, p_axes, q_axes, chunk)
         if traced or attempt == max_reallocations:
             break
-        code = int(np.bitwise_or.reduce(np.asarray(out.overflow).ravel()))
-        if not code or np.any((np.asarray(out.bad) != 0) & (np.asarray(out.first_bad_step) > 0)):
-            break  # clean, or a blow-up (whose overflow is its consequence): report below
+        ovf = np.asarray(out.overflow).ravel()
+        retry = [i for i in range(ovf.size) if needs_reallocation(int(ovf[i]), take(out.info, i))]
+        if not retry:
+            break  # clean, or blow-ups (whose overflow is their consequence): reported below
+        code = int(np.bitwise_or.reduce(ovf[retry]))
         nb = eqx.tree_at(lambda n: n.overflow, fn.nbrs, jnp.asarray(code, jnp.int32))
         h0 = scene.scheme.smoothing_length(scene.particles, scene.params)
         fn = dataclasses.replace(fn, nbrs=fn.search.search.reallocate(scene.particles.position, h0, nb))

@@ -39,6 +39,12 @@ def blew_up_first(infos) -> bool:
     return kb >= 0 and (ko < 0 or kb <= ko)
 
 
+def needs_reallocation(overflow: int, infos) -> bool:
+    """The one rule for every host boundary: grow the neighbour list and rerun when the list overflowed
+    and no blow-up came first (a blow-up before the overflow is reported, not retried)."""
+    return bool(overflow) and not blew_up_first(infos)
+
+
 def blowup_message(infos, step_offset: int = 0) -> str | None:
     """'blow-up at step S (t = T): what, N particles affected', or None if no step flagged one."""
     k = first_step(infos.bad)

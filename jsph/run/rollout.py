@@ -216,9 +216,11 @@ def rollout(scene, params: Params | None = None, n_steps: int | None = None, *, 
     ``raise_on_error`` (default: True unless called under a JAX transformation) raises ``RolloutError``
     when a flag is set.
     """
+    from ..checks import check_rollout_args
+
+    check_rollout_args(scene, params, n_steps, checkpoint_every=checkpoint_every, save_every=save_every,
+                       params_type=Params)
     params = scene.params if params is None else params
-    if not isinstance(params, Params):
-        raise ValueError(f"params: expected a jsph.Params (e.g. scene.params), got {type(params).__name__}")
     n_steps = scene.n_steps if n_steps is None else n_steps
     traced = is_traced(params, particles)
     if particles is not None and not traced:

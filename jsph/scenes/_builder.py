@@ -232,7 +232,7 @@ class SceneBuilder:
             x = fit_tank_walls(lo, hi, self.dx, self.layers, open_top=open_top, open_axes=open_axes)
             s = np.full(len(x), self.dx)
         self.tank_box = (lo, hi, bool(open_top), open_axes)
-        self.walls.insert(0, WallPart(x, s, mi, self.dx))  # tank walls before obstacles, whatever the call order
+        self.walls.insert(0, WallPart(x, s, mi, self.dx, "tank"))  # tank walls before obstacles, whatever the order
         return len(x)
 
     def obstacle(self, lo, hi, *, spacing: float | None = None, graded: bool = False, material: int = 0) -> int:
@@ -250,7 +250,8 @@ class SceneBuilder:
                              f"smallest edge {float(np.min(hi - lo)):.4g}")
         g = obstacle_particles(lo, hi, s, self.law if graded else None)
         # the time step follows the finest obstacle particle (a graded fill may shrink a short side's cells)
-        self.walls.append(WallPart(g.position, g.spacing, mi, min(s, float(g.spacing.min()))))
+        self.walls.append(WallPart(g.position, g.spacing, mi, min(s, float(g.spacing.min())),
+                                   f"obstacle{len(self.obstacles)}"))
         self.obstacles.append((lo, hi))
         for f in self.fluids:
             f.keep(~overlaps_box(f.position, f.spacing, lo, hi))
@@ -321,7 +322,7 @@ class SceneBuilder:
 
     def build(self, *, t_end: float, dt: float | None = None, u_ref: float = 0.0, cfl: float | None = None,
               alpha: float = 0.0, beta: float = 0.0, delta: float = 0.0, shifting: float = 0.0,
-              surface_tension: float = 0.0, terms=None, wall_bc: str = "no_slip", diagnostics=None,
+              surface_tension: float = 0.0, terms=None, wall_bc: str = "no_slip", motions=(), diagnostics=None,
               validate=None, analytic_loss=None) -> Scene:
         """The Scene: particles [fluid | walls], scheme, neighbour search, params, dt.
 
@@ -333,6 +334,8 @@ class SceneBuilder:
                      PressureGradient, ArtificialViscosity, LaminarViscosity, EnergyEquation, ParticleShifting;
                      default continuity + pressure + artificial viscosity), arranged by ``wcsph_stages``.
         wall_bc      "no_slip" | "free_slip": the velocity walls show to the viscous terms.
+        motions      prescribed motions of wall blocks (``jsph.integrator.PrescribedMotion("obstacle0", ...)``,
+                     ``SlidingWall("tank", ...)``); blocks are named "tank", "obstacle0", "obstacle1", ...
         diagnostics(frame) -> dict, validate(h5 path) -> dict, analytic_loss(out, p0) -> scalar: see Scene.
         """
         self._need_materials()
@@ -353,6 +356,7 @@ class SceneBuilder:
             fluid_x=fx, fluid_dx=fs, wall_x=wx, wall_dx=ws, rho_fluid=np.concatenate([f.density for f in self.fluids]),
             rho_wall=rho_wall, box=box, opts=self.options, kernel=self.kernel, h_ratio=self.h_ratio,
             velocity=np.concatenate([f.velocity for f in self.fluids]), wall_bc=wall_bc,
+            wall_blocks=[(w.name, len(w.position)) for w in self.walls],
             material=material, rho_mass=np.concatenate([f.rho_mass for f in self.fluids]), terms=terms)
         dt = self.stable_dt(u_ref=u_ref, cfl=cfl) if dt is None else float(dt)
         params = Params.create(dim=self.dim, h_ratio=self.h_ratio, alpha=alpha, beta=beta,
@@ -364,7 +368,7 @@ class SceneBuilder:
         options = {**self.options, "dx": self.dx, "t_end": t_end, "graded_reached": self.graded_reached()}
         return finish_scene(self.name, options, p, params, scheme, dt, t_end, search, diagnostics=diagnostics,
                             validate=validate, description=self.description, analytic_loss=analytic_loss,
-                            option_spec=self.option_spec)
+                            option_spec=self.option_spec, motions=tuple(motions))
 
     def _check_inside_tank(self):
         if self.tank_box is None:

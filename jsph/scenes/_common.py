@@ -48,7 +48,8 @@ def dtype_of(opts: dict):
 
 
 def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Box, opts: dict, kernel,
-             h_ratio: float, velocity=None, material=None, rho_mass=None, terms=None, wall_bc="no_slip"):
+             h_ratio: float, velocity=None, material=None, rho_mass=None, terms=None, wall_bc="no_slip",
+             wall_blocks=None):
     """Particles ordered [fluid | walls], the scheme and the neighbour search for them.
 
     Masses are rho_mass * spacing^d (Shi et al. 2017: proportional to the particle's own area or
@@ -75,7 +76,9 @@ def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Bo
     p = Particles.create(x, spacing=spacing, density=rho, mass=mass, velocity=vel, h_ratio=h_ratio, kind=kind,
                          material=material, dtype=dtype)
     terms = DEFAULT_TERMS if terms is None else tuple(terms)
-    scheme = Scheme(box=box, layout=Layout.from_counts(nf, nw), stages=wcsph_stages(terms, walls=nw > 0),
+    layout = (Layout.from_counts(nf, nw) if wall_blocks is None
+              else Layout.from_blocks([("fluid", FLUID, nf)] + [(k, WALL, n) for k, n in wall_blocks]))
+    scheme = Scheme(box=box, layout=layout, stages=wcsph_stages(terms, walls=layout.n - nf > 0),
                     kernel=kernel, h_mode=opts["h_mode"], h_average=opts["h_average"], wall_bc=wall_bc)
     search = make_search_for(opts["nnps"], box, kappa=kernel.support, h_min=float(h_ratio * spacing.min()),
                              skin_fraction=opts["skin"], pair_h=scheme.pair_h)

@@ -84,12 +84,14 @@ class FluidPart:
 
 @dataclasses.dataclass
 class WallPart:
-    """Wall particles: position [M, d], spacing [M], material index, the nominal (finest) spacing."""
+    """Wall particles: position [M, d], spacing [M], material index, the nominal (finest) spacing, and the
+    name of their layout block ("tank", "obstacle0", ...: what a ``PrescribedMotion`` names)."""
 
     position: np.ndarray
     spacing: np.ndarray
     material: int
     dx_nominal: float
+    name: str = "walls"
 
 
 def fit_tank_walls(lo, hi, dx: float, layers: int, *, open_top: bool, open_axes=()) -> np.ndarray:

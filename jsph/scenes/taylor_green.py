@@ -61,7 +61,7 @@ def build(**given) -> Scene:
         return decay_errors(read_diagnostics(path), re)
 
     loss = KineticEnergyDecay("kinetic-energy decay vs exp(-16 pi^2 t/Re)", b.n_fluid, float(re))
-    return b.build(t_end=0.5, dt=dt, alpha=opts["alpha"], shifting=U * dt / (b.h_ratio * dx),
+    return b.build(t_end=0.5, dt=dt, alpha=opts["alpha"], shifting=U / c0,
                    terms=(Continuity(), PressureGradient(), *([ArtificialViscosity()] if opts["alpha"] > 0 else []),
                           LaminarViscosity(), *([ParticleShifting()] if opts["shifting"] else [])),
                    diagnostics=diagnostics, validate=validate, analytic_loss=loss)

@@ -89,7 +89,8 @@ class PairStage(AbstractStage):
         derivatives, aux = ctx.derivatives, dict(ctx.aux)
         for (name, i), s in zip(groups, sums):
             if i is not None:
-                scale = self.terms[i].row_scale(pi, params)
+                dt = jnp.zeros((), s.dtype) if ctx.dt is None else ctx.dt
+                scale = self.terms[i].row_scale(pi, params, dt)
                 s = s * scale.reshape(scale.shape + (1,) * (s.ndim - scale.ndim))
             if name in DERIVATIVE_FIELDS:
                 derivatives = derivatives.add(name, s)

@@ -1,7 +1,7 @@
 """Adaptive vs fixed time step on the 2D dam break: which runs survive a faster sound speed, a stronger
 gravity, a stiffer fluid.
 
-    python experiments/adaptive_dt.py              # dx = a/10, 2 x 8 runs to the default t_end (~10-20 min on 2 cores)
+    python experiments/adaptive_dt.py              # dx = a/10, 2 x 7 runs to the default t_end (~4-5 min)
     python experiments/adaptive_dt.py --n 15       # finer
     python experiments/adaptive_dt.py --reuse      # table + figure from the last runs' records
 
@@ -16,11 +16,11 @@ limits, every step), for
       (c0 unchanged) a Mach number sqrt(k) times higher;
   (c) the scene option ``c0_factor=40`` (``jsph run dam_break --set c0_factor=40``): the fixed dt is
       computed from it at set-up, so both modes should run.
-Per run: finished or stopped (``summary.stopped``), steps, dt (the mean step of each output interval,
-(t_k - t_(k-1)) / (step_k - step_(k-1)) from the HDF5 ``/diagnostics/time`` and ``/diagnostics/step``:
-its minimum and median over the run; the last step before each frame is shortened to land on the
-frame time, so ``/diagnostics/dt`` itself is the shortened step), process CPU time and wall time of
-``simulate`` (compilation included), and the surge-front error against Martin & Moyce (primary
+Per run: finished or stopped (``summary.stopped``), steps, dt: the time-step control's step at each
+output frame (HDF5 ``/diagnostics/dt``; the step that reaches a frame time is shortened to land on it,
+the recorded dt is the control's step before that), its minimum and median over the frames, and the
+largest step taken (``summary.dt_max``), the largest density deviation, process CPU time and wall time
+of ``simulate`` (compilation included), and the surge-front error against Martin & Moyce (primary
 digitisation, T <= 3; for the gravity runs T = t sqrt(2 k g / a), i.e. Froude scaling).
 Writes docs/tables/adaptive_dt.md and docs/figures/adaptive_dt.png; runs and records in
 results/adaptive_dt/ (git-ignored).
@@ -51,7 +51,8 @@ def cases():
     """(tag, label, make_scene options, with_params builder or None, gravity factor)."""
     out = []
     for k in (1, 2, 4, 8):
-        out.append((f"c0x{k}", "baseline (c0 x 1 = gravity x 1)" if k == 1 else f"c0 x {k}", {}, ("c0", k), 1.0))
+        label = "baseline (c0 x 1 = gravity x 1)" if k == 1 else f"c0 x {k}"
+        out.append((f"c0x{k}", label, {}, ("c0", k), 1.0))
     for k in (5, 25):
         out.append((f"gx{k}", f"gravity x {k}", {}, ("gravity", k), float(k)))
     out.append(("c0f40", "c0_factor=40", {"c0_factor": 40.0}, None, 1.0))
@@ -83,19 +84,21 @@ def one(n: int, tag: str, mode: str, opts: dict, change, g_factor: float) -> dic
         "particles": scene.particles.n, "fluid": scene.scheme.n_fluid, "t_end": scene.t_end,
         "stopped": s.stopped, "steps": int(s.n_steps), "dt_scene": float(scene.dt),
         "dt_summary_min": s.dt_min, "dt_summary_max": s.dt_max, "cpu_s": cpu, "wall_s": wall,
-        "compute_s": s.compute_time, "c0": float(np.asarray(scene.params.c0).ravel()[0]), "g_factor": g_factor,
+        "compute_s": s.compute_time, "c0": float(np.asarray(scene.params.c0).ravel()[0]),
+        "g_factor": g_factor,
     }
     rec.update(derive(rec))
     status = "finished" if s.stopped is None else f"STOPPED: {s.stopped}"
-    print(f"  [{tag} {mode}] {rec['steps']} steps to t = {rec['t_reached']:.4g} / {scene.t_end:.4g}, dt median "
-          f"{rec['dt_median']:.3g} min {rec['dt_min']:.3g}, {cpu:.0f} s CPU, {wall:.0f} s wall; {status}", flush=True)
+    print(f"  [{tag} {mode}] {rec['steps']} steps to t = {rec['t_reached']:.4g} / {scene.t_end:.4g}, "
+          f"dt median {rec['dt_median']:.3g} min {rec['dt_min']:.3g}, {cpu:.0f} s CPU, {wall:.0f} s wall; "
+          f"{status}", flush=True)
     return rec
 
 
 def derive(rec: dict) -> dict:
-    """From the run's HDF5 file: time/step of every frame, the mean step of each output interval (its
-    min and median), the largest density deviation |rho/rho0 - 1| of the fluid, and the surge-front error
-    (primary digitisation, T <= 3; T = t sqrt(2 k g / a)) if the frames reach T = 3."""
+    """From the run's HDF5 file: time/step/dt of every frame, the min and median of the control dt over the
+    frames after the first, the largest density deviation |rho/rho0 - 1| of the fluid, and the surge-front
+    error (primary digitisation, T <= 3; T = t sqrt(2 k g / a)) if the frames reach T = 3."""
     import h5py
 
     from jsph.io.hdf5 import read_diagnostics
@@ -106,13 +109,12 @@ def derive(rec: dict) -> dict:
     t, step = np.asarray(d["time"], float), np.asarray(d["step"], float)
     with h5py.File(path, "r") as f:
         rho = f["particles/density"][: t.size, : rec["fluid"]]
-    ds = np.diff(step)
-    dt_int = np.diff(t)[ds > 0] / ds[ds > 0]
+    dt_ctrl = np.asarray(d["dt"], float)[1:]
     out = {
         "time": t.tolist(), "step": step.tolist(), "dt_frames": np.asarray(d["dt"], float).tolist(),
         "t_reached": float(t[-1]), "rho_dev_max": float(np.max(np.abs(rho / RHO0 - 1.0))),
-        "dt_min": float(dt_int.min()) if dt_int.size else float("nan"),
-        "dt_median": float(np.median(dt_int)) if dt_int.size else float("nan"),
+        "dt_min": float(dt_ctrl.min()) if dt_ctrl.size else float("nan"),
+        "dt_median": float(np.median(dt_ctrl)) if dt_ctrl.size else float("nan"),
     }
     m = re.search(r"blow-up at step (\d+) \(t = ([0-9.eE+-]+)\)", rec["stopped"] or "")
     if m:
@@ -152,13 +154,15 @@ def table(records: list, n: int, command: str) -> str:
         "",
         f"Fixed dt = the scene's reference step {r0['dt_scene']:.4g} s (0.25 h / (c0 + sqrt(2 g 2a)) for the "
         "scene's own c0; `with_params(c0=k c0)` keeps that of the original c0, so its acoustic CFL number "
-        f"is ~0.25 k; `c0_factor=40` computes it from the new c0). {N_FRAMES} output frames. 'dt median/min': "
-        "the mean step of each output interval, (t_k - t_(k-1)) / (step_k - step_(k-1)) from "
-        "`/diagnostics/time` and `/diagnostics/step`; the step that reaches a frame time is shortened to end "
-        f"there, so a fixed-dt interval of {per:.3g} dt takes {math.ceil(per - 1e-9)} steps and its mean step "
-        "is below dt. 'dt max': the largest step taken (`summary.dt_max`). rho: over all fluid particles and "
+        f"is ~0.25 k; `c0_factor=40` computes it from the new c0). {N_FRAMES} output frames. "
+        "'dt median/min': "
+        "the time-step control's dt at the output frames (`/diagnostics/dt`, frames after the first). The "
+        "step that reaches a frame time is shortened to end there, so a fixed-dt run takes more than "
+        f"t_end / dt steps (an output interval of {per:.3g} dt takes {math.ceil(per - 1e-9)} steps). "
+        "'dt max': the largest step taken (`summary.dt_max`). rho: over all fluid particles and "
         "frames. CPU: process CPU time of `simulate`, compilation included where the run compiled its step "
-        "(the first run and the `c0_factor=40` scenes; the `with_params` variants reuse the compiled step). Front: (Z_SPH - Z_exp) / Z_exp against "
+        "(the first run and the `c0_factor=40` scenes; the `with_params` variants reuse the compiled step). "
+        "Front: (Z_SPH - Z_exp) / Z_exp against "
         "Martin & Moyce (primary digitisation, T <= 3; gravity x k runs at T = t sqrt(2 k g / a), Froude "
         "scaling), wherever the frames reach T = 3.",
         "",
@@ -170,11 +174,9 @@ def table(records: list, n: int, command: str) -> str:
     ])
 
 
-def _interval_dt(r):
-    t, step = np.asarray(r["time"]), np.asarray(r["step"])
-    ds = np.diff(step)
-    ok = ds > 0
-    return t[1:][ok], np.diff(t)[ok] / ds[ok]
+def _frame_dt(r):
+    """(time, control dt) at the frames after the first."""
+    return np.asarray(r["time"])[1:], np.asarray(r["dt_frames"])[1:]
 
 
 def figure(records: list, n: int):
@@ -188,21 +190,23 @@ def figure(records: list, n: int):
             color = f"C{i}"
             for r in (r for r in records if r["tag"] == tag):
                 style = "-" if r["mode"] == "adaptive" else "--"
-                end = "finished" if r["stopped"] is None else f"stopped t = {r.get('blowup_t', r['t_reached']):.3g} s"
-                tt, dt = _interval_dt(r)
+                t_stop = r.get("blowup_t", r["t_reached"])
+                end = "finished" if r["stopped"] is None else f"stopped t = {t_stop:.3g} s"
+                tt, dt = _frame_dt(r)
                 lab = f"{labels[tag]}, {r['mode']}: {r['steps']} steps, {end}"
                 if tt.size:
-                    ax.step(tt, dt, style, color=color, where="post", label=lab)
+                    ax.plot(tt, dt, style, color=color, label=lab)
                 if r["stopped"] is not None:
-                    y = dt[-1] if dt.size else r["dt_summary_max"] if math.isfinite(r["dt_summary_max"]) else r["dt_scene"]
+                    y = dt[-1] if dt.size else r["dt_scene"]
                     ax.plot([r.get("blowup_t", r["t_reached"])], [y], "x", color=color, ms=10, mew=2,
                             label=None if tt.size else lab)
         ax.set_title(f"dam break a/{n}: {title}", fontsize=10)
         ax.set_xlabel("t [s]")
         ax.set_yscale("log")
         ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
-    axes[0].set_ylabel("dt [s] (mean step of each output interval)")
-    fig.suptitle("dashed: fixed dt (the scene's reference step), solid: adaptive; x: run stopped (blow-up check)",
+    axes[0].set_ylabel("dt [s] (time-step control, /diagnostics/dt)")
+    fig.suptitle("dashed: fixed dt (the scene's reference step), solid: adaptive; "
+                 "x: run stopped (blow-up check)",
                  fontsize=9)
     fig.tight_layout()
     path = os.path.join(vl.FIGURES, "adaptive_dt.png")
@@ -214,7 +218,8 @@ def figure(records: list, n: int):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=10, help="particles across the column (default 10)")
-    ap.add_argument("--reuse", action="store_true", help="table and figure from the last runs (records + HDF5)")
+    ap.add_argument("--reuse", action="store_true",
+                    help="table and figure from the last runs (records + HDF5)")
     args = ap.parse_args(argv)
     command = "python experiments/adaptive_dt.py " + " ".join(argv if argv is not None else sys.argv[1:])
     command = command.strip().replace(" --reuse", "")
@@ -222,8 +227,8 @@ def main(argv=None):
         with open(RECORDS) as f:
             records = json.load(f)[str(args.n)]
         for r in records:
-            r.setdefault("h5_path", os.path.join("results", "adaptive_dt", f"n{r['n']}", f"{r['tag']}_{r['mode']}",
-                                                 "dam_break.h5"))
+            run_dir = os.path.join("results", "adaptive_dt", f"n{r['n']}", f"{r['tag']}_{r['mode']}")
+            r.setdefault("h5_path", os.path.join(run_dir, "dam_break.h5"))
             r.update(derive(r))
     else:
         records = []

@@ -48,6 +48,7 @@ tables and the measured ratios against the issue's targets.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import math
 import os
@@ -118,6 +119,8 @@ def skip_reason(case: str, method: str) -> str | None:
         return "opt-in (misses pairs) scored at 300 x 300 only"
     if method == "jaxmd_cell_list" and ratio > 1:
         return "constant h only"
+    if method == "jaxmd_cell_list" and importlib.util.find_spec("jax_md") is None:
+        return "skip (pip install 'jsph[jaxmd]': the comparison extra)"
     return None
 
 

@@ -3,8 +3,7 @@
     python experiments/validate_dam_break.py              # dx = a/15, a/25, a/40 (~6-12 min on 2 cores)
     python experiments/validate_dam_break.py --quick      # dx = a/10, a/15
     python experiments/validate_dam_break.py --reuse      # table + figure from the last runs' files
-    python experiments/validate_dam_break.py --fixed-dt   # the scene's fixed reference dt (time_step="fixed")
-                                                          # instead of the adaptive step: *_fixed_dt table/figure
+    python experiments/validate_dam_break.py --fixed-dt   # the fixed reference dt (time_step="fixed")
 
 Scene defaults (``jsph/scenes/dam_break.py``): column a x 2a, a = 2.25 in = 0.05715 m, tank 5a,
 c0 = 10 sqrt(2 g 2a), alpha = 0.02, delta-SPH 0.1, no-slip Adami walls, hydrostatic start.
@@ -38,7 +37,8 @@ def main(argv=None):
         "--n", type=int, nargs="+", default=None, help="particles across the column (default 15 25 40)"
     )
     ap.add_argument("--reuse", action="store_true", help="rebuild table and figure from the last runs' files")
-    ap.add_argument("--fixed-dt", action="store_true", help='time_step="fixed": the scene\'s fixed reference dt')
+    ap.add_argument("--fixed-dt", action="store_true",
+                    help='time_step="fixed": the scene\'s fixed reference dt')
     args = ap.parse_args(argv)
     import jsph
     from jsph.io.hdf5 import read_diagnostics

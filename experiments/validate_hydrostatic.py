@@ -34,7 +34,8 @@ def main(argv=None):
         "--n", type=int, nargs="+", default=None, help="particles over the depth (default 20 30 40)"
     )
     ap.add_argument("--t-end", type=float, default=None)
-    ap.add_argument("--fixed-dt", action="store_true", help='time_step="fixed": the scene\'s fixed reference dt')
+    ap.add_argument("--fixed-dt", action="store_true",
+                    help='time_step="fixed": the scene\'s fixed reference dt')
     args = ap.parse_args(argv)
     import h5py
 

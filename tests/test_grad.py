@@ -30,7 +30,7 @@ CASES = {
     "taylor_green": ({"dx": 1 / 16, "alpha": 0.05, "skin": 0.05}, {"h_ratio": 1e-6, "alpha": 1e-4, "velocity": 1e-6},
                      1.0),
     "hydrostatic": ({"dx": 1 / 12, "skin": 0.02}, {"h_ratio": 1e-6, "alpha": 1e-4, "velocity": 1e-7}, math.sqrt(9.81)),
-    "poiseuille": ({"dx": 1e-3 / 8, "skin": 0.02}, {"h_ratio": 1e-4, "viscosity": 1e-4, "velocity": 1e-6}, 2.5e-5),
+    "poiseuille": ({"dx": 1e-3 / 8, "skin": 0.0}, {"h_ratio": 1e-4, "viscosity": 1e-4, "velocity": 1e-6}, 2.5e-5),
 }
 
 

@@ -74,24 +74,31 @@ class SlidingWall(AbstractMotion):
         return jnp.zeros_like(u), u, jnp.zeros_like(u)
 
 
-def constant_velocity(velocity) -> Callable:
-    """Trajectory d = u t, u, a = 0 (a wall or piston moving at constant speed)."""
-    u = tuple(float(c) for c in velocity)
+class ConstantVelocity(eqx.Module):
+    """Trajectory d = u t, u, a = 0 (a wall or piston moving at constant speed); compares by value, so a
+    rebuilt scene does not recompile."""
 
-    def trajectory(t):
-        uu = jnp.asarray(u)
-        return uu * t, uu, jnp.zeros_like(uu)
+    velocity: tuple = eqx.field(static=True, converter=lambda v: tuple(float(c) for c in v))
 
-    return trajectory
+    def __call__(self, t):
+        u = jnp.asarray(self.velocity)
+        return u * t, u, jnp.zeros_like(u)
 
 
-def oscillation(amplitude, omega: float) -> Callable:
+class Oscillation(eqx.Module):
     """Trajectory d = A sin(omega t), u = A omega cos(omega t), a = -A omega^2 sin(omega t)."""
-    amp = tuple(float(c) for c in amplitude)
-    w = float(omega)
 
-    def trajectory(t):
-        a = jnp.asarray(amp)
+    amplitude: tuple = eqx.field(static=True, converter=lambda v: tuple(float(c) for c in v))
+    omega: float = eqx.field(static=True, converter=float)
+
+    def __call__(self, t):
+        a, w = jnp.asarray(self.amplitude), self.omega
         return a * jnp.sin(w * t), a * w * jnp.cos(w * t), -a * w**2 * jnp.sin(w * t)
 
-    return trajectory
+
+def constant_velocity(velocity) -> ConstantVelocity:
+    return ConstantVelocity(velocity)
+
+
+def oscillation(amplitude, omega: float) -> Oscillation:
+    return Oscillation(amplitude, omega)

@@ -95,6 +95,7 @@ COMMON_OPTIONS: dict[str, Option] = {
                         lambda v: v in ("adaptive", "fixed"), "adaptive | fixed"),
     "cfl": Option(0.25, float, "acoustic CFL number of the adaptive step: dt = cfl min h/(c + |v|)",
                   lambda v: 0 < v <= 1, "0 < cfl <= 1"),
+    "dt_max": Option(0.0, float, "cap of the adaptive step [s] (0 = no cap)", lambda v: v >= 0, "dt_max >= 0"),
     "skin": Option(0.25, float, "Verlet skin as a fraction of the smallest h (0 = rebuild every step)",
                    lambda v: 0 <= v <= 2, "0 <= skin <= 2"),
 }
@@ -141,7 +142,8 @@ class Scene:
 
         if self.options.get("time_step", "adaptive") == "fixed":
             return FixedStep(float(self.dt))
-        return AdaptiveStep(cfl=float(self.options.get("cfl", 0.25)))
+        dt_max = float(self.options.get("dt_max", 0.0)) or math.inf
+        return AdaptiveStep(cfl=float(self.options.get("cfl", 0.25)), dt_max=dt_max)
 
     @property
     def n_particles(self) -> int:

@@ -271,7 +271,7 @@ def _api_rows():
         ("calibrate bounds lo>hi", lambda s: _cal(s, "h_ratio", "analytic", bounds={"h_ratio": (2, 1)}),
          "bounds", False),
         ("calibrate target foreign h5", lambda s: _cal(s, "h_ratio", FILES["foreign"], iterations=1),
-         "target", True),
+         "target", False),
         ("find_pairs h N-1", _pairs("adt", h=np.full(19, 0.1)), "h", False),
         ("find_pairs h N x 2", _pairs("linked_list", h=np.full((20, 2), 0.1)), "h", False),
         ("find_pairs complex", _pairs("all_pairs", positions=np.ones((20, 2)) * (1 + 1j)), "positions", False),

@@ -160,10 +160,12 @@ def target_from_spec(spec, scene):
         path, column = spec.rsplit(":", 1)
     nf = scene.scheme.n_fluid
     if path.endswith((".h5", ".hdf5")):
+        from ..io.compat import check_jsph_file
         from ..io.hdf5 import read_diagnostics
 
         if not os.path.exists(path):
             raise FileNotFoundError(f"--target: {path} not found")
+        check_jsph_file(path, {"scene": scene.name}, purpose="--target")  # a jsph file of this scene, or why not
         d = read_diagnostics(path)
         if "kinetic_energy" not in d:
             raise ValueError(f"--target: {path} has no diagnostics/kinetic_energy")

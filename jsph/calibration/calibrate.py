@@ -184,6 +184,10 @@ def calibrate(scene, params_to_fit, target="analytic", *, n_steps: int | None = 
         tgt = tgt.within(n_steps * scene.dt)
     if capacity_h_ratio is None and "h_ratio" in names:
         capacity_h_ratio = max(bnd["h_ratio"].hi, capacity_ratio(scene))
+    from ..memory import check_rollout_memory
+
+    check_rollout_memory(scene, n_steps, checkpoint_every=checkpoint_every, grad=True,
+                         capacity_h_ratio=capacity_h_ratio)  # before any JAX work: refuse what cannot fit
     fn = make_rollout(scene, n_steps, checkpoint_every=checkpoint_every, capacity_h_ratio=capacity_h_ratio,
                       save_every=tgt.save_every(n_steps) if hasattr(tgt, "save_every") else None,
                       compiler_options=compiler_options)

@@ -128,8 +128,10 @@ class _Loop:
                 return False
             self.n_builds += int(np.sum(np.asarray(infos.rebuilt) & active))
             self.steps += int(np.sum(active))
-            self.dts += [float(np.min(np.asarray(infos.dt)[active], initial=np.inf)),
-                         float(np.max(np.asarray(infos.dt)[active], initial=0.0))]
+            taken = np.asarray(infos.dt)[active]
+            if float(new.time) >= float(t_stop) and taken.size > 1:
+                taken = taken[:-1]  # the step shortened to land on the frame time is not the control's step
+            self.dts += [float(np.min(taken, initial=np.inf)), float(np.max(taken, initial=0.0))]
             self.state = new
             self.bar.update_to(float(new.time))
         return True

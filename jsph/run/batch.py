@@ -204,6 +204,9 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
     if b is None:
         raise ValueError("run_batch: nothing is batched (give a leaf a leading batch axis, e.g. with sweep())")
     traced = is_traced(params_batch, particles_batch)
+    from ..memory import check_rollout_memory
+
+    check_rollout_memory(scene, n_steps, grad=False, batch=b)
     if capacity_h_ratio is None:
         capacity_h_ratio = (float(np.max(np.asarray(scene.params.h_ratio))) if traced
                             else float(np.max(np.asarray(params_batch.h_ratio))))

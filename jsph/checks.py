@@ -115,12 +115,7 @@ def check_param_names(given, names, *, where: str = "with_params") -> list[str]:
     for k in given:
         if not isinstance(k, str) or k not in names:
             raise ValidationError(f"{where}: {_show(k)} is not a parameter; valid: {', '.join(names)}")
-    seen = set()
-    for k in given:
-        if k in seen:
-            raise ValidationError(f"{where}: parameter {k!r} given more than once")
-        seen.add(k)
-    return given
+    return check_unique(given, f"{where}: parameter")
 
 
 def check_unique(items, name: str) -> list:

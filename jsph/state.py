@@ -78,3 +78,8 @@ class Particles(eqx.Module):
         def cast(x):
             return x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x
         return jax.tree_util.tree_map(cast, self)
+
+
+def fluid_kinetic_energy(mass, velocity, n_fluid: int):
+    """0.5 sum_i m_i |v_i|^2 over the first ``n_fluid`` rows (the fluid block)."""
+    return 0.5 * jnp.sum(mass[:n_fluid] * jnp.sum(velocity[:n_fluid] ** 2, axis=-1))

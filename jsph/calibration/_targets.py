@@ -24,9 +24,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-
-def fluid_kinetic_energy(mass, velocity, n_fluid: int):
-    return 0.5 * jnp.sum(mass[:n_fluid] * jnp.sum(velocity[:n_fluid] ** 2, axis=-1))
+from ..state import fluid_kinetic_energy
 
 
 class AbstractTarget(eqx.Module):

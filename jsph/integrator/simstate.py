@@ -40,3 +40,11 @@ class StepInfo(eqx.Module):
     overflow: jnp.ndarray
     rebuilt: jnp.ndarray
     active: jnp.ndarray
+
+    @classmethod
+    def skipped(cls, state: SimState) -> "StepInfo":
+        """The info of a step not taken (the run had reached its stop time): nothing changed."""
+        zero = jnp.zeros((), state.particles.position.dtype)
+        return cls(time=state.time, dt=jnp.zeros_like(state.dt), kinetic_energy=zero, max_speed=zero,
+                   bad=jnp.int32(0), n_bad=jnp.int32(0), overflow=state.nbrs.overflow, rebuilt=jnp.asarray(False),
+                   active=jnp.asarray(False))

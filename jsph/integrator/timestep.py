@@ -34,10 +34,6 @@ class AbstractTimeStep(eqx.Module):
     def __call__(self, scheme, state, params):
         ...
 
-    @property
-    def adaptive(self) -> bool:
-        return False
-
 
 class FixedStep(AbstractTimeStep):
     """dt = ``dt`` every step."""
@@ -78,10 +74,6 @@ class AdaptiveStep(AbstractTimeStep):
                 raise ValueError(f"{name}: must be in (0, 1], got {v!r}")
         if not self.dt_max > 0:
             raise ValueError(f"dt_max: must be > 0, got {self.dt_max!r}")
-
-    @property
-    def adaptive(self) -> bool:
-        return True
 
     def limits(self, scheme, state, params) -> dict:
         """Each limit as a scalar (diagnostics; ``__call__`` takes their minimum)."""

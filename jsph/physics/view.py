@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 
 import equinox as eqx
 import jax
@@ -49,7 +48,3 @@ class ParticleView(eqx.Module):
     def rows(self, rows: slice) -> "ParticleView":
         """The view of rows ``rows`` (every leaf sliced on its first axis)."""
         return jax.tree_util.tree_map(lambda a: a[rows], self)
-
-    def with_aux(self, name: str, value) -> "ParticleView":
-        """A copy with the auxiliary field ``name`` ([N, ...]) set."""
-        return dataclasses.replace(self, aux={**self.aux, name: value})

@@ -21,6 +21,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..integrator import StepInfo
+
 
 def loop_structure(n_steps, checkpoint=None, save_every=None) -> tuple[tuple, int | None]:
     """Validate the loop structure; returns (checkpoint segment lengths, save_every or None)."""
@@ -72,7 +74,8 @@ def run_steps(step, state, params, n_steps: int, *, checkpoint=None, remat_step:
               save_every: int | None = None, frame=None, t_stop=None):
     """(state, frames or None, StepInfo stacked [n_steps]) after ``n_steps`` applications of ``step``.
 
-    ``step(state, params, t_stop) -> (state, info)``; ``frame(state)`` builds a saved frame.
+    ``step(state, params, t_stop) -> (state, info)`` on a ``SimState`` (a skipped step reports
+    ``StepInfo.skipped``); ``frame(state)`` builds a saved frame.
     """
     ks, save_every = loop_structure(n_steps, checkpoint, save_every)
 
@@ -80,15 +83,7 @@ def run_steps(step, state, params, n_steps: int, *, checkpoint=None, remat_step:
         if t_stop is None:
             return step(s, params, None)
         stop = jnp.asarray(t_stop, s.time.dtype)
-
-        def skip(c):
-            _, info = jax.eval_shape(lambda: step(c, params, stop))
-            zeros = jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), info)
-            return c, type(zeros)(**{**{k: getattr(zeros, k) for k in zeros.__dataclass_fields__},
-                                     "time": c.time, "dt": jnp.zeros_like(c.dt), "overflow": c.nbrs.overflow,
-                                     "active": jnp.asarray(False)})
-
-        return jax.lax.cond(s.time < stop, lambda c: step(c, params, stop), skip, s)
+        return jax.lax.cond(s.time < stop, lambda c: step(c, params, stop), lambda c: (c, StepInfo.skipped(c)), s)
 
     unit = jax.checkpoint(one) if remat_step else one
     if save_every is None:

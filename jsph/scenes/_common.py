@@ -65,7 +65,11 @@ def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Bo
     x = np.concatenate([fluid_x, wall_x.reshape(-1, dim)], axis=0)
     spacing = np.concatenate([np.broadcast_to(fluid_dx, (nf,)), np.broadcast_to(wall_dx, (nw,))])
     rho = np.concatenate([np.broadcast_to(rho_fluid, (nf,)), np.broadcast_to(rho_wall, (nw,))])
-    kind = np.concatenate([np.full(nf, FLUID), np.full(nw, WALL)]).astype(np.int32)
+    if wall_blocks is not None and sum(n for _, n in wall_blocks) != nw:
+        raise ValueError(f"wall_blocks: counts add up to {sum(n for _, n in wall_blocks)}, the walls have {nw} rows")
+    layout = (Layout.from_counts(nf, nw) if wall_blocks is None
+              else Layout.from_blocks([("fluid", FLUID, nf)] + [(k, WALL, n) for k, n in wall_blocks]))
+    kind = layout.kinds()  # the particle kinds are the layout's, by construction
     vel = np.zeros_like(x)
     if velocity is not None:
         vel[:nf] = velocity
@@ -76,8 +80,6 @@ def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Bo
     p = Particles.create(x, spacing=spacing, density=rho, mass=mass, velocity=vel, h_ratio=h_ratio, kind=kind,
                          material=material, dtype=dtype)
     terms = DEFAULT_TERMS if terms is None else tuple(terms)
-    layout = (Layout.from_counts(nf, nw) if wall_blocks is None
-              else Layout.from_blocks([("fluid", FLUID, nf)] + [(k, WALL, n) for k, n in wall_blocks]))
     scheme = Scheme(box=box, layout=layout, stages=wcsph_stages(terms, walls=layout.n - nf > 0),
                     kernel=kernel, h_mode=opts["h_mode"], h_average=opts["h_average"], wall_bc=wall_bc)
     search = make_search_for(opts["nnps"], box, kappa=kernel.support, h_min=float(h_ratio * spacing.min()),

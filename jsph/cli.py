@@ -257,7 +257,7 @@ def _adjustments(case: dict, scene) -> list[str]:
 
 
 def _run(args) -> int:
-    from .io.case import case_path_for, to_toml
+    from .io.case import to_toml
 
     resume_file = args.resume not in (None, "")
     if resume_file:
@@ -283,15 +283,15 @@ def _run(args) -> int:
         check_jsph_file(h5_path, scene, purpose="--resume")  # same scene, version, particles, layout
     t_end = output.get("t_end")
     frames = output.get("frames", 50)
+    resume = resume_file or args.resume == ""
+    case_text = None if resume else to_toml(_resolved(case, scene, output))
     with run_lock(h5_path):  # a second run writing the same file is refused, naming this one
         summary = simulate(scene, out=out, n_frames=frames, t_end=t_end, progress=output.get("progress", True),
-                           resume=resume_file or args.resume == "", png=output.get("png", True))
+                           resume=resume, png=output.get("png", True), case=case_text)
     asked_t = float(t_end if t_end is not None else scene.t_end)
     if summary.stopped is None and abs(summary.t_end - asked_t) > 1e-6 * asked_t:  # float32 times
         print(f"note: t_end {asked_t:.6g} s was extended to {summary.t_end:.6g} s "
               f"(a whole number of time steps per output frame)")
-    if not resume_file and args.resume is None:
-        _record_case(summary.h5_path, to_toml(_resolved(case, scene, output)), case_path_for(summary.h5_path))
     print("\n".join(summary.lines()))  # includes the driver's notes (validation skipped, resumed from ...)
     return 1 if summary.stopped else 0
 
@@ -302,15 +302,6 @@ def _resolved(case: dict, scene, output: dict) -> dict:
     run = {k: output[k] for k in ("dir", "frames", "t_end") if k in output}
     run.setdefault("frames", 50)
     return case_from_scene(scene, output=run, scene_path=case["scene"].get("path"))
-
-
-def _record_case(h5_path: str, text: str, case_path: str):
-    from .io.hdf5 import open_h5
-
-    with open(case_path, "w") as f:
-        f.write(text)
-    with open_h5(h5_path, "a") as f:
-        f.attrs["case"] = text
 
 
 def _reference_curves(h5_path: str) -> dict:

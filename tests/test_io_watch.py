@@ -82,7 +82,7 @@ while time.time() - t0 < 60:
             n = int(round(fr["time"] * 1000)) + 1
             assert (fr["velocity"] == n - 1).all()
         seen.append(n)
-    except (OSError, KeyError) as e:  # file not created yet / being written (plain h5py has no retry)
+    except (OSError, KeyError, IndexError) as e:  # not created yet / no frame committed yet / being written
         errors.append(type(e).__name__)
     if seen and seen[-1] >= %d:
         break

@@ -51,18 +51,19 @@ def _chunk_length(scene, interval: float) -> int:
 
 def simulate(scene, out: str = "results", *, t_end: float | None = None, n_frames: int = 50,
              progress: bool = True, png: bool = True, raise_on_blowup: bool = False,
-             resume: bool = False) -> RunSummary:
+             resume: bool = False, case: str | None = None) -> RunSummary:
     """Run ``scene`` to ``t_end``, writing ``out/<scene>.h5`` (+ XDMF, case file, PNG); returns a RunSummary.
 
     ``resume=True`` continues from the last frame of an existing ``out/<scene>.h5`` (e.g. after a crash or
-    a blow-up: the last good state), appending frames to the same file."""
+    a blow-up: the last good state), appending frames to the same file. ``case``: the case file (TOML
+    text) to store in the file and beside it (default: the one derived from the scene and these settings)."""
     t_end, n_frames, out = _check_args(scene, out, t_end, n_frames, resume, progress, png)
     h5_path = os.path.join(out, f"{scene.name}.h5")
     with run_lock(h5_path):  # a second run writing the same file is refused, naming this one
-        return _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blowup, resume)
+        return _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blowup, resume, case)
 
 
-def _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blowup, resume) -> RunSummary:
+def _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blowup, resume, case) -> RunSummary:
     t_wall0 = _time.perf_counter()
     if resume:
         if not os.path.exists(h5_path):
@@ -77,7 +78,8 @@ def _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blow
     times = [t_end * k / n_frames for k in range(1, n_frames + 1)]
     dtype = np.dtype(state.time.dtype)
     times = [t for t in times if dtype.type(t) > state.time]
-    writer = FrameWriter(h5_path, scene, resume=resume, run={"frames": n_frames, "t_end": t_end, "dir": out})
+    writer = FrameWriter(h5_path, scene, resume=resume, run={"frames": n_frames, "t_end": t_end, "dir": out},
+                         case_text=case)
     if not resume:
         writer.write(state.particles, float(state.time), _diagnostics(scene, state), **restart_arrays(state))
     bar = ProgressBar(t_end, enabled=progress, desc=scene.name)
@@ -92,9 +94,10 @@ def _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blow
                          **restart_arrays(loop.state))
             bar.update_to(float(loop.state.time))
     finally:
-        writer.close()
         bar.close(float(loop.state.time))
-    return _finish(scene, out, h5_path, loop, t_wall0, notes, png)
+    summary = _finish(scene, out, h5_path, loop, t_wall0, notes, png, writer)
+    writer.close()  # a clean end: the backup copy goes (an exception above leaves it for --resume)
+    return summary
 
 
 class _Loop:
@@ -155,7 +158,7 @@ class _Loop:
                                             what=describe_overflow(overflow)))
 
 
-def _finish(scene, out, h5_path, loop: _Loop, t_wall0, notes, png: bool) -> RunSummary:
+def _finish(scene, out, h5_path, loop: _Loop, t_wall0, notes, png: bool, writer) -> RunSummary:
     png_path = None
     if png:
         from ..io.plot import snapshot
@@ -169,7 +172,7 @@ def _finish(scene, out, h5_path, loop: _Loop, t_wall0, notes, png: bool) -> RunS
         except FileNotFoundError as e:  # no ../shared/reference: the run itself is complete
             notes.append(validation_skipped_message(e))
     if validation is not None:
-        FrameWriter.write_validation(h5_path, dict(validation))
+        writer.write_validation(dict(validation))
     st = loop.state
     dts = [d for d in loop.dts if math.isfinite(d) and d > 0]
     return RunSummary(scene.name, st.particles.n, scene.scheme.n_fluid, int(st.step), float(st.time),

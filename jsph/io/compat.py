@@ -52,6 +52,14 @@ def _open(path: str, purpose: str):
 
     if not os.path.exists(path):
         raise ValidationError(f"{purpose}: {path!r} does not exist")
+    from .journal import recover
+
+    try:
+        note = recover(path)  # a run killed inside a write: restore the last committed frame first
+    except ValueError as e:
+        raise ValidationError(f"{purpose}: {e}") from None
+    if note:
+        print(f"note: {note}", file=sys.stderr)
     if os.path.isdir(path):
         raise ValidationError(f"{purpose}: {path!r} is a directory, not an HDF5 file")
     if os.path.getsize(path) == 0:

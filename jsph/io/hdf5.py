@@ -9,9 +9,10 @@
     root attrs: 'config' (scene options as JSON), 'params' (actual parameter leaves as JSON),
                 'case' (the resolved case file, TOML), 'jsph_version', 'scene', 'dt', 'n_fluid'
 Frames are appended (resizable datasets). The file is opened for each frame and closed after it
-(/time written last, the commit marker), so another process (a Jupyter notebook watching a run)
-can open it for reading between frames, and an interrupted run leaves a readable file with every
-frame written so far. ``DIR/SCENE.xdmf`` (ParaView) and ``DIR/SCENE.case.toml`` are written beside it.
+(/time written last), so another process (a Jupyter notebook watching a run) can open it for
+reading between frames. Each change is committed to the file and to ``SCENE.h5.backup`` behind a
+marker (``io/journal.py``): a run killed at any moment leaves a whole file with every frame
+committed so far (``--resume`` restores it from the backup if the kill tore the last write). ``DIR/SCENE.xdmf`` (ParaView) and ``DIR/SCENE.case.toml`` are written beside it.
 """
 
 from __future__ import annotations
@@ -68,38 +69,33 @@ def open_h5(path: str, mode: str = "r", *, wait: float | None = None) -> h5py.Fi
 class FrameWriter:
     """Appends frames of a run to ``path`` (host side; never called inside jit).
 
-    ``FrameWriter(path, scene, resume=False, run=None, xdmf=True, case_file=True)``: ``run`` holds
-    the run settings of the case file's [output] table (frames, t_end, dir); ``xdmf`` keeps
-    ``SCENE.xdmf`` up to date; ``case_file`` writes the resolved ``SCENE.case.toml`` beside the file.
+    ``FrameWriter(path, scene, resume=False, run=None, xdmf=True, case_file=True, case_text=None)``:
+    ``run`` holds the run settings of the case file's [output] table (frames, t_end, dir); ``xdmf``
+    keeps ``SCENE.xdmf`` up to date; ``case_file`` writes the resolved ``SCENE.case.toml`` beside the
+    file; ``case_text`` replaces the case derived from the scene. Every change goes through
+    ``io/journal.py`` (a backup copy and a commit marker), so a kill at any moment leaves a whole
+    file; ``close()`` after a clean end removes the backup.
     """
 
     def __init__(self, path: str, scene, *, resume: bool = False, run: dict | None = None, xdmf: bool = True,
-                 case_file: bool = True):
-        from .._version import __version__
-        from .case import case_from_scene, case_path_for, params_dict, to_toml
+                 case_file: bool = True, case_text: str | None = None):
+        from .case import case_from_scene, case_path_for
+        from .journal import Journal
 
-        self.path, self.xdmf, self.f = path, xdmf, None
+        self.path, self.xdmf = path, xdmf
         if resume:
+            self.journal = Journal(path, fresh=False)
             with open_h5(path, "a") as f:
                 self.n = int(f["time"].shape[0])  # committed frames; a torn frame after them is overwritten
                 self.times = [float(t) for t in f["time"][: self.n]]
                 self._fields = _field_specs(f)
             return
-        case_text = to_toml(case_from_scene(scene, output=run))
-        with open_h5(path, "w") as f:
-            f.attrs["config"] = json.dumps(_jsonable(scene.options), sort_keys=True)
-            f.attrs["params"] = json.dumps(params_dict(scene.params), sort_keys=True)
-            f.attrs["case"] = case_text
-            f.attrs["jsph_version"] = __version__
-            f.attrs["scene"] = scene.name
-            f.attrs["dt"] = scene.dt
-            f.attrs["n_fluid"] = scene.scheme.n_fluid
-            f.attrs["scheme"] = json.dumps(scene.scheme.describe())  # the stages and terms, in order
-            f.attrs["layout"] = json.dumps(scene.scheme.layout.describe())  # row blocks
-            f.attrs["time_step"] = repr(scene.stepper)
-            f.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8")
-            f.create_group("particles")
-            f.create_group("diagnostics")
+        from .case import to_toml
+
+        case_text = case_text if case_text is not None else to_toml(case_from_scene(scene, output=run))
+        attrs = _root_attrs(scene, case_text)
+        self.journal = Journal(path, fresh=True)
+        self.journal.commit(lambda p: _create(p, attrs))
         if case_file:
             with open(case_path_for(path), "w") as cf:
                 cf.write(case_text)
@@ -116,20 +112,10 @@ class FrameWriter:
         if diagnostics is not None:
             diag.update(diagnostics({**frame, "time": time}))
         state = {k: np.asarray(v) for k, v in extra.items() if v is not None}
-        with open_h5(self.path, "a") as f:
-            for group, arrays in (("particles", frame), ("state", state)):
-                for k, a in arrays.items():
-                    _append(f.require_group(group), k, a, self.n)
-                    self._fields[f"{group}/{k}"] = (a.shape, a.dtype)
-            dg = f["diagnostics"]
-            for k, v in diag.items():
-                if k not in dg:
-                    dg.create_dataset(k, shape=(self.n,), maxshape=(None,), dtype="f8", fillvalue=np.nan)
-                dg[k].resize(self.n + 1, axis=0)
-                dg[k][self.n] = v
-            f.flush()
-            f["time"].resize(self.n + 1, axis=0)
-            f["time"][self.n] = time
+        self.journal.commit(lambda p: _append_frame(p, self.n, frame, state, diag, time))
+        for group, arrays in (("particles", frame), ("state", state)):
+            for k, a in arrays.items():
+                self._fields[f"{group}/{k}"] = (a.shape, a.dtype)
         self.n += 1
         self.times = self.times[: self.n - 1] + [float(time)]
         if self.xdmf:
@@ -137,14 +123,65 @@ class FrameWriter:
 
             write_xdmf_index(self.path, self.times, self._fields)
 
-    def close(self):
-        """Nothing stays open between frames; kept for the driver's ``try/finally``."""
+    def write_validation(self, validation: dict):
+        """The scene's validation figures -> /validation attr 'json'."""
+        text = json.dumps(_jsonable(validation))
 
-    @staticmethod
-    def write_validation(path: str, validation: dict):
-        with open_h5(path, "a") as f:
-            g = f.require_group("validation")
-            g.attrs["json"] = json.dumps(_jsonable(validation))
+        def change(p):
+            with open_h5(p, "a") as f:
+                f.require_group("validation").attrs["json"] = text
+
+        self.journal.commit(change)
+
+    def set_case(self, case_text: str):
+        """Replace the stored case (root attr 'case')."""
+        def change(p):
+            with open_h5(p, "a") as f:
+                f.attrs["case"] = case_text
+
+        self.journal.commit(change)
+
+    def close(self):
+        """After a clean end: the backup copy is removed (nothing stays open between frames)."""
+        self.journal.finish()
+
+
+def _root_attrs(scene, case_text: str) -> dict:
+    from .._version import __version__
+    from .case import params_dict
+
+    return {"config": json.dumps(_jsonable(scene.options), sort_keys=True),
+            "params": json.dumps(params_dict(scene.params), sort_keys=True), "case": case_text,
+            "jsph_version": __version__, "scene": scene.name, "dt": scene.dt, "n_fluid": scene.scheme.n_fluid,
+            "scheme": json.dumps(scene.scheme.describe()),  # the stages and terms, in order
+            "layout": json.dumps(scene.scheme.layout.describe()),  # row blocks
+            "time_step": repr(scene.stepper)}
+
+
+def _create(path: str, attrs: dict):
+    with open_h5(path, "w") as f:
+        for k, v in attrs.items():
+            f.attrs[k] = v
+        f.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8")
+        f.create_group("particles")
+        f.create_group("diagnostics")
+
+
+def _append_frame(path: str, n: int, frame: dict, state: dict, diag: dict, time: float):
+    """Frame ``n`` into ``path``; /time last (readers between frames see whole frames only)."""
+    with open_h5(path, "a") as f:
+        for group, arrays in (("particles", frame), ("state", state)):
+            for k, a in arrays.items():
+                _append(f.require_group(group), k, a, n)
+        dg = f["diagnostics"]
+        for k, v in diag.items():
+            if k not in dg:
+                dg.create_dataset(k, shape=(n,), maxshape=(None,), dtype="f8", fillvalue=np.nan)
+            dg[k].resize(n + 1, axis=0)
+            dg[k][n] = v
+        f.flush()
+        f["time"].resize(n + 1, axis=0)
+        f["time"][n] = time
 
 
 def _append(group, name: str, a: np.ndarray, n: int):

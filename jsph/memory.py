@@ -8,15 +8,19 @@
     check_scene_size(opts, lo, hi, dx, dim, name=) -> the estimate (called where a scene resolves dx)
     check_rollout_memory(scene, n_steps, checkpoint_every=, grad=, batch=) -> refuse a gradient / batch
 
-Estimates (order of magnitude, deliberately on the generous side of the measured peak):
+Estimates (deliberately on the generous side of the measured peak RSS, ``experiments/memory_peak.py``):
 * particles: the fluid box volume / dx^d for a uniform model; for a graded model of ratio R and
   growth g the fine band (layers k = 0..log_g R of spacing dx g^k over the box surface) plus the
-  core at R dx; walls: a shell of ``wall_layers`` spacings around the box.
+  core at R dx; walls: a shell of ``wall_layers`` spacings around the tank (``tank_extents``, by
+  default the fluid box).
 * neighbour capacity K: 2.5 x the kernel's neighbour count (pi (kappa h/dx)^2 in 2D, 4/3 pi (..)^3
   in 3D), rounded up to 8 -- the list's slack, the reallocation growth (x 1.25) and graded h.
 * forward run: per particle ~ 3 copies (chunk start, carry, new) of the state (4 d + 10 values);
-  per pair the index (int32) and the live pair quantities (r, x_ij, v_ij, W, grad W, h_ij, ...:
-  2 d + 8 values); host geometry (float64 lattice and its mesh grid, x 4 for the tank's fill).
+  per slot of the [N, K] list the index (int32) and ``PAIR_VALUES[d]`` live pair values (r, x_ij,
+  v_ij, W, grad W, h_ij, ... and XLA's fusion temporaries), calibrated on the measured peak RSS
+  of dam breaks (2D, 0.05-3.7 M particles: 3.47 kB per particle at K = 48 -> 17.0 values; 3D, 0.16-0.6 M:
+  8.8 kB at K = 160 -> 12.7 values; rounded up); host geometry (float64 lattice and its mesh grid);
+  the runtime itself (JAX, compiled code: ``RUNTIME_BYTES``).
 * gradient: the forward per step is kept for the backward pass (residuals: the pair quantities of
   every step of a checkpoint segment plus one state per segment boundary).
 The available memory is ``MemAvailable`` of /proc/meminfo, or ``JSPH_MAX_MEMORY`` (bytes, or with
@@ -35,6 +39,11 @@ import numpy as np
 from .checks import ValidationError
 
 ENV = "JSPH_MAX_MEMORY"
+#: live values per neighbour-list slot in a forward step, by dimension (measured; see module doc)
+PAIR_VALUES = {1: 12, 2: 18, 3: 14}
+#: the process before any particle array: Python, JAX, XLA's compiled step (measured peak RSS of a
+#: 2.5k-particle run: about 0.6 GiB)
+RUNTIME_BYTES = 600 * 2**20
 _UNITS = {"": 1, "B": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}
 
 
@@ -96,11 +105,13 @@ def human(n: float) -> str:
 
 
 def estimate_particles(dim: int, extents, dx: float, graded: float = 1.0, growth: float = 1.1,
-                       wall_layers: int = 3) -> int:
-    """Particles of a box of edge lengths ``extents`` (fluid) filled at spacing dx (see module doc)."""
+                       wall_layers: int = 3, tank_extents=None) -> int:
+    """Particles of a box of edge lengths ``extents`` (fluid) filled at spacing dx, plus the wall shell
+    around ``tank_extents`` (default: the fluid box) (see module doc)."""
     ext = np.asarray(extents, np.float64).reshape(-1)
     if ext.size == 1:
         ext = np.full(dim, ext[0])
+    tank = ext if tank_extents is None else np.maximum(np.asarray(tank_extents, np.float64).reshape(-1), ext)
     dx = float(dx)
     volume = float(np.prod(ext))
     if graded <= 1.0:
@@ -110,7 +121,7 @@ def estimate_particles(dim: int, extents, dx: float, graded: float = 1.0, growth
         n_layers = math.ceil(math.log(graded) / math.log(growth)) if growth > 1 else 0
         band = sum(area / (dx * growth**k) ** (dim - 1) for k in range(n_layers + 1))
         fluid = band + volume / (graded * dx) ** dim
-    shell = float(np.prod(ext + 2 * wall_layers * dx)) - volume
+    shell = float(np.prod(tank + 2 * wall_layers * dx)) - float(np.prod(tank))
     return int(fluid + shell / dx**dim)
 
 
@@ -124,8 +135,8 @@ def neighbor_capacity(dim: int, kappa: float = 2.0, h_ratio: float = 1.23) -> in
 def run_bytes(n: int, dim: int, K: int, itemsize: int = 4) -> dict:
     """The largest arrays of a forward run of n particles (bytes, by what they hold)."""
     return {"particle state (x3 copies)": 3 * n * (4 * dim + 10) * itemsize,
-            "neighbour list and pair quantities": n * K * (4 + (2 * dim + 8) * itemsize),
-            "host geometry (float64 lattice)": 4 * n * dim * 8}
+            "neighbour list and pair quantities": n * K * (4 + PAIR_VALUES[dim] * itemsize),
+            "host geometry (float64 lattice)": 4 * n * dim * 8, "runtime (JAX, compiled code)": RUNTIME_BYTES}
 
 
 def grad_bytes(n: int, dim: int, K: int, n_steps: int, checkpoint_every=None, itemsize: int = 4) -> dict:
@@ -135,7 +146,7 @@ def grad_bytes(n: int, dim: int, K: int, n_steps: int, checkpoint_every=None, it
     seg = max(1, int(min(ks)))
     n_seg = math.ceil(n_steps / seg) + sum(int(k) for k in ks[1:])
     out = run_bytes(n, dim, K, itemsize)
-    out["checkpointed residuals"] = (seg * n * K * (2 * dim + 8) * itemsize + n_seg * n * (4 * dim + 10) * itemsize)
+    out["checkpointed residuals"] = (seg * n * K * PAIR_VALUES[dim] * itemsize + n_seg * n * (4 * dim + 10) * itemsize)
     return out
 
 
@@ -152,12 +163,15 @@ def check_memory(estimate: dict, what: str) -> dict:
     return estimate
 
 
-def check_scene_size(opts: dict, lo, hi, dx: float, dim: int | None = None, name: str = "scene") -> int:
+def check_scene_size(opts: dict, lo, hi, dx: float, dim: int | None = None, name: str = "scene",
+                     tank=None) -> int:
     """Estimate the particles of a scene's fluid box [lo, hi] at spacing dx (options: graded,
-    growth, kernel, h_ratio, dtype) and refuse before allocating. Returns the particle estimate."""
+    growth, kernel, h_ratio, dtype), with walls around ``tank`` = (lo, hi) (default: the fluid box),
+    and refuse before allocating. Returns the particle estimate."""
     lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
     dim = dim or lo.size
-    n = estimate_particles(dim, hi - lo, dx, opts.get("graded", 1.0), opts.get("growth", 1.1))
+    tank_ext = None if tank is None else np.asarray(tank[1], np.float64) - np.asarray(tank[0], np.float64)
+    n = estimate_particles(dim, hi - lo, dx, opts.get("graded", 1.0), opts.get("growth", 1.1), tank_extents=tank_ext)
     kappa = 3.0 if opts.get("kernel") == "quintic" else 2.0
     h_ratio = max(opts.get("h_ratio") or 1.23, opts.get("h_ratio_coarse") or 0.0)
     K = neighbor_capacity(dim, kappa, h_ratio)
@@ -179,7 +193,7 @@ def check_rollout_memory(scene, n_steps: int, *, checkpoint_every=None, grad: bo
     h_ratio = capacity_h_ratio or float(np.max(np.asarray(scene.params.h_ratio)))
     K = neighbor_capacity(dim, kappa, h_ratio)
     est = grad_bytes(n, dim, K, n_steps, checkpoint_every, itemsize) if grad else run_bytes(n, dim, K, itemsize)
-    est = {k: v * batch for k, v in est.items() if not k.startswith("host")}
+    est = {k: v if k.startswith("runtime") else v * batch for k, v in est.items() if not k.startswith("host")}
     what = (f"{'gradient through ' if grad else ''}{n_steps} steps of {scene.name} ({n:,} particles, K = {K}"
             + (f", batch {batch}" if batch > 1 else "") + ")")
     return check_memory(est, what)

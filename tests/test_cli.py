@@ -258,6 +258,32 @@ print("NEW", bad)
     assert names == list(SCENES)
 
 
+@pytest.mark.parametrize("scene, dx", [("dam_break", "1e-6"), ("dam_break_3d", "1e-4"), ("hydrostatic", "1e-5"),
+                                       ("poiseuille", "2e-8"), ("taylor_green", "1e-5")])
+def test_hopeless_size_is_refused_before_jax_loads(scene, dx):
+    """Issue 15: ``jsph run SCENE --dx <tiny>`` is refused with the memory estimate before JAX (1-3 s of
+    imports) loads: the built-in scenes resolve their options and run the size check first
+    (``scenes/_options.preflight``). Asserted by the modules loaded, not by a wall time."""
+    code = f"""
+import sys
+import jsph.cli
+rc = jsph.cli.main(["run", "{scene}", "--dx", "{dx}", "--no-progress"])
+print("RC", rc, sorted(m for m in sys.modules if m.split(".")[0] in ("jax", "jaxlib", "equinox")))
+"""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.stdout.strip().splitlines()[-1] == "RC 2 []", (r.stdout, r.stderr)
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"jsph: error: memory: {scene} at dx = ") and "available" in err[0], err
+
+
+def test_scene_option_names_match_the_solver():
+    """The light option layer's list of neighbour searches is the solver's (no drift)."""
+    from jsph.neighbors import METHODS
+    from jsph.scenes._options import NNPS_METHODS
+
+    assert sorted(NNPS_METHODS) == sorted(METHODS)
+
+
 def test_scene_table_matches_modules():
     from jsph.cli import scene_table
     from jsph.scenes import scene_module

@@ -22,9 +22,11 @@ import time
 import h5py
 import numpy as np
 import pytest
+from _frames import committed_frames
 from conftest import run_quiet
 
 import jsph
+from jsph.io.compat import check_jsph_file
 from jsph.io.hdf5 import read_config, read_diagnostics, read_frame
 from jsph.neighbors import AbstractNeighborSearch
 from jsph.run.flags import SimulationError
@@ -204,19 +206,14 @@ def test_killed_run_leaves_readable_file(tmp_path):
     try:
         while time.time() < deadline and proc.poll() is None:
             time.sleep(0.5)
-            if not path.exists():
-                continue
-            try:
-                with h5py.File(path, "r", locking=False) as f:
-                    n_seen = f["time"].shape[0]
-            except (OSError, KeyError):  # caught mid-write: try again
-                pass
+            n_seen = committed_frames(path)  # never opens the file being written (tests/_frames.py)
             if n_seen >= 4:
                 break
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
     assert n_seen >= 4, "the run did not write frames in time"
+    check_jsph_file(path, purpose="resume")  # what --resume does first: repairs a write torn by the kill
     with h5py.File(path, "r") as f:
         n_t = f["time"].shape[0]
         good = min(

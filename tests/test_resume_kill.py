@@ -19,9 +19,9 @@ import subprocess
 import sys
 import time
 
-import h5py
 import numpy as np
 import pytest
+from _frames import committed_frames
 
 from jsph.io.hdf5 import read_frame
 
@@ -37,11 +37,8 @@ def _env():
 
 
 def _frames(path) -> int:
-    try:
-        with h5py.File(path, "r", locking=False) as f:
-            return int(f["time"].shape[0])
-    except (OSError, KeyError):
-        return 0
+    """Committed frames of a run that may still be writing (never opens the HDF5 file: tests/_frames.py)."""
+    return committed_frames(path)
 
 
 def _timed_run(cmd, h5):

@@ -22,6 +22,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from ..compile_cache import enable_compile_cache
 from ..io.compat import check_jsph_file, run_lock
 from ..io.console import ProgressBar, overflow_message, validation_skipped_message
 from ..io.hdf5 import FrameWriter
@@ -64,6 +65,7 @@ def simulate(scene, out: str = "results", *, t_end: float | None = None, n_frame
 
 
 def _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blowup, resume, case) -> RunSummary:
+    enable_compile_cache()  # a second run of the same program does not wait for XLA
     t_wall0 = _time.perf_counter()
     if resume:
         if not os.path.exists(h5_path):

@@ -39,6 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..compile_cache import enable_compile_cache
 from ..integrator import AbstractTimeStep, SimState, StepInfo, kick_drift_kick
 from ..neighbors import NeighborList
 from ..params import Params
@@ -190,6 +191,7 @@ def make_rollout(scene, n_steps: int, *, checkpoint_every=None, save_every: int 
     the jit (e.g. {"xla_backend_optimization_level": 0}: faster compiles for short test runs);
     time_step: override the scene's time-step control.
     """
+    enable_compile_cache()  # a second run of the same program does not wait for XLA
     ks, save_every = loop_structure(n_steps, checkpoint_every, save_every)
     if nbrs is None:
         nbrs = allocate_neighbors(scene, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack)
@@ -216,6 +218,7 @@ def rollout(scene, params: Params | None = None, n_steps: int | None = None, *, 
     ``raise_on_error`` (default: True unless called under a JAX transformation) raises ``RolloutError``
     when a flag is set.
     """
+    enable_compile_cache()  # a second run of the same program does not wait for XLA
     from ..checks import check_rollout_args
 
     check_rollout_args(scene, params, n_steps, checkpoint_every=checkpoint_every, save_every=save_every,

@@ -10,14 +10,22 @@ or a path ``file.py`` whose ``scene(**options)`` builds the scene. ``SCENES`` li
 
 from __future__ import annotations
 
+import importlib
+from typing import TYPE_CHECKING
+
 from ..geometry import AbstractROI, BoxSurface, GradedReachWarning, Plane, Point, Sphere
-from ._analytic import AbstractAnalyticLoss, HydrostaticPressure, KineticEnergyDecay, PoiseuilleProfile
-from ._builder import SceneBuilder
-from ._common import check_resolution
+from ._options import COMMON_OPTIONS, Option, check_resolution, positive
 from ._parts import Material
 from ._registry import (BUILTIN_SCENES, ENTRY_POINT_GROUP, SceneEntry, register_scene, scene_entry, scene_names,
                         unregister_scene)
-from ._scene import COMMON_OPTIONS, Option, Scene, positive, stable_dt
+
+if TYPE_CHECKING:
+    from ._scene import Scene
+
+#: names that load the solver (JAX) when first used: ``import jsph.scenes`` itself stays light, so
+#: ``jsph scenes``/``jsph options`` and a built-in scene's size check answer before JAX is imported
+_LAZY = {"AbstractAnalyticLoss": "_analytic", "HydrostaticPressure": "_analytic", "KineticEnergyDecay": "_analytic",
+         "PoiseuilleProfile": "_analytic", "SceneBuilder": "_builder", "Scene": "_scene", "stable_dt": "_scene"}
 
 
 def scene_module(name: str) -> SceneEntry:
@@ -31,6 +39,8 @@ def make_scene(name: str, **options) -> Scene:
     ``scene_options``)."""
     entry = scene_entry(name)
     scene = entry.build(**options)
+    from ._scene import Scene  # after build: a built-in refuses a hopeless size before the solver loads
+
     if not isinstance(scene, Scene):
         raise ValueError(f"scene {name!r}: {entry.source} returned {type(scene).__name__}, expected a "
                          f"jsph.scenes.Scene (build it with jsph.scenes.SceneBuilder)")
@@ -51,6 +61,8 @@ def scene_options(name: str) -> dict[str, Option]:
 def __getattr__(attr):
     if attr == "SCENES":
         return scene_names()
+    if attr in _LAZY:
+        return getattr(importlib.import_module(f"{__name__}.{_LAZY[attr]}"), attr)
     raise AttributeError(f"module {__name__!r} has no attribute {attr!r}")
 
 

@@ -5,26 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import KERNELS
-from ..neighbors import METHODS
 from ..layout import Layout
 from ..scheme import DEFAULT_TERMS, Scheme, wcsph_stages
 from ..space import Box
 from ..state import FLUID, WALL, Particles
-from ._scene import COMMON_OPTIONS, Option, Scene, make_search_for
-
-
-def resolve_options(name: str, own: dict[str, Option], given: dict) -> dict:
-    """Merge defaults with ``given``; unknown keys and ill-typed values raise ValueError."""
-    spec = {**COMMON_OPTIONS, **own}
-    unknown = sorted(set(given) - set(spec))
-    if unknown:
-        raise ValueError(f"scene {name!r}: unknown option(s) {', '.join(unknown)}; valid: {', '.join(sorted(spec))}")
-    out = {k: o.default for k, o in spec.items()}
-    for k, v in given.items():
-        out[k] = spec[k].parse(k, v)
-    if out["nnps"] not in METHODS:
-        raise ValueError(f"nnps: unknown method {out['nnps']!r}; valid: {', '.join(sorted(METHODS))}")
-    return out
+from ._options import check_resolution, resolve_options  # noqa: F401  (re-exported)
+from ._scene import Scene, make_search_for
 
 
 def kernel_and_ratio(opts: dict):
@@ -57,7 +43,6 @@ def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Bo
     the wall density ``rho_wall`` for walls. ``material`` [N] (optional): each particle's index into
     the per-material parameters (default 0). ``terms`` (optional): the scene's physics terms, passed
     to the scheme unchanged."""
-    import jax.numpy as jnp
 
     dtype = dtype_of(opts)
     nf, nw = len(fluid_x), len(wall_x)
@@ -97,15 +82,6 @@ def finish_scene(name: str, options: dict, particles, params, scheme, dt: float,
         extra["validate"] = validate
     return Scene(name, options, particles, params, scheme, dt, t_end, search, description=description, **extra,
                  **fields)
-
-
-def check_resolution(name: str, dx: float, length: float, minimum: int):
-    if not 1e-9 <= dx <= 1e6:  # float32 kernel sums 1/h^d and dt ~ h/c0 stay representable (jsph.checks)
-        raise ValueError(f"dx: {dx:.4g} is out of range; valid: 1e-9 <= dx <= 1e6 m (scale the scene's lengths, "
-                         f"e.g. {length:.4g} m, so that dx is in range)")
-    if length / dx < minimum:
-        raise ValueError(f"dx: {dx} is too coarse for scene {name!r}: need dx <= {length / minimum:.4g} "
-                         f"(at least {minimum} particles across {length:g})")
 
 
 def fluid_fill(opts: dict, lo, hi, dx: float, roi=None):

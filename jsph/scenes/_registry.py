@@ -20,9 +20,9 @@ import importlib
 import importlib.util
 import os
 import types
-from typing import Any, Callable
+from typing import Any
 
-from ._scene import COMMON_OPTIONS, Option
+from ._options import COMMON_OPTIONS, Option
 
 BUILTIN_SCENES = ("dam_break", "dam_break_3d", "taylor_green", "poiseuille", "hydrostatic")
 ENTRY_POINT_GROUP = "jsph.scenes"

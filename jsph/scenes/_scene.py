@@ -12,93 +12,13 @@ import dataclasses
 import math
 from typing import Any, Callable
 
-import numpy as np
 
-from ..checks import ValidationError, finite_number
 from ..neighbors import AbstractNeighborSearch, make_search
 from ..params import Params
 from ..integrator import AbstractTimeStep
 from ..scheme import Scheme
 from ..state import Particles
-
-
-@dataclasses.dataclass(frozen=True)
-class Option:
-    """One documented scene option: default value, Python type, help line and validity check."""
-
-    default: Any
-    type: type
-    help: str
-    check: Callable[[Any], bool] | None = None
-    valid: str = ""
-
-    def parse(self, name: str, value):
-        if isinstance(value, str) and self.type is not str:
-            try:
-                value = _parse_str(value, self.type)
-            except ValueError:
-                raise ValueError(f"--set {name}: expected {self.type.__name__}, got {value!r}") from None
-        elif self.type is float and isinstance(value, (int, np.integer)) and not isinstance(value, bool):
-            value = float(value)
-        if self.type is float and isinstance(value, (float, np.floating)):
-            value = float(value)
-        if not isinstance(value, self.type) or (self.type is int and isinstance(value, bool)):
-            raise ValueError(f"{name}: expected {self.type.__name__}, got {type(value).__name__} {value!r}")
-        if self.type is float and not finite_number(value):  # inf/nan never pass (jsph.checks)
-            raise ValidationError(f"{name}: {value!r} is out of range; valid: {self.valid or 'a finite number'}")
-        if self.check is not None and not self.check(value):
-            raise ValidationError(f"{name}: {value!r} is out of range; valid: {self.valid}")
-        return value
-
-
-def _parse_str(s: str, typ):
-    if typ is bool:
-        if s.lower() in ("1", "true", "yes", "on"):
-            return True
-        if s.lower() in ("0", "false", "no", "off"):
-            return False
-        raise ValueError(s)
-    return typ(s)
-
-
-def positive(v):
-    return v > 0 and math.isfinite(v)
-
-
-#: options every scene has (scene modules add their own)
-COMMON_OPTIONS: dict[str, Option] = {
-    "dx": Option(0.0, float, "particle spacing (0 = the scene's default)", lambda v: v >= 0 and math.isfinite(v),
-                 "dx > 0 (0 selects the default)"),
-    "t_end": Option(0.0, float, "end time (0 = the scene's default)", lambda v: v >= 0 and math.isfinite(v),
-                    "t_end > 0 (0 selects the default)"),
-    "dtype": Option("float32", str, "float32 or float64", lambda v: v in ("float32", "float64"),
-                    "float32 | float64"),
-    "nnps": Option("improved_linked_list", str, "neighbour search method", None, ""),
-    "kernel": Option("cubic", str, "smoothing kernel: cubic | wendland | quintic",
-                     lambda v: v in ("cubic", "wendland", "quintic"), "cubic | wendland | quintic"),
-    "h_ratio": Option(0.0, float, "h / dx (0 = the kernel's default, 1.23 for the cubic spline)",
-                      lambda v: v == 0 or 0.5 <= v <= 3.0, "0 or 0.5 <= h_ratio <= 3"),
-    "h_ratio_coarse": Option(0.0, float, "h / dx at the coarsest level of a graded model (0 = h_ratio everywhere); "
-                             "h/dx then varies log-linearly with the spacing from h_ratio (finest) to this value",
-                             lambda v: v == 0 or 0.5 <= v <= 3.0, "0 or 0.5 <= h_ratio_coarse <= 3"),
-    "graded": Option(1.0, float, "stretching ratio dx_max/dx_min of the particle diffusion model (1 = uniform; "
-                     "dx is then dx_min; each scene documents its region of interest)",
-                     lambda v: 1.0 <= v <= 100.0, "1 <= graded <= 100"),
-    "growth": Option(1.1, float, "spacing growth factor between neighbouring layers of a graded model",
-                     lambda v: 1.0 < v <= 2.0, "1 < growth <= 2"),
-    "h_mode": Option("fixed", str, "constant | fixed | adaptive smoothing length",
-                     lambda v: v in ("constant", "fixed", "adaptive"), "constant | fixed | adaptive"),
-    "h_average": Option("mean", str, "pair average: mean (h_ij = (h_i+h_j)/2) | kernel (W averaged)",
-                        lambda v: v in ("mean", "kernel"), "mean | kernel"),
-    "time_step": Option("adaptive", str, "adaptive (dt from the CFL, viscous, force and surface-tension limits "
-                        "every step) | fixed (the scene's reference dt: bit-reproducible)",
-                        lambda v: v in ("adaptive", "fixed"), "adaptive | fixed"),
-    "cfl": Option(0.25, float, "acoustic CFL number of the adaptive step: dt = cfl min h/(c + |v|)",
-                  lambda v: 0 < v <= 1, "0 < cfl <= 1"),
-    "dt_max": Option(0.0, float, "cap of the adaptive step [s] (0 = no cap)", lambda v: v >= 0, "dt_max >= 0"),
-    "skin": Option(0.25, float, "Verlet skin as a fraction of the smallest h (0 = rebuild every step)",
-                   lambda v: 0 <= v <= 2, "0 <= skin <= 2"),
-}
+from ._options import COMMON_OPTIONS, Option, positive  # noqa: F401  (re-exported: the scene API)
 
 
 @dataclasses.dataclass

@@ -26,14 +26,15 @@ fine_floor = 4; the tank itself (5a x 3a) is the same for every model.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..geometry import BoxSurface
-from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, PressureGradient
-from ._builder import SceneBuilder
-from ._common import check_resolution
-from ._scene import Option, Scene, positive
+from ._options import Option, positive, preflight, resolve_options
+
+if TYPE_CHECKING:
+    from ._scene import Scene
 
 DESCRIPTION = "2D dam break, column a x 2a (Martin & Moyce 1952); surge front vs experiment"
 
@@ -68,11 +69,14 @@ REFERENCE = "03_dam_break/martin_moyce_1952_surge_front_a2.25in_n2_2.csv"
 
 
 def build(**given) -> Scene:
-    b = SceneBuilder("dam_break", OPTIONS, given, dim=2, gravity=[0.0, -G], description=DESCRIPTION)
-    opts = b.options
+    opts = resolve_options("dam_break", OPTIONS, given)
     a = opts["a"]
     dx = opts["dx"] or a / 25
-    check_resolution("dam_break", dx, a, 6)
+    preflight("dam_break", opts, [0.0, 0.0], [a, 2 * a], dx, length=a, minimum=6,  # before the solver loads
+              tank=([0.0, 0.0], [opts["tank_length"] * a, 3 * a]))
+    from ._builder import SceneBuilder
+
+    b = SceneBuilder("dam_break", OPTIONS, given, dim=2, gravity=[0.0, -G], description=DESCRIPTION)
     n_a = int(round(a / dx))
     b.dx = dx = a / n_a  # the column width is a whole number of particles
     H = 2 * a
@@ -162,5 +166,7 @@ def surge_front_error(T_sim, Z_sim, *, t_max: float = 3.0) -> dict:
 
 def _terms(opts: dict) -> tuple:
     """Continuity (+ delta-SPH when delta > 0), pressure gradient, Monaghan viscosity."""
+    from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, PressureGradient
+
     return (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),
             ArtificialViscosity())

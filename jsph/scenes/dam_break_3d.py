@@ -11,13 +11,14 @@ Validation: water heights H1-H4 at x = 0.496, 0.992, 1.488, 2.638 m (y = 0.5) ag
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, PressureGradient
-from ._builder import SceneBuilder
-from ._common import check_resolution
-from ._scene import Option, Scene
+from ._options import Option, preflight, resolve_options
+
+if TYPE_CHECKING:
+    from ._scene import Scene
 
 DESCRIPTION = "3D dam break with obstacle (SPHERIC 2, Kleefsman 2005); water heights H1-H4"
 
@@ -36,12 +37,16 @@ REFERENCE = "03_dam_break/kleefsman_2005_spheric2_water_heights_H1_H4_20ms.csv"
 
 
 def build(**given) -> Scene:
+    opts = resolve_options("dam_break_3d", OPTIONS, given)
+    Lx, Ly = TANK
+    preflight("dam_break_3d", opts, [Lx - COLUMN[0], 0.0, 0.0], [Lx, COLUMN[1], COLUMN[2]],
+              opts["dx"] or 0.06, length=COLUMN[2], minimum=5,  # before the solver loads
+              tank=([0.0, 0.0, 0.0], [Lx, Ly, opts["tank_height"]]))
+    from ._builder import SceneBuilder
+
     b = SceneBuilder("dam_break_3d", OPTIONS, given, dim=3, default_dx=0.06, gravity=[0.0, 0.0, -G],
                      description=DESCRIPTION)
-    opts = b.options
     dx = b.dx
-    check_resolution("dam_break_3d", dx, COLUMN[2], 5)
-    Lx, Ly = TANK
     H0 = COLUMN[2]
     b.material(rho0=RHO0, c0=10.0 * math.sqrt(2 * G * H0), gamma=GAMMA)
     b.fluid([Lx - COLUMN[0], 0.0, 0.0], [Lx, COLUMN[1], COLUMN[2]], density="hydrostatic")
@@ -93,5 +98,7 @@ def height_errors(diag: dict) -> dict:
 
 def _terms(opts: dict) -> tuple:
     """Continuity (+ delta-SPH when delta > 0), pressure gradient, Monaghan viscosity."""
+    from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, PressureGradient
+
     return (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),
             ArtificialViscosity())

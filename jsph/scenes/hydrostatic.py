@@ -11,14 +11,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._analytic import HydrostaticPressure
-from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, PressureGradient
-from ._builder import SceneBuilder
-from ._common import check_resolution
-from ._scene import Option, Scene, positive
+from ._options import Option, positive, preflight, resolve_options
+
+if TYPE_CHECKING:
+    from ._scene import Scene
 
 DESCRIPTION = "2D water column at rest in a walled tank; pressure profile vs rho g (H - y)"
 
@@ -36,11 +36,15 @@ GAMMA = 7.0
 
 
 def build(**given) -> Scene:
-    b = SceneBuilder("hydrostatic", OPTIONS, given, dim=2, gravity=[0.0, -G], description=DESCRIPTION)
-    opts = b.options
+    opts = resolve_options("hydrostatic", OPTIONS, given)
     H, W = opts["depth"], opts["width"]
-    b.dx = dx = opts["dx"] or H / 30
-    check_resolution("hydrostatic", dx, min(H, W), 8)
+    dx = opts["dx"] or H / 30
+    preflight("hydrostatic", opts, [0.0, 0.0], [W, H], dx, length=min(H, W), minimum=8)  # before the solver loads
+    from ._analytic import HydrostaticPressure
+    from ._builder import SceneBuilder
+
+    b = SceneBuilder("hydrostatic", OPTIONS, given, dim=2, gravity=[0.0, -G], description=DESCRIPTION)
+    b.dx = dx
     c0 = opts["c0_factor"] * math.sqrt(2 * G * H)
     layers = b.layers
     b.material(rho0=RHO0, c0=c0, gamma=GAMMA)
@@ -91,5 +95,7 @@ def pressure_profile(y, p, H, bins=10):
 
 def _terms(opts: dict) -> tuple:
     """Continuity (+ delta-SPH when delta > 0), pressure gradient, Monaghan viscosity."""
+    from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, PressureGradient
+
     return (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),
             ArtificialViscosity())

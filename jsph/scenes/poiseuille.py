@@ -12,14 +12,14 @@ Default dx = L/30, t_end = 0.25 s (steady state needs t ~ 1 s: set t_end).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._analytic import PoiseuilleProfile
-from ..physics import Continuity, LaminarViscosity, PressureGradient
-from ._builder import SceneBuilder
-from ._common import check_resolution
-from ._scene import Option, Scene
+from ._options import Option, preflight, resolve_options
+
+if TYPE_CHECKING:
+    from ._scene import Scene
 
 DESCRIPTION = "2D start-up Poiseuille flow (Morris et al. 1997); u(y,t) vs series solution"
 
@@ -34,10 +34,15 @@ REFERENCE = "05_analytic/poiseuille_startup_morris1997_params.csv"
 
 
 def build(**given) -> Scene:
+    opts = resolve_options("poiseuille", OPTIONS, given)
+    preflight("poiseuille", opts, [0.0, 0.0], [opts["length"] * L, L], opts["dx"] or L / 30, length=L,
+              minimum=8)  # before the solver loads
+    from ..physics import Continuity, LaminarViscosity, PressureGradient
+    from ._analytic import PoiseuilleProfile
+    from ._builder import SceneBuilder
+
     b = SceneBuilder("poiseuille", OPTIONS, given, dim=2, default_dx=L / 30, gravity=[F, 0.0],
                      description=DESCRIPTION)
-    opts = b.options
-    check_resolution("poiseuille", b.dx, L, 8)
     n_y = int(round(L / b.dx))
     b.dx = dx = L / n_y
     layers = b.layers

@@ -10,14 +10,14 @@ taylor_green_2d_Re100_decay.csv``). Default dx = 1/50 (2500 particles), t_end = 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._analytic import KineticEnergyDecay
-from ..physics import ArtificialViscosity, Continuity, LaminarViscosity, ParticleShifting, PressureGradient
-from ._builder import SceneBuilder
-from ._common import check_resolution
-from ._scene import Option, Scene
+from ._options import Option, preflight, resolve_options
+
+if TYPE_CHECKING:
+    from ._scene import Scene
 
 DESCRIPTION = "2D periodic Taylor-Green vortex, Re = 100; u_max decay vs exp(-8 pi^2 t/Re)"
 
@@ -34,11 +34,16 @@ GAMMA = 7.0
 
 
 def build(**given) -> Scene:
+    opts = resolve_options("taylor_green", OPTIONS, given)
+    preflight("taylor_green", opts, [0.0, 0.0], [1.0, 1.0], opts["dx"] or 1.0 / 50, length=1.0,
+              minimum=10)  # before the solver loads
+    from ..physics import ArtificialViscosity, Continuity, LaminarViscosity, ParticleShifting, PressureGradient
+    from ._analytic import KineticEnergyDecay
+    from ._builder import SceneBuilder
+
     b = SceneBuilder("taylor_green", OPTIONS, given, dim=2, default_dx=1.0 / 50, description=DESCRIPTION)
-    opts = b.options
-    check_resolution("taylor_green", b.dx, 1.0, 10)
     n_side = int(round(1.0 / b.dx))
-    b.dx = dx = 1.0 / n_side
+    b.dx = 1.0 / n_side
     re, c0, U, rho0 = opts["re"], opts["c0"], 1.0, 1.0
     nu = U / re
     p_b = opts["background_pressure"] * rho0 * U**2

@@ -407,8 +407,11 @@ def test_gradient_memory_is_estimated_and_refused(scene):
     with n_steps, checkpointing brings it down, and above the limit it is refused in one line."""
     from jsph.memory import check_rollout_memory, max_memory
 
-    full = sum(check_rollout_memory(scene, 1000).values())
-    ckpt = sum(check_rollout_memory(scene, 1000, checkpoint_every=50).values())
+    def arrays(est):  # the runtime itself (a constant) is not what checkpointing changes
+        return sum(v for k, v in est.items() if not k.startswith("runtime"))
+
+    full = arrays(check_rollout_memory(scene, 1000))
+    ckpt = arrays(check_rollout_memory(scene, 1000, checkpoint_every=50))
     assert full > 10 * ckpt
     with max_memory(int(ckpt * 2)), pytest.raises(ValidationError) as e:
         check_rollout_memory(scene, 1000)

@@ -70,15 +70,18 @@ def test_kill9_then_resume_is_bit_identical(tmp_path, mode):
     seed = random.randrange(10**6)
     rng = random.Random(seed)
     p = subprocess.Popen(_cmd(out, *opts), stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env())
+    # the kill lands after a random frame k in 2..27 plus a random part of one frame interval (so
+    # often inside the next frame's write), whatever the machine's speed in this run
+    target, frame_s = rng.randint(2, 27), span / 28
     t0 = time.monotonic()
-    while _frames(h5) < 2 and p.poll() is None and time.monotonic() - t0 < 300:
-        time.sleep(0.01)
-    delay = rng.uniform(0.0, 0.6 * span)  # somewhere between frame 2 and the last frame of the reference
+    while _frames(h5) < target and p.poll() is None and time.monotonic() - t0 < 300:
+        time.sleep(0.005)
+    delay = rng.uniform(0.0, frame_s)
     time.sleep(delay)
     p.send_signal(signal.SIGKILL)
     p.wait()
     n_killed = _frames(h5)
-    print(f"seed {seed}: killed {delay:.3f} s after frame 2 (reference: {span:.2f} s from frame 2 to the end), "
+    print(f"seed {seed}: killed {delay:.3f} s after frame {target} (reference: {frame_s:.3f} s per frame), "
           f"{n_killed} frames committed")
     assert n_killed < 31, "the kill came after the last frame: nothing left to resume"
     XFAIL_IF_DIFFERENT = []

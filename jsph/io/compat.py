@@ -78,6 +78,9 @@ def check_jsph_file(path, scene=None, *, purpose: str = "resume") -> dict:
     """Check that ``path`` is a jsph output file (of ``scene``'s configuration); see module doc."""
     path = os.fspath(path)
     with _open(path, purpose) as f:
+        if "time" in f and f["time"].shape[0] == 0 and "jsph_version" in f.attrs:
+            raise ValidationError(f"{purpose}: {path!r} holds no complete frame (the run stopped before its first "
+                                  "frame was written); rerun from the start")
         missing = [k for k in REQUIRED if k not in f]
         if missing:
             raise ValidationError(f"{purpose}: {path!r} is not a jsph output file (missing /{', /'.join(missing)}; "

@@ -19,8 +19,10 @@ from ._parts import Material
 from ._registry import (BUILTIN_SCENES, ENTRY_POINT_GROUP, SceneEntry, register_scene, scene_entry, scene_names,
                         unregister_scene)
 
-if TYPE_CHECKING:
-    from ._scene import Scene
+if TYPE_CHECKING:  # static view of the lazy names (type checkers, the API docs)
+    from ._analytic import AbstractAnalyticLoss, HydrostaticPressure, KineticEnergyDecay, PoiseuilleProfile
+    from ._builder import SceneBuilder
+    from ._scene import Scene, stable_dt
 
 #: names that load the solver (JAX) when first used: ``import jsph.scenes`` itself stays light, so
 #: ``jsph scenes``/``jsph options`` and a built-in scene's size check answer before JAX is imported

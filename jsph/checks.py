@@ -331,3 +331,24 @@ def _real_array(name: str, value) -> np.ndarray:
     if a.dtype.kind not in "iuf":
         raise ValidationError(f"{name}: expected real numbers, got dtype {a.dtype}")
     return a
+
+
+def parse_points(text: str, dim: int | None = None, name: str = "probes") -> tuple[tuple[float, ...], ...]:
+    """``"x,y; x,y"`` (2D) or ``"x,y,z; ..."`` (3D) -> tuple of points; '' -> ().
+
+    Raises ValueError naming the option, the entry and the expected form."""
+    points = []
+    for k, entry in enumerate(e for e in str(text).split(";") if e.strip()):
+        try:
+            xs = tuple(float(v) for v in entry.split(","))
+        except ValueError:
+            raise ValidationError(f"{name}: cannot read point {k + 1} {entry.strip()!r}; valid: 'x,y;x,y' (2D) or "
+                             "'x,y,z;...' (3D), coordinates in m") from None
+        if not all(math.isfinite(v) for v in xs) or len(xs) not in (2, 3) or (dim and len(xs) != dim):
+            want = f"{dim} finite coordinates" if dim else "2 or 3 finite coordinates"
+            raise ValidationError(f"{name}: point {k + 1} {entry.strip()!r} is out of range; valid: {want} per point, "
+                             "points separated by ';'")
+        points.append(xs)
+    if len({len(p) for p in points}) > 1:
+        raise ValidationError(f"{name}: every point needs the same number of coordinates (2D: x,y; 3D: x,y,z)")
+    return tuple(points)

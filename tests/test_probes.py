@@ -22,14 +22,11 @@ def _lattice(n, dx, jitter=0.0, seed=0):
 
 
 def _probe(points, x, p, h, fluid=None, rho=1000.0, dx=0.01):
-    import jax
-
-    with jax.experimental.enable_x64():
-        n = len(x)
-        return np.asarray(probe_pressure(np.asarray(points, np.float64), np.asarray(x, np.float64),
-                                         np.asarray(p, np.float64), np.full(n, rho * dx * dx), np.full(n, rho),
-                                         np.broadcast_to(np.asarray(h, np.float64), (n,)),
-                                         np.ones(n, bool) if fluid is None else fluid, KERNELS["cubic"]()))
+    n = len(x)  # float64: x64 is on for the tests (conftest.py)
+    return np.asarray(probe_pressure(np.asarray(points, np.float64), np.asarray(x, np.float64),
+                                     np.asarray(p, np.float64), np.full(n, rho * dx * dx), np.full(n, rho),
+                                     np.broadcast_to(np.asarray(h, np.float64), (n,)),
+                                     np.ones(n, bool) if fluid is None else fluid, KERNELS["cubic"]()))
 
 
 def test_constant_field_exact_on_disordered_variable_h_particles():
@@ -82,22 +79,50 @@ def test_scene_refuses_probes_of_the_wrong_dimension():
 
 
 def test_hydrostatic_wall_probes_and_probe_rate(tmp_path):
-    """Probes on the side wall (x = 0) of the hydrostatic tank at y = 0.2 H .. 0.8 H read
-    rho0 g (H - y): within 1.5 % of rho0 g H (the SPH hydrostatic state at H/20 plus its
-    start-up oscillation, measured 0.3-1 % at this size, docs/validation.md), sampled at the
-    probe rate (probe_dt = 0.01 s: one sample per 0.01 s, not only per frame)."""
+    """Probes on the side wall (x = 0) of the hydrostatic tank at y = 0.2, 0.5, 0.8 H, sampled every
+    0.01 s (the probe rate, not the 2 frames) against rho0 g (H - y):
+    * t = 0: the initial hydrostatic pressure varies along the wall only, where the cut support
+      is symmetric, so the probe is exact up to the float32 pressure resolution (the EOS reads p
+      from rho: c0^2 * eps * rho0 = 0.24 Pa = 2.4e-5 rho0 g H; bound 5e-5);
+    * over 0.3 s: the start-up acoustic oscillation of the tank (issue 12: up to 3 %; measured
+      2.5 % at H/20 and 1.8 % at H/40) bounds each sample by 4 % of rho0 g H; its time mean is the
+      profile's bias (measured 0.53 / 0.26 / 0.08 % at both H/20 and H/40), bounded by 1 %."""
     from jsph.io.hdf5 import read_diagnostics, read_probes
 
-    ys = (0.2, 0.5, 0.8)
-    scene = jsph.make_scene("hydrostatic", dx=1 / 20, t_end=0.1, probes=";".join(f"0,{y}" for y in ys),
+    ys = np.asarray([0.2, 0.5, 0.8])
+    scene = jsph.make_scene("hydrostatic", dx=1 / 20, t_end=0.3, probes=";".join(f"0,{y}" for y in ys),
                             probe_dt=0.01)
     s = jsph.simulate(scene, out=str(tmp_path), n_frames=2, progress=False, png=False)
     pr = read_probes(s.h5_path)
-    assert pr["points"].shape == (3, 2) and pr["pressure"].shape[1] == 3
+    np.testing.assert_array_equal(pr["points"], [[0.0, y] for y in ys])
     t = pr["time"]
-    assert t[0] == 0.0 and t[-1] == pytest.approx(0.1, rel=1e-5)
-    assert len(t) >= 10 and np.all(np.diff(t) > 0) and np.max(np.diff(t)) <= 0.01 * 1.01 + scene.dt
-    want = 1000.0 * 9.81 * (1.0 - np.asarray(ys))
-    err = np.abs(pr["pressure"] - want[None, :]).max() / (1000.0 * 9.81 * 1.0)
-    assert err < 0.015, err
+    assert t[0] == 0.0 and t[-1] == pytest.approx(0.3, rel=1e-5)
+    assert len(t) >= 25 and np.all(np.diff(t) > 0) and np.max(np.diff(t)) < 0.02  # ~every 0.01 s
+    err = (pr["pressure"] - 1000.0 * 9.81 * (1.0 - ys)[None, :]) / (1000.0 * 9.81)
+    assert np.abs(err[0]).max() < 5e-5, err[0]
+    assert np.abs(err).max() < 0.04, np.abs(err).max()
+    assert np.abs(err.mean(axis=0)).max() < 0.01, err.mean(axis=0)
     assert len(read_diagnostics(s.h5_path)["time"]) == 3  # the per-frame series are unchanged
+
+
+def test_probes_at_frames_equal_a_numpy_shepard_sum_of_the_written_frames(tmp_path):
+    """probe_dt = 0: one sample per frame, equal to the Shepard formula evaluated in NumPy on the
+    frame the file holds (fluid rows only, each particle's own h) to float32 round-off."""
+    from jsph.io.hdf5 import read_frame, read_probes
+    from jsph.kernels import KERNELS
+
+    pts = np.asarray([[0.0, 0.3], [0.5, 0.1], [0.7, 0.95]])
+    scene = jsph.make_scene("hydrostatic", dx=1 / 12, t_end=0.05, probes=";".join(f"{x},{y}" for x, y in pts))
+    s = jsph.simulate(scene, out=str(tmp_path), n_frames=3, progress=False, png=False)
+    pr = read_probes(s.h5_path)
+    assert len(pr["time"]) == 4
+    kernel = KERNELS["cubic"]()
+    for i in range(4):
+        fr = read_frame(s.h5_path, i)
+        f = fr["kind"] == 0
+        x, p, v, h = fr["position"][f], fr["pressure"][f], fr["mass"][f] / fr["density"][f], fr["h"][f]
+        r = np.linalg.norm(pts[:, None, :] - x[None], axis=2)
+        w = np.asarray(kernel.w(r, h[None, :], 2)) * v[None, :]
+        want = (w * p[None, :]).sum(1) / w.sum(1)
+        assert pr["time"][i] == pytest.approx(fr["time"])
+        np.testing.assert_allclose(pr["pressure"][i], want, rtol=2e-5, atol=1e-3 * 1000 * 9.81 * 1e-3)

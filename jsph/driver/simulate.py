@@ -29,6 +29,7 @@ from ..io.hdf5 import FrameWriter
 from ..neighbors import describe_overflow
 from ..run.flags import SimulationError, blowup_message, needs_reallocation
 from .chunk import init_run, run_chunk
+from .probes import ProbeSampler
 from .restart import read_restart, restart_arrays, restore_state
 from .summary import RunSummary
 
@@ -82,18 +83,24 @@ def _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blow
     times = [t for t in times if dtype.type(t) > state.time]
     writer = FrameWriter(h5_path, scene, resume=resume, run={"frames": n_frames, "t_end": t_end, "dir": out},
                          case_text=case)
+    probes = ProbeSampler(scene)
     if not resume:
-        writer.write(state.particles, float(state.time), _diagnostics(scene, state), **restart_arrays(state))
+        probes.sample(state)
+        writer.write(state.particles, float(state.time), _diagnostics(scene, state), probes=probes.take(),
+                     **restart_arrays(state))
     bar = ProgressBar(t_end, enabled=progress, desc=scene.name)
     bar.update_to(float(state.time))
-    loop = _Loop(scene, state, _chunk_length(scene, t_end / n_frames), bar)
+    chunk = probes.chunk_steps(_chunk_length(scene, t_end / n_frames), float(scene.dt))
+    loop = _Loop(scene, state, chunk, bar, probes)
     loop.n_realloc = n_realloc
     try:
         for tk in times:
             if not loop.advance_to(dtype.type(tk), raise_on_blowup, h5_path):
                 break
+            if not probes.per_chunk:
+                probes.sample(loop.state)
             writer.write(loop.state.particles, float(loop.state.time), _diagnostics(scene, loop.state),
-                         **restart_arrays(loop.state))
+                         probes=probes.take(), **restart_arrays(loop.state))
             bar.update_to(float(loop.state.time))
     finally:
         bar.close(float(loop.state.time))
@@ -105,8 +112,8 @@ def _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blow
 class _Loop:
     """The chunk loop between frames (host): state, counters and the reallocate-and-rerun policy."""
 
-    def __init__(self, scene, state, chunk: int, bar):
-        self.scene, self.state, self.chunk, self.bar = scene, state, chunk, bar
+    def __init__(self, scene, state, chunk: int, bar, probes=None):
+        self.scene, self.state, self.chunk, self.bar, self.probes = scene, state, chunk, bar, probes
         self.n_realloc = self.n_builds = self.steps = 0
         self.compute = 0.0
         self.stopped = None
@@ -138,6 +145,8 @@ class _Loop:
                 taken = taken[:-1]  # the step shortened to land on the frame time is not the control's step
             self.dts += [float(np.min(taken, initial=np.inf)), float(np.max(taken, initial=0.0))]
             self.state = new
+            if self.probes is not None and self.probes.per_chunk:
+                self.probes.sample(new)
             self.bar.update_to(float(new.time))
         return True
 

@@ -5,6 +5,8 @@
                                             (kind: 0 fluid, 1 wall, 2 body)
     /state/<name>            [F, ...]       optional extra state passed by the driver (e.g. dt, acceleration)
     /diagnostics/<name>      [F]            scene time series (e.g. surge front, kinetic energy, total mass)
+    /diagnostics/probe_time  [T]            pressure probes (scene options probes, probe_dt): sample times,
+    /diagnostics/probe_pressure [T, P]      and the pressure at each probe point (root attr 'probes')
     /validation              attrs          the scene's validation figures (JSON in attr 'json')
     root attrs: 'config' (scene options as JSON), 'params' (actual parameter leaves as JSON),
                 'case' (the resolved case file, TOML), 'jsph_version', 'scene', 'dt', 'n_fluid'
@@ -101,10 +103,12 @@ class FrameWriter:
                 cf.write(case_text)
         self.n, self.times, self._fields = 0, [], {}
 
-    def write(self, particles, time: float, diagnostics=None, **extra):
+    def write(self, particles, time: float, diagnostics=None, *, probes=None, **extra):
         """Append one frame. Diagnostics are computed before the file is touched, and /time is
         written last: it is the commit marker, readers use len(/time) frames. ``extra``: more
-        state of this frame (arrays or scalars, e.g. ``dt=..., acceleration=...``) -> /state/<name>."""
+        state of this frame (arrays or scalars, e.g. ``dt=..., acceleration=...``) -> /state/<name>.
+        ``probes``: (times [T], pressure [T, P]) sampled since the previous frame -> appended to
+        /diagnostics/probe_time and /diagnostics/probe_pressure."""
         frame = {k: np.asarray(getattr(particles, k)) for k in FIELDS}
         fluid = frame["kind"] == 0
         diag = {"kinetic_energy": float(0.5 * np.sum(frame["mass"][fluid] * np.sum(frame["velocity"][fluid] ** 2, axis=1))),
@@ -112,7 +116,7 @@ class FrameWriter:
         if diagnostics is not None:
             diag.update(diagnostics({**frame, "time": time}))
         state = {k: np.asarray(v) for k, v in extra.items() if v is not None}
-        self.journal.commit(lambda p: _append_frame(p, self.n, frame, state, diag, time))
+        self.journal.commit(lambda p: _append_frame(p, self.n, frame, state, diag, time, probes))
         for group, arrays in (("particles", frame), ("state", state)):
             for k, a in arrays.items():
                 self._fields[f"{group}/{k}"] = (a.shape, a.dtype)
@@ -155,7 +159,14 @@ def _root_attrs(scene, case_text: str) -> dict:
             "jsph_version": __version__, "scene": scene.name, "dt": scene.dt, "n_fluid": scene.scheme.n_fluid,
             "scheme": json.dumps(scene.scheme.describe()),  # the stages and terms, in order
             "layout": json.dumps(scene.scheme.layout.describe()),  # row blocks
-            "time_step": repr(scene.stepper)}
+            "time_step": repr(scene.stepper), "probes": json.dumps(_probe_points(scene))}
+
+
+def _probe_points(scene) -> list:
+    from ..checks import parse_points
+
+    text = (getattr(scene, "options", None) or {}).get("probes", "")
+    return [list(p) for p in parse_points(text)] if text else []
 
 
 def _create(path: str, attrs: dict):
@@ -167,9 +178,12 @@ def _create(path: str, attrs: dict):
         f.create_group("diagnostics")
 
 
-def _append_frame(path: str, n: int, frame: dict, state: dict, diag: dict, time: float):
+def _append_frame(path: str, n: int, frame: dict, state: dict, diag: dict, time: float, probes=None):
     """Frame ``n`` into ``path``; /time last (readers between frames see whole frames only)."""
     with open_h5(path, "a") as f:
+        if probes is not None:
+            _append_rows(f["diagnostics"], "probe_time", probes[0])
+            _append_rows(f["diagnostics"], "probe_pressure", probes[1])
         for group, arrays in (("particles", frame), ("state", state)):
             for k, a in arrays.items():
                 _append(f.require_group(group), k, a, n)
@@ -182,6 +196,18 @@ def _append_frame(path: str, n: int, frame: dict, state: dict, diag: dict, time:
         f.flush()
         f["time"].resize(n + 1, axis=0)
         f["time"][n] = time
+
+
+def _append_rows(group, name: str, rows: np.ndarray):
+    """Append ``rows`` [T, ...] to the resizable dataset ``name`` (created on first use)."""
+    rows = np.asarray(rows, np.float64)
+    if name not in group:
+        group.create_dataset(name, shape=(0,) + rows.shape[1:], maxshape=(None,) + rows.shape[1:], dtype="f8",
+                             chunks=True)
+    ds = group[name]
+    n0 = ds.shape[0]
+    ds.resize(n0 + rows.shape[0], axis=0)
+    ds[n0:] = rows
 
 
 def _append(group, name: str, a: np.ndarray, n: int):
@@ -238,11 +264,22 @@ def last_good_state(path: str, particles):
 
 
 def read_diagnostics(path: str) -> dict:
+    """The per-frame diagnostics (one value per frame, plus 'time'); probes: ``read_probes``."""
     with open_h5(path) as f:
         n = f["time"].shape[0]
-        out = {k: f["diagnostics"][k][:n] for k in f["diagnostics"]}
+        out = {k: f["diagnostics"][k][:n] for k in f["diagnostics"] if not k.startswith("probe_")}
         out["time"] = f["time"][:]
     return out
+
+
+def read_probes(path: str) -> dict:
+    """Pressure probes of a run: 'time' [T], 'pressure' [T, P], 'points' [P, d] (empty without probes)."""
+    with open_h5(path) as f:
+        d = f["diagnostics"]
+        points = json.loads(f.attrs["probes"]) if "probes" in f.attrs else []
+        if "probe_time" not in d:
+            return {"time": np.zeros(0), "pressure": np.zeros((0, len(points))), "points": np.asarray(points)}
+        return {"time": d["probe_time"][:], "pressure": d["probe_pressure"][:], "points": np.asarray(points, float)}
 
 
 def read_config(path: str) -> dict:

@@ -24,6 +24,7 @@ import warnings
 
 import numpy as np
 
+from ..checks import parse_points
 from ..geometry import BoxSurface, GradedReachWarning, GradedSet, graded_reach, hydrostatic_density
 from ..params import Params
 from ..space import Box
@@ -61,6 +62,7 @@ class SceneBuilder:
             if len(gravity) != dim or not all(math.isfinite(g) for g in gravity):
                 raise ValueError(f"gravity: expected {dim} finite components, got {gravity!r}")
         self.gravity = gravity
+        parse_points(self.options["probes"], dim)  # probes of this scene's dimension (one-line error)
         self.materials: list[Material] = []
         self.fluids: list[FluidPart] = []
         self.walls: list[WallPart] = []

@@ -15,6 +15,16 @@ import numpy as np
 
 from ..checks import ValidationError, finite_number
 
+def _points_ok(text: str) -> bool:
+    from ..checks import parse_points
+
+    try:
+        parse_points(text)
+    except ValueError:
+        return False
+    return True
+
+
 #: the neighbour searches (``jsph.neighbors.METHODS``; the same names, checked by tests/test_layers.py)
 NNPS_METHODS = ("adt", "all_pairs", "improved_linked_list", "linked_list")
 
@@ -93,6 +103,11 @@ COMMON_OPTIONS: dict[str, Option] = {
     "cfl": Option(0.25, float, "acoustic CFL number of the adaptive step: dt = cfl min h/(c + |v|)",
                   lambda v: 0 < v <= 1, "0 < cfl <= 1"),
     "dt_max": Option(0.0, float, "cap of the adaptive step [s] (0 = no cap)", lambda v: v >= 0, "dt_max >= 0"),
+    "probes": Option("", str, "pressure probes at points 'x,y;x,y' (3D 'x,y,z;...') [m]: Shepard-normalised "
+                     "kernel interpolation of the fluid pressure -> /diagnostics/probe_pressure",
+                     lambda v: _points_ok(v), "'' or points 'x,y;x,y' (3D 'x,y,z;...') of finite coordinates"),
+    "probe_dt": Option(0.0, float, "probe sampling interval [s] (0 = at every output frame)", lambda v: v >= 0,
+                       "probe_dt >= 0 (0 = every frame)"),
     "skin": Option(0.25, float, "Verlet skin as a fraction of the smallest h (0 = rebuild every step)",
                    lambda v: 0 <= v <= 2, "0 <= skin <= 2"),
 }

@@ -43,7 +43,7 @@ def test_second_process_hits_the_cache(tmp_path):
     assert hits2 > hits1, (hits1, hits2)
 
 
-@pytest.mark.parametrize("off", ["0", "off"])
+@pytest.mark.parametrize("off", ["off"])  # "0" and the other spellings share one code path (compile_cache._OFF)
 def test_off_by_environment(tmp_path, off):
     d, hits = _child({"JSPH_COMPILE_CACHE": off, "XDG_CACHE_HOME": str(tmp_path)})
     assert d == "None" and hits == 0

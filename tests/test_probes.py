@@ -126,3 +126,33 @@ def test_probes_at_frames_equal_a_numpy_shepard_sum_of_the_written_frames(tmp_pa
         want = (w * p[None, :]).sum(1) / w.sum(1)
         assert pr["time"][i] == pytest.approx(fr["time"])
         np.testing.assert_allclose(pr["pressure"][i], want, rtol=2e-5, atol=1e-3 * 1000 * 9.81 * 1e-3)
+
+
+def test_resume_continues_the_probe_series_bit_for_bit(tmp_path, monkeypatch):
+    """A run stopped by an exception after frame 2 (the journal keeps the committed frames) and
+    resumed writes the same probe samples as an uninterrupted run, bit for bit (the samples are
+    taken after chunks of a fixed number of steps, so the resumed run samples at the same steps)."""
+    import jsph.io.hdf5 as h5
+    from jsph.io.hdf5 import read_probes
+
+    def scene():
+        return jsph.make_scene("hydrostatic", dx=1 / 12, t_end=0.06, probes="0,0.3;0.5,0.5", probe_dt=0.004)
+
+    ref = jsph.simulate(scene(), out=str(tmp_path / "ref"), n_frames=4, progress=False, png=False)
+    real = h5.FrameWriter.write
+    calls = {"n": 0}
+
+    def failing(self, *a, **k):
+        calls["n"] += 1
+        if calls["n"] == 4:  # frame 0, 1, 2 committed; the 4th write fails
+            raise OSError("No space left on device")
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(h5.FrameWriter, "write", failing)
+    with pytest.raises(OSError):
+        jsph.simulate(scene(), out=str(tmp_path / "cut"), n_frames=4, progress=False, png=False)
+    monkeypatch.setattr(h5.FrameWriter, "write", real)
+    jsph.simulate(scene(), out=str(tmp_path / "cut"), n_frames=4, progress=False, png=False, resume=True)
+    a, b = read_probes(ref.h5_path), read_probes(str(tmp_path / "cut" / "hydrostatic.h5"))
+    np.testing.assert_array_equal(a["time"], b["time"])
+    np.testing.assert_array_equal(a["pressure"], b["pressure"])

@@ -12,6 +12,7 @@ import pytest
 from conftest import run_quiet
 
 import jsph
+from jsph.checks import ValidationError
 from jsph.scenes import BUILTIN_SCENES as SCENES  # the built-ins (plug-ins may add more names)
 from jsph.scenes import scene_module, scene_options
 
@@ -191,3 +192,27 @@ def test_dam_break_graded_smoke_and_bad_options(outdir):
         jsph.make_scene("dam_break", fine_faces="+z")
     with pytest.raises(ValueError, match="fine_floor"):
         jsph.make_scene("dam_break", fine_floor=0.5)
+
+
+def test_dam_break_general_geometry_column_tank_and_probes():
+    """The general dam break (issue 12): column a x height*a, tank tank_length*a x tank_height*H,
+    as Lobovsky's 2H x H column (H = 0.3 m) with probes on the downstream wall; the Martin & Moyce
+    validation only for the n^2 = 2 column it measured; bad values refused in one line."""
+    a, H = 0.6, 0.3
+    s = jsph.make_scene("dam_break", a=a, height=0.5, tank_length=1.61 / a, tank_height=2.0, dx=H / 10,
+                        probes="1.61,0.003;1.61,0.03")
+    x = np.asarray(s.particles.position)
+    nf = s.scheme.n_fluid
+    dx = H / 10
+    # the fluid column: [0, a] x [0, H] filled at dx (cell centres)
+    assert x[:nf, 0].min() == pytest.approx(dx / 2) and x[:nf, 0].max() == pytest.approx(a - dx / 2)
+    assert x[:nf, 1].max() == pytest.approx(H - dx / 2)
+    assert nf == round(a / dx) * round(H / dx)
+    walls = x[nf:]
+    assert walls[:, 1].max() == pytest.approx(2.0 * H, abs=dx)  # tank walls up to tank_height * H
+    assert walls[:, 0].max() > 1.61 and walls[:, 0].max() < 1.61 + 4 * dx  # right wall at L ~ 1.61 m
+    assert s.validate("unused.h5") is None  # not the Martin & Moyce column
+    with pytest.raises(ValidationError, match="height: 0.01 is out of range"):
+        jsph.make_scene("dam_break", height=0.01)
+    with pytest.raises(ValidationError, match="tank_height"):
+        jsph.make_scene("dam_break", tank_height=0.5)

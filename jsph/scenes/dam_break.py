@@ -1,12 +1,18 @@
-"""2D dam break (Martin & Moyce 1952): a water column a wide and 2a high collapses in a tank.
+"""2D dam break: a water column a wide and ``height`` * a high collapses in a tank (default: Martin & Moyce 1952).
 
-Column [0, a] x [0, 2a] at the left wall of a tank [0, L] x [0, 3a] (L = tank_length * a),
-walls of dummy particles (Adami et al. 2012, no-slip), Tait EOS (gamma = 7),
-c0 = c0_factor * sqrt(2 g 2a), artificial viscosity alpha = 0.02, delta-SPH 0.1, g = 9.81.
-Initial density is hydrostatic (no pressure shock).
-Validation: surge front Z/a against T = t sqrt(2 g / a) for T <= 3 (``../shared/reference/03_dam_break/
-martin_moyce_1952_surge_front_a2.25in_n2_2.csv``, a = 2.25 in = 0.05715 m).
+Column [0, a] x [0, H], H = height * a (default 2a), at the left wall of a tank [0, L] x [0, tank_height * H]
+(L = tank_length * a, default 5a; tank_height default 1.5), walls of dummy particles (Adami et al. 2012,
+no-slip), Tait EOS (gamma = 7), c0 = c0_factor * sqrt(2 g H), artificial viscosity alpha = 0.02,
+delta-SPH 0.1, g = 9.81. Initial density is hydrostatic (no pressure shock). Pressure sensors are the
+common ``probes`` option (points on the walls, e.g. the downstream wall x = L).
+Validation (height = 2 only): surge front Z/a against T = t sqrt(2 g / a) for T <= 3
+(``../shared/reference/03_dam_break/martin_moyce_1952_surge_front_a2.25in_n2_2.csv``, a = 2.25 in = 0.05715 m).
 Default dx = a/25, t_end = 3.2 / sqrt(2 g / a).
+Other experiments as options (``experiments/validate_lobovsky.py`` runs the first):
+  Lobovsky et al. (2014), H = 300 mm: ``--set a=0.6 --set height=0.5 --set tank_length=2.68333
+  --set tank_height=2 --set probes="1.61,0.003;1.61,0.03;1.61,0.08"`` (sensors P1, P3, P4);
+  Buchner (2002) / Colagrossi & Landrini (2003), H = 0.6 m: ``--set a=1.2 --set height=0.5
+  --set tank_length=2.68333 --set tank_height=3 --set probes="3.22,0.12"`` (the sensor at 0.2 H).
 
 Graded model (``graded`` = R > 1; dx is then dx_min): the region of interest is what the surge
 front needs. The measured quantity is the front Z(t), the foremost fluid particle on the floor, so
@@ -40,7 +46,11 @@ DESCRIPTION = "2D dam break, column a x 2a (Martin & Moyce 1952); surge front vs
 
 OPTIONS = {
     "a": Option(0.05715, float, "column width a [m] (height 2a)", positive, "> 0"),
+    "height": Option(2.0, float, "column height in units of a (2: Martin & Moyce n^2 = 2; 0.5: the 2H x H column "
+                     "of Buchner and Lobovsky et al.)", lambda v: 0.1 <= v <= 10, "0.1 <= height <= 10"),
     "tank_length": Option(5.0, float, "tank length in units of a", lambda v: v >= 1.5, ">= 1.5"),
+    "tank_height": Option(1.5, float, "tank wall height in units of the column height", lambda v: 1 <= v <= 10,
+                          "1 <= tank_height <= 10"),
     "c0_factor": Option(10.0, float, "c0 = factor * sqrt(2 g 2a)", lambda v: v >= 2, ">= 2"),
     "alpha": Option(0.02, float, "artificial viscosity alpha", lambda v: 0 <= v <= 2, "0..2"),
     "delta": Option(0.1, float, "delta-SPH coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
@@ -72,22 +82,22 @@ def build(**given) -> Scene:
     opts = resolve_options("dam_break", OPTIONS, given)
     a = opts["a"]
     dx = opts["dx"] or a / 25
-    preflight("dam_break", opts, [0.0, 0.0], [a, 2 * a], dx, length=a, minimum=6,  # before the solver loads
-              tank=([0.0, 0.0], [opts["tank_length"] * a, 3 * a]))
+    H = opts["height"] * a
+    preflight("dam_break", opts, [0.0, 0.0], [a, H], dx, length=min(a, H), minimum=6,  # before the solver loads
+              tank=([0.0, 0.0], [opts["tank_length"] * a, opts["tank_height"] * H]))
     from ._builder import SceneBuilder
 
     b = SceneBuilder("dam_break", OPTIONS, given, dim=2, gravity=[0.0, -G], description=DESCRIPTION)
     n_a = int(round(a / dx))
     b.dx = dx = a / n_a  # the column width is a whole number of particles
-    H = 2 * a
     L = round(opts["tank_length"] * n_a) * dx
     c0 = opts["c0_factor"] * math.sqrt(2 * G * H)
     faces = _faces(opts["fine_faces"])
     b.material(rho0=RHO0, c0=c0, gamma=GAMMA)
     b.fluid([0.0, 0.0], [a, H], density="hydrostatic", roi=BoxSurface(faces=faces, fill="inside"))
-    b.tank([0.0, 0.0], [L, 1.5 * H], open_top=True, fine=_fine_walls(opts, L, H, faces))
+    b.tank([0.0, 0.0], [L, opts["tank_height"] * H], open_top=True, fine=_fine_walls(opts, L, H, faces))
     pad = b.layers * float(b.walls[0].spacing.max())
-    b.domain([-pad - 0.2 * a, -pad - 0.2 * a], [L + pad + 0.2 * a, 4 * H])
+    b.domain([-pad - 0.2 * a, -pad - 0.2 * a], [L + pad + 0.2 * a, max(4.0, opts["tank_height"] + 1.0) * H])
     t_scale = math.sqrt(2 * G / a)
     nf = b.n_fluid
 
@@ -101,6 +111,8 @@ def build(**given) -> Scene:
     def validate(path):
         from ..io.hdf5 import read_diagnostics
 
+        if opts["height"] != 2.0:  # Martin & Moyce measured the n^2 = 2 column only
+            return None
         d = read_diagnostics(path)
         return surge_front_error(d["T"], d["front_Z_over_a"], t_max=3.0)
 

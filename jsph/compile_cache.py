@@ -7,7 +7,9 @@ entry points that compile a run (``simulate``, ``rollout``/``make_rollout``, ``r
 turns it off; a cache directory the user configured in JAX themselves
 (``jax.config.update("jax_compilation_cache_dir", ...)``) is left as it is. Entries are keyed by JAX on
 the compiled program, the JAX/XLA versions and the backend, so a stale entry is never used; the
-cache only saves time (XLA compiles of >= 1 s are stored, JAX's default threshold).
+cache only saves time (XLA compiles of >= 1 s are stored, JAX's default threshold). A process killed
+while JAX writes an entry can leave it torn: JAX then warns ("Error reading persistent compilation
+cache entry") and compiles again; deleting the directory clears it.
 """
 
 from __future__ import annotations

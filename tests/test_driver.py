@@ -198,7 +198,8 @@ def test_killed_run_leaves_readable_file(tmp_path):
         str(out),
         "--no-progress",
     ]
-    env = {**os.environ, "HDF5_USE_FILE_LOCKING": "FALSE"}
+    env = {**os.environ, "HDF5_USE_FILE_LOCKING": "FALSE",
+           "JSPH_COMPILE_CACHE": str(tmp_path / "xla")}  # killed below: keep a torn cache entry out of ~/.cache
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     path = out / "taylor_green.h5"
     deadline = time.time() + 240

@@ -17,6 +17,7 @@ import re
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -28,12 +29,18 @@ from jsph.io.hdf5 import read_frame
 BASE = ["hydrostatic", "--dx", "0.125", "--t-end", "0.3", "--frames", "30", "--no-progress"]
 
 
+_CACHE = os.path.join(tempfile.gettempdir(), f"jsph-test-xla-{os.getpid()}")
+
+
 def _cmd(out, *extra):
     return [sys.executable, "-m", "jsph.cli", "run", *BASE, "--out", str(out), *extra]
 
 
 def _env():
-    return {**os.environ, "JAX_PLATFORMS": "cpu", "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false"}
+    # the killed process may die while it writes a compilation-cache entry: keep such entries out of
+    # the user's cache (JAX would warn and recompile on every later read of the torn entry)
+    return {**os.environ, "JAX_PLATFORMS": "cpu", "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false",
+            "JSPH_COMPILE_CACHE": _CACHE}
 
 
 def _frames(path) -> int:

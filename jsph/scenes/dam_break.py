@@ -45,7 +45,7 @@ if TYPE_CHECKING:
 DESCRIPTION = "2D dam break, column a x 2a (Martin & Moyce 1952); surge front vs experiment"
 
 OPTIONS = {
-    "a": Option(0.05715, float, "column width a [m] (height 2a)", positive, "> 0"),
+    "a": Option(0.05715, float, "column width a [m] (height: the option height, default 2a)", positive, "> 0"),
     "height": Option(2.0, float, "column height in units of a (2: Martin & Moyce n^2 = 2; 0.5: the 2H x H column "
                      "of Buchner and Lobovsky et al.)", lambda v: 0.1 <= v <= 10, "0.1 <= height <= 10"),
     "tank_length": Option(5.0, float, "tank length in units of a", lambda v: v >= 1.5, ">= 1.5"),

@@ -1,9 +1,9 @@
 """A persistent compilation cache, on by default: a second run of the same scene does not wait for XLA.
 
 ``enable_compile_cache()`` points JAX's persistent compilation cache at ``JSPH_COMPILE_CACHE`` (a
-directory) or, by default, ``$XDG_CACHE_HOME/jsph/xla`` (``~/.cache/jsph/xla``). It is called by the
-entry points that compile a run (``simulate``, ``rollout``/``make_rollout``, ``run_batch``,
-``calibrate``, the CLI), never at import. ``JSPH_COMPILE_CACHE=0`` (or ``off``, ``false``, ``no``)
+directory) or, by default, ``$XDG_CACHE_HOME/jsph/xla`` (``~/.cache/jsph/xla``). It is called where runs
+are compiled: ``run.rollout.jitted`` (rollout, run_batch, calibrate) and ``simulate`` (the driver and
+the CLI), never at import. ``JSPH_COMPILE_CACHE=0`` (or ``off``, ``false``, ``no``)
 turns it off; a cache directory the user configured in JAX themselves
 (``jax.config.update("jax_compilation_cache_dir", ...)``) is left as it is. Entries are keyed by JAX on
 the compiled program, the JAX/XLA versions and the backend, so a stale entry is never used; the

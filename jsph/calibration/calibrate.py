@@ -28,7 +28,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..compile_cache import enable_compile_cache
 from ..run.flags import describe_bad, needs_reallocation
 from ..neighbors import describe_overflow
 from ..run.rollout import capacity_ratio, jitted, make_rollout
@@ -167,7 +166,6 @@ def calibrate(scene, params_to_fit, target="analytic", *, n_steps: int | None = 
     overflow in an iteration grows the list on the host and recomputes the iteration (up to
     ``max_reallocations`` times in the whole calibration).
     """
-    enable_compile_cache()  # a second run of the same program does not wait for XLA
     import optax
 
     from ..checks import check_calibrate_args

@@ -137,14 +137,6 @@ class FrameWriter:
 
         self.journal.commit(change)
 
-    def set_case(self, case_text: str):
-        """Replace the stored case (root attr 'case')."""
-        def change(p):
-            with open_h5(p, "a") as f:
-                f.attrs["case"] = case_text
-
-        self.journal.commit(change)
-
     def close(self):
         """After a clean end: the backup copy is removed (nothing stays open between frames)."""
         self.journal.finish()

@@ -31,7 +31,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..compile_cache import enable_compile_cache
 from ..params import Params
 from ..state import Particles
 from .flags import RolloutError, needs_reallocation
@@ -191,7 +190,6 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
     neighbour overflow (particles clumping beyond the capacity) grows the capacity on the host and reruns
     the batch, up to ``max_reallocations`` times; under a transformation it is returned as flags.
     """
-    enable_compile_cache()  # a second run of the same program does not wait for XLA
     from ..checks import check_run_batch_args
 
     check_run_batch_args(scene, params_batch, n_steps, chunk=chunk, params_type=Params)

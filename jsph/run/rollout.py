@@ -141,7 +141,9 @@ def _rollout_impl(fn: RolloutFn, params: Params, particles: Particles) -> Rollou
 
 @functools.cache
 def jitted(fun, compiler_options: tuple = (), static_argnums: tuple = ()):
-    """``jax.jit(fun)`` with XLA ``compiler_options`` (hashable (key, value) pairs), one per combination."""
+    """``jax.jit(fun)`` with XLA ``compiler_options`` (hashable (key, value) pairs), one per combination;
+    the persistent compilation cache is switched on first (``jsph/compile_cache.py``)."""
+    enable_compile_cache()
     return jax.jit(fun, compiler_options=dict(compiler_options) or None, static_argnums=static_argnums)
 
 
@@ -191,7 +193,6 @@ def make_rollout(scene, n_steps: int, *, checkpoint_every=None, save_every: int 
     the jit (e.g. {"xla_backend_optimization_level": 0}: faster compiles for short test runs);
     time_step: override the scene's time-step control.
     """
-    enable_compile_cache()  # a second run of the same program does not wait for XLA
     ks, save_every = loop_structure(n_steps, checkpoint_every, save_every)
     if nbrs is None:
         nbrs = allocate_neighbors(scene, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack)
@@ -218,7 +219,6 @@ def rollout(scene, params: Params | None = None, n_steps: int | None = None, *, 
     ``raise_on_error`` (default: True unless called under a JAX transformation) raises ``RolloutError``
     when a flag is set.
     """
-    enable_compile_cache()  # a second run of the same program does not wait for XLA
     from ..checks import check_rollout_args
 
     check_rollout_args(scene, params, n_steps, checkpoint_every=checkpoint_every, save_every=save_every,

@@ -15,6 +15,10 @@ import os
 import jax
 
 jax.config.update("jax_enable_x64", True)
+# the persistent compilation cache stays off in the tests whatever the developer's environment says:
+# jaxlib 0.10.1 segfaulted writing an entry inside a long test worker (jsph/compile_cache.py); subprocesses
+# inherit this, tests/test_compile_cache.py sets its own
+os.environ["JSPH_COMPILE_CACHE"] = "0"
 
 import numpy as np
 import pytest

@@ -1,5 +1,5 @@
-"""The persistent compilation cache (``jsph/compile_cache.py``): on by default, off by the
-environment variable, the user's own JAX setting respected; a second process compiling the same
+"""The persistent compilation cache (``jsph/compile_cache.py``): off by default (jaxlib 0.10.1 can crash
+while writing an entry), on by the environment variable, the user's own JAX setting respected; a second process compiling the same
 rollout takes it from the cache (counted by JAX's own cache-hit events, not by a wall time)."""
 
 from __future__ import annotations
@@ -50,12 +50,22 @@ def test_off_by_environment(tmp_path, off):
     assert not (tmp_path / "jsph").exists()
 
 
+def test_off_by_default(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "JSPH_COMPILE_CACHE"}
+    r = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, timeout=300,
+                       env={**env, "XDG_CACHE_HOME": str(tmp_path), "JAX_PLATFORMS": "cpu"})
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "DIR None" in r.stdout and not (tmp_path / "jsph").exists()
+
+
 def test_default_dir_and_user_setting(tmp_path, monkeypatch):
     from jsph import compile_cache
 
-    monkeypatch.delenv("JSPH_COMPILE_CACHE", raising=False)
+    monkeypatch.setenv("JSPH_COMPILE_CACHE", "on")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     assert compile_cache.cache_dir() == os.path.join(str(tmp_path), "jsph", "xla")
+    monkeypatch.delenv("JSPH_COMPILE_CACHE")
+    assert compile_cache.cache_dir() is None
     import jax
 
     before = jax.config.jax_compilation_cache_dir

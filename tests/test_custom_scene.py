@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import jsph
-from jsph.scenes import (BUILTIN_SCENES, BoxSurface, GradedReachWarning, Material, Option, SceneBuilder,
+from jsph.scenes import (BUILTIN_SCENES, GradedReachWarning, Material, Option, SceneBuilder,
                          make_scene, register_scene, scene_module, scene_names, scene_options, unregister_scene)
 
 HERE = os.path.dirname(os.path.abspath(__file__))

@@ -199,7 +199,7 @@ def test_killed_run_leaves_readable_file(tmp_path):
         "--no-progress",
     ]
     env = {**os.environ, "HDF5_USE_FILE_LOCKING": "FALSE",
-           "JSPH_COMPILE_CACHE": str(tmp_path / "xla")}  # killed below: keep a torn cache entry out of ~/.cache
+           "JSPH_COMPILE_CACHE": "0"}  # no persistent cache (jaxlib 0.10.1 can crash writing one: compile_cache.py)
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     path = out / "taylor_green.h5"
     deadline = time.time() + 240

@@ -29,7 +29,6 @@ from jsph.neighbors import (
     OVERFLOW_STACK,
     VARIABLE_H,
     BalancedADT,
-    ImprovedLinkedList,
     LinkedList,
     find_pairs,
     make_search,

@@ -17,7 +17,6 @@ import re
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -29,7 +28,6 @@ from jsph.io.hdf5 import read_frame
 BASE = ["hydrostatic", "--dx", "0.125", "--t-end", "0.3", "--frames", "30", "--no-progress"]
 
 
-_CACHE = os.path.join(tempfile.gettempdir(), f"jsph-test-xla-{os.getpid()}")
 
 
 def _cmd(out, *extra):
@@ -37,10 +35,9 @@ def _cmd(out, *extra):
 
 
 def _env():
-    # the killed process may die while it writes a compilation-cache entry: keep such entries out of
-    # the user's cache (JAX would warn and recompile on every later read of the torn entry)
+    # no persistent compilation cache (jaxlib 0.10.1 can segfault while writing an entry: jsph/compile_cache.py)
     return {**os.environ, "JAX_PLATFORMS": "cpu", "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false",
-            "JSPH_COMPILE_CACHE": _CACHE}
+            "JSPH_COMPILE_CACHE": "0"}
 
 
 def _frames(path) -> int:

@@ -23,13 +23,15 @@ COARSE = {
     "taylor_green": 1 / 12,
     "poiseuille": 1e-3 / 10,
     "hydrostatic": 0.1,
+    "wedge_entry": 0.05,
+    "wedge_drop": 0.05,
 }
 
 
 def _counts(scene):
-    """(fluid, wall) particle counts from the particle kinds ([fluid | walls] order)."""
+    """(fluid, wall + body) particle counts from the particle kinds ([fluid | walls | bodies] order)."""
     kind = np.asarray(scene.particles.kind)
-    return int((kind == jsph.FLUID).sum()), int((kind == jsph.WALL).sum())
+    return int((kind == jsph.FLUID).sum()), int((kind != jsph.FLUID).sum())
 
 
 def test_every_scene_has_a_smoke_resolution():
@@ -53,7 +55,8 @@ def test_scene_initial_state(name):
     kind = np.asarray(p.kind)
     nf, nw = _counts(scene)
     assert p.n == nf + nw and nf > 0
-    assert np.all(kind[:nf] == jsph.FLUID) and np.all(kind[nf:] == jsph.WALL)
+    assert np.all(kind[:nf] == jsph.FLUID) and np.all(kind[nf:] != jsph.FLUID)
+    np.testing.assert_array_equal(kind, scene.scheme.layout.kinds())  # [fluid | walls | bodies] by block
     for field in ("position", "velocity", "density", "mass", "h", "spacing"):
         assert np.all(np.isfinite(np.asarray(getattr(p, field)))), field
     assert np.all(np.asarray(p.mass) > 0) and np.all(np.asarray(p.h) > 0)

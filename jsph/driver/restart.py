@@ -11,6 +11,8 @@ uninterrupted one.
     dt []                 the last time step;  step [] the step count;  time_native [] time in the run dtype
     nbrs_reference_position [N, d], nbrs_reference_h [N], nbrs_n_builds [], nbrs_k []
     nbrs_capacity [C]     the search's static capacities, flattened (float64; structure from the search)
+    bodies_<field>        rigid bodies (scenes with bodies): position, velocity, orientation, angular velocity,
+                          and the loads of the last evaluation (force, torque)
 """
 
 from __future__ import annotations
@@ -21,6 +23,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..integrator import SimState
+
+#: the rigid-body leaves that change during a run (stored as /state/bodies_<name> where a scene has bodies)
+BODY_FIELDS = ("position", "velocity", "orientation", "angular_velocity", "force", "torque")
 
 STATE_FIELDS = ("acceleration", "energy", "dt", "step", "time_native", "nbrs_reference_position",
                 "nbrs_reference_h", "nbrs_n_builds", "nbrs_k", "nbrs_capacity")
@@ -53,7 +58,8 @@ def restart_arrays(state: SimState) -> dict:
             "time_native": np.asarray(state.time), "nbrs_reference_position": np.asarray(nb.reference_position),
             "nbrs_reference_h": np.asarray(nb.reference_h), "nbrs_n_builds": np.asarray(nb.n_builds),
             "nbrs_k": np.asarray(nb.max_neighbors, np.int64),
-            "nbrs_capacity": np.asarray(_flat(nb.capacity), np.float64)}
+            "nbrs_capacity": np.asarray(_flat(nb.capacity), np.float64),
+            **({f"bodies_{k}": np.asarray(getattr(state.bodies, k)) for k in BODY_FIELDS} if state.bodies.n else {})}
 
 
 def restore_state(frame: dict, state_arrays: dict, template: SimState, search) -> SimState:
@@ -79,7 +85,16 @@ def restore_state(frame: dict, state_arrays: dict, template: SimState, search) -
                                                           jnp.zeros_like(skeleton.overflow)))
     nbrs = eqx.tree_at(lambda n: (n.n_builds, n.overflow), built,
                        (jnp.asarray(state_arrays["nbrs_n_builds"], nb.n_builds.dtype), jnp.zeros_like(nb.overflow)))
-    return SimState(p, jnp.asarray(state_arrays["acceleration"], dtype), nbrs, template.bodies,
+    bodies = template.bodies
+    if bodies.n:
+        missing = [k for k in BODY_FIELDS if f"bodies_{k}" not in state_arrays]
+        if missing:
+            raise ValueError(f"resume: the file has no rigid-body state ({', '.join(missing)} missing); rerun from "
+                             "the start")
+        bodies = eqx.tree_at(lambda b: tuple(getattr(b, k) for k in BODY_FIELDS), bodies,
+                             tuple(jnp.asarray(state_arrays[f"bodies_{k}"], getattr(bodies, k).dtype)
+                                   for k in BODY_FIELDS))
+    return SimState(p, jnp.asarray(state_arrays["acceleration"], dtype), nbrs, bodies,
                     jnp.asarray(state_arrays["time_native"], dtype), jnp.asarray(state_arrays["step"], jnp.int32),
                     jnp.asarray(state_arrays["dt"], dtype))
 

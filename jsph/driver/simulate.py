@@ -25,6 +25,7 @@ import numpy as np
 from ..compile_cache import enable_compile_cache
 from ..io.compat import check_jsph_file, run_lock
 from ..io.console import ProgressBar, overflow_message, validation_skipped_message
+from ..integrator.rigid import rigid_of
 from ..io.hdf5 import FrameWriter
 from ..neighbors import describe_overflow
 from ..run.flags import SimulationError, blowup_message, needs_reallocation
@@ -194,9 +195,20 @@ def _finish(scene, out, h5_path, loop: _Loop, t_wall0, notes, png: bool, writer)
 
 
 def _diagnostics(scene, state):
-    """The scene's per-frame diagnostics plus the time step and the step count of the frame."""
+    """The scene's per-frame diagnostics plus the time step and the step count of the frame, and the rigid
+    bodies' state and hydrodynamic loads (``body_*`` [B, ...]) where the scene has bodies."""
     extra = {"dt": float(state.dt), "step": float(state.step)}
+    b = state.bodies
+    if b.n:
+        extra.update({f"body_{k}": np.asarray(getattr(b, k), np.float64) for k in BODY_SERIES})
+        rigid = rigid_of(scene.motions)
+        if rigid is not None and rigid.shapes:
+            extra["n_penetrated"] = float(rigid.penetrated(b, state.particles.position[scene.scheme.layout.fluid]))
     return lambda frame: {**scene.diagnostics(frame), **extra}
+
+
+#: the rigid-body fields written per frame as /diagnostics/body_<name>
+BODY_SERIES = ("position", "velocity", "orientation", "angular_velocity", "force", "torque")
 
 
 def _check_finite(p):

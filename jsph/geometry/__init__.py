@@ -9,6 +9,8 @@
 - :func:`graded_reach`: the stretching ratio a graded fill reached vs the requested one, why it falls
   short (region too small for the growth) and what to change (:class:`GradedReachWarning`).
 - :func:`seed_nnps_model`: the graded 300 x 300 NNPS models of Shi et al. (2017).
+- :func:`polygon_layers` / :func:`polygon_contains` / :func:`polygon_properties`: 2D rigid-body shapes
+  (dummy-particle rows along the edges, inside test, area, centroid, polar moment).
 - :func:`hydrostatic_density`: Tait-inverse hydrostatic density (no initial pressure shock).
 - :func:`summation_density` / :func:`summation_density_error`: host reference sum_j m_j W_ij and
   the initial density error of a particle set.
@@ -20,6 +22,7 @@ density=rho)`` turns them into state (m = rho spacing^d, h = 1.23 spacing).
 from ._density import DensityError, hydrostatic_density, summation_density, summation_density_error
 from ._graded_fill import graded_fill
 from ._lattice import lattice, uniform_fill
+from ._polygon import polygon_contains, polygon_distance, polygon_layers, polygon_properties
 from ._reach import GradedReach, GradedReachWarning, distance_to_reach, graded_reach, growth_to_reach
 from ._result import GradedSet
 from ._roi import AbstractROI, BoxSurface, Plane, Point, Sphere
@@ -45,6 +48,10 @@ __all__ = [
     "growth_to_reach",
     "hydrostatic_density",
     "lattice",
+    "polygon_contains",
+    "polygon_distance",
+    "polygon_layers",
+    "polygon_properties",
     "seed_nnps_model",
     "summation_density",
     "summation_density_error",

@@ -28,8 +28,9 @@ class SimState(eqx.Module):
 class StepInfo(eqx.Module):
     """Per-step diagnostics (stacked by lax.scan): time and dt after the step, fluid kinetic energy,
     maximum fluid speed, blow-up bits (``integrator.flags.BAD_*``) and the number of particles flagged,
-    neighbour-overflow bits, whether the list was rebuilt, and ``active`` (False for a step skipped because
-    the run had already reached its stop time)."""
+    neighbour-overflow bits, whether the list was rebuilt, ``active`` (False for a step skipped because
+    the run had already reached its stop time), and the rigid bodies' position, velocity and hydrodynamic
+    force [B, d] after the step (zero-length without bodies): the per-step load history of a rollout."""
 
     time: jnp.ndarray
     dt: jnp.ndarray
@@ -40,6 +41,9 @@ class StepInfo(eqx.Module):
     overflow: jnp.ndarray
     rebuilt: jnp.ndarray
     active: jnp.ndarray
+    body_position: jnp.ndarray
+    body_velocity: jnp.ndarray
+    body_force: jnp.ndarray
 
     @classmethod
     def skipped(cls, state: SimState) -> "StepInfo":
@@ -47,4 +51,5 @@ class StepInfo(eqx.Module):
         zero = jnp.zeros((), state.particles.position.dtype)
         return cls(time=state.time, dt=jnp.zeros_like(state.dt), kinetic_energy=zero, max_speed=zero,
                    bad=jnp.int32(0), n_bad=jnp.int32(0), overflow=state.nbrs.overflow, rebuilt=jnp.asarray(False),
-                   active=jnp.asarray(False))
+                   active=jnp.asarray(False), body_position=state.bodies.position,
+                   body_velocity=state.bodies.velocity, body_force=state.bodies.force)

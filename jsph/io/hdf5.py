@@ -5,6 +5,8 @@
                                             (kind: 0 fluid, 1 wall, 2 body)
     /state/<name>            [F, ...]       optional extra state passed by the driver (e.g. dt, acceleration)
     /diagnostics/<name>      [F]            scene time series (e.g. surge front, kinetic energy, total mass)
+    /diagnostics/body_*      [F, B, ...]    rigid bodies: position, velocity, orientation, angular_velocity,
+                                            force, torque (hydrodynamic loads); n_penetrated [F]
     /diagnostics/probe_time  [T]            pressure probes (scene options probes, probe_dt): sample times,
     /diagnostics/probe_pressure [T, P]      and the pressure at each probe point (root attr 'probes')
     /validation              attrs          the scene's validation figures (JSON in attr 'json')
@@ -181,8 +183,9 @@ def _append_frame(path: str, n: int, frame: dict, state: dict, diag: dict, time:
                 _append(f.require_group(group), k, a, n)
         dg = f["diagnostics"]
         for k, v in diag.items():
+            v = np.asarray(v, np.float64)  # a scalar, or an array per frame (e.g. body_position [B, d])
             if k not in dg:
-                dg.create_dataset(k, shape=(n,), maxshape=(None,), dtype="f8", fillvalue=np.nan)
+                dg.create_dataset(k, shape=(n,) + v.shape, maxshape=(None,) + v.shape, dtype="f8", fillvalue=np.nan)
             dg[k].resize(n + 1, axis=0)
             dg[k][n] = v
         f.flush()

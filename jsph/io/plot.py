@@ -120,7 +120,7 @@ def diagnostics_figure(h5_path: str, *, reference: dict | None = None):
         ref = reference.get(k)
         xk = ref.get("x") if ref else None
         xs = d[xk] if xk and xk in d else t
-        ax.plot(xs, d[k], label="jsph")
+        ax.plot(xs, np.asarray(d[k]).reshape(len(xs), -1), label="jsph")  # array series: one line per entry
         if k + "_exact" in d:
             ax.plot(xs, d[k + "_exact"], "k--", label="exact")
         if ref:  # the measured points over the simulated range (plus a margin)

@@ -25,14 +25,15 @@ import warnings
 import numpy as np
 
 from ..checks import parse_points
-from ..geometry import BoxSurface, GradedReachWarning, GradedSet, graded_reach, hydrostatic_density
+from ..geometry import BoxSurface, GradedReachWarning, GradedSet, graded_reach
 from ..params import Params
 from ..space import Box
 from ._common import assemble, finish_scene, fluid_fill, kernel_and_ratio, resolve_options
-from ._parts import (FluidPart, Material, WallPart, check_corners, fit_tank_walls, graded_walls,
+from ._parts import (FluidPart, Material, WallPart, check_corners, fit_tank_walls, graded_walls, initial_density,
                      obstacle_particles, overlaps_box)
 from ._scene import COMMON_OPTIONS, Scene, stable_dt
 from ._walls import wall_layers_needed
+from ..state import BODY
 
 
 class SceneBuilder:
@@ -67,6 +68,7 @@ class SceneBuilder:
         self.fluids: list[FluidPart] = []
         self.walls: list[WallPart] = []
         self.obstacles: list[tuple[np.ndarray, np.ndarray]] = []
+        self.bodies: list = []  # _bodies.BodyPart, rows after the walls
         self.tank_box = None
         self.reaches = []
         self._domain = None
@@ -140,7 +142,7 @@ class SceneBuilder:
         return int(material)
 
     def fluid(self, lo, hi, *, material: int = 0, roi=None, density=None, pressure=None, velocity=None,
-              mass: str = "initial", surface: float | None = None) -> int:
+              mass: str = "initial", surface: float | None = None, uniform: bool = False) -> int:
         """Fill the box [lo, hi] with fluid of ``material``; returns the number of particles added.
 
         roi       graded models: the region of interest the spacing is dx at (default: every face of
@@ -154,6 +156,8 @@ class SceneBuilder:
         velocity  None (rest), a vector [d], or a callable position [N, d] -> [N, d].
         mass      "initial": m = rho_initial spacing^d (the summation density reproduces the initial
                   density); "reference": m = rho0 spacing^d (sum m = rho0 * volume exactly).
+        uniform   a uniform lattice at dx even in a graded model (a fine patch: e.g. the impact zone,
+                  beside a graded region that has it as a hole, ``roi=BoxSurface(lo, hi, fill="outside")``).
         """
         mi = self._material_index(material)
         m = self.materials[mi]
@@ -161,46 +165,22 @@ class SceneBuilder:
         if mass not in ("initial", "reference"):
             raise ValueError(f"mass: must be 'initial' or 'reference', got {mass!r}")
         roi_eff = BoxSurface(faces="all", fill="inside") if roi is None else roi
-        x, s = fluid_fill({**self.options, "scene": self.name}, lo, hi, self.dx, roi=roi)
-        if self.graded > 1.0:
+        fill_opts = {**self.options, "scene": self.name, **({"graded": 1.0} if uniform else {})}
+        x, s = fluid_fill(fill_opts, lo, hi, self.dx, roi=roi)
+        if self.graded > 1.0 and not uniform:
             where = f"fluid region {np.round(lo, 6).tolist()}-{np.round(hi, 6).tolist()}"
             self.reaches.append(graded_reach(GradedSet(x, s), **self.law, roi=roi_eff, lo=lo, hi=hi,
                                              where=where))
-        rho = self._density(x, m, density, pressure, surface if surface is not None else float(hi[-1]))
+        rho = initial_density(x, m, density, pressure, surface if surface is not None else float(hi[-1]), self.gravity)
         vel = self._velocity(x, velocity)
         rho_mass = rho if mass == "initial" else np.full(len(x), m.rho0)
         part = FluidPart(x, s, rho, rho_mass, vel, mi, lo, hi)
         for olo, ohi in self.obstacles:
             part.keep(~overlaps_box(part.position, part.spacing, olo, ohi))
+        for body in self.bodies:
+            part.keep(~body.overlaps(part.position, part.spacing))
         self.fluids.append(part)
         return len(part.position)
-
-    def _density(self, x, m: Material, density, pressure, surface: float) -> np.ndarray:
-        n = len(x)
-        if pressure is not None:
-            if density is not None:
-                raise ValueError("density: give density or pressure, not both")
-            p = np.broadcast_to(np.asarray(pressure(x) if callable(pressure) else pressure, np.float64), (n,))
-            with np.errstate(invalid="ignore"):
-                rho = m.rho0 * (p * m.gamma / (m.rho0 * m.c0**2) + 1.0) ** (1.0 / m.gamma)
-            if not np.all(np.isfinite(rho) & (rho > 0)):
-                raise ValueError(f"pressure: below -rho0 c0^2/gamma = {-m.rho0 * m.c0**2 / m.gamma:.4g} somewhere "
-                                 "(no Tait density); raise c0 or add a background pressure")
-            return rho
-        if density is None:
-            return np.full(n, m.rho0)
-        if isinstance(density, str):
-            if density != "hydrostatic":
-                raise ValueError(f"density: must be None, 'hydrostatic', a number or a callable, got {density!r}")
-            if self.gravity is None or self.gravity[-1] >= 0:
-                raise ValueError("density: 'hydrostatic' needs gravity pointing down the last axis "
-                                 f"(gravity[-1] < 0), got gravity={self.gravity}")
-            return hydrostatic_density(x, free_surface_y=surface, rho0=m.rho0, c0=m.c0, gamma=m.gamma,
-                                       g=-self.gravity[-1])
-        rho = np.broadcast_to(np.asarray(density(x) if callable(density) else density, np.float64), (n,))
-        if not np.all(np.isfinite(rho) & (rho > 0)):
-            raise ValueError("density: must be finite and > 0 everywhere")
-        return np.array(rho)
 
     def _velocity(self, x, velocity) -> np.ndarray:
         if velocity is None:
@@ -258,6 +238,24 @@ class SceneBuilder:
         for f in self.fluids:
             f.keep(~overlaps_box(f.position, f.spacing, lo, hi))
         return len(g.position)
+
+    def body(self, vertices, *, mass: float, inertia: float | None = None, com=None, velocity=(0.0, 0.0),
+             angular_velocity: float = 0.0, free=(1, 1, 1), material: int = 0) -> int:
+        """A 2D rigid body: the polygon ``vertices`` of dummy particles (``layers`` rows along every edge), with
+        ``mass`` (kg per unit width), ``inertia`` (default: a uniform plate), centre of mass ``com``
+        (default: the centroid), initial ``velocity`` / ``angular_velocity`` and ``free`` = (x, y, rotation)
+        flags (0: that velocity stays as given). Fluid overlapping it is removed. Returns its index."""
+        from ._bodies import make_body
+
+        if self.dim != 2:
+            raise ValueError("body: polygon bodies are 2D (3D bodies are not built yet)")
+        part = make_body(vertices, dx=self.dx, layers=self.layers, mass=mass, inertia=inertia, com=com,
+                         velocity=velocity, angular_velocity=angular_velocity, free=free,
+                         material=self._material_index(material), name=f"body{len(self.bodies)}")
+        self.bodies.append(part)
+        for f in self.fluids:
+            f.keep(~part.overlaps(f.position, f.spacing))
+        return len(self.bodies) - 1
 
     def obstacle_roi(self, i: int = -1) -> BoxSurface:
         """Region of interest "around obstacle i" (its box, fine outside it): for ``fluid(roi=...)``
@@ -345,20 +343,22 @@ class SceneBuilder:
             raise ValueError(f"fluid: scene {self.name!r} has no fluid particles (add builder.fluid(lo, hi))")
         self._check_inside_tank()
         fx = np.concatenate([f.position for f in self.fluids])
-        wx = np.concatenate([w.position for w in self.walls]) if self.walls else np.zeros((0, self.dim))
-        ws = np.concatenate([w.spacing for w in self.walls]) if self.walls else np.zeros(0)
+        solids = self.walls + self.bodies  # rows [walls | bodies]
+        wx = np.concatenate([w.position for w in solids]) if solids else np.zeros((0, self.dim))
+        ws = np.concatenate([w.spacing for w in solids]) if solids else np.zeros(0)
         fs = np.concatenate([f.spacing for f in self.fluids])
         mats = self.materials
         material = np.concatenate([np.full(len(f.position), f.material) for f in self.fluids]
-                                  + [np.full(len(w.position), w.material) for w in self.walls]).astype(np.int32)
-        rho_wall = np.concatenate([np.full(len(w.position), mats[w.material].rho0) for w in self.walls]
+                                  + [np.full(len(w.position), w.material) for w in solids]).astype(np.int32)
+        rho_wall = np.concatenate([np.full(len(w.position), mats[w.material].rho0) for w in solids]
                                   + [np.zeros(0)])
         box = self._box_for(np.concatenate([fx, wx]), np.concatenate([fs, ws]))
         p, scheme, search, dtype = assemble(
             fluid_x=fx, fluid_dx=fs, wall_x=wx, wall_dx=ws, rho_fluid=np.concatenate([f.density for f in self.fluids]),
             rho_wall=rho_wall, box=box, opts=self.options, kernel=self.kernel, h_ratio=self.h_ratio,
             velocity=np.concatenate([f.velocity for f in self.fluids]), wall_bc=wall_bc,
-            wall_blocks=[(w.name, len(w.position)) for w in self.walls],
+            wall_blocks=[(w.name, len(w.position)) for w in self.walls]
+            + [(b.name, len(b.position), BODY) for b in self.bodies],
             material=material, rho_mass=np.concatenate([f.rho_mass for f in self.fluids]), terms=terms)
         dt = self.stable_dt(u_ref=u_ref, cfl=cfl) if dt is None else float(dt)
         params = Params.create(dim=self.dim, h_ratio=self.h_ratio, alpha=alpha, beta=beta,
@@ -366,6 +366,10 @@ class SceneBuilder:
                                viscosity=[m.rho0 * m.nu for m in mats],
                                background_pressure=[m.background_pressure for m in mats], gravity=self.gravity,
                                delta=delta, surface_tension=surface_tension, shifting=shifting, dtype=dtype)
+        if self.bodies:
+            from ._bodies import rigid_bodies
+
+            motions = tuple(motions) + (rigid_bodies(self.bodies, dtype),)
         t_end = self.options["t_end"] or float(t_end)
         options = {**self.options, "dx": self.dx, "t_end": t_end, "graded_reached": self.graded_reached()}
         return finish_scene(self.name, options, p, params, scheme, dt, t_end, search, diagnostics=diagnostics,

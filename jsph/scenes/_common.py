@@ -50,10 +50,13 @@ def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Bo
     x = np.concatenate([fluid_x, wall_x.reshape(-1, dim)], axis=0)
     spacing = np.concatenate([np.broadcast_to(fluid_dx, (nf,)), np.broadcast_to(wall_dx, (nw,))])
     rho = np.concatenate([np.broadcast_to(rho_fluid, (nf,)), np.broadcast_to(rho_wall, (nw,))])
-    if wall_blocks is not None and sum(n for _, n in wall_blocks) != nw:
-        raise ValueError(f"wall_blocks: counts add up to {sum(n for _, n in wall_blocks)}, the walls have {nw} rows")
+    if wall_blocks is not None:  # (name, count) wall blocks, or (name, count, kind) for rigid-body blocks
+        wall_blocks = [(w[0], w[2] if len(w) > 2 else WALL, w[1]) for w in wall_blocks]  # (name, kind, count)
+        if sum(w[2] for w in wall_blocks) != nw:
+            raise ValueError(f"wall_blocks: counts add up to {sum(w[2] for w in wall_blocks)}, the walls have "
+                             f"{nw} rows")
     layout = (Layout.from_counts(nf, nw) if wall_blocks is None
-              else Layout.from_blocks([("fluid", FLUID, nf)] + [(k, WALL, n) for k, n in wall_blocks]))
+              else Layout.from_blocks([("fluid", FLUID, nf)] + list(wall_blocks)))
     kind = layout.kinds()  # the particle kinds are the layout's, by construction
     vel = np.zeros_like(x)
     if velocity is not None:
@@ -65,7 +68,8 @@ def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Bo
     p = Particles.create(x, spacing=spacing, density=rho, mass=mass, velocity=vel, h_ratio=h_ratio, kind=kind,
                          material=material, dtype=dtype)
     terms = DEFAULT_TERMS if terms is None else tuple(terms)
-    scheme = Scheme(box=box, layout=layout, stages=wcsph_stages(terms, walls=layout.n - nf > 0),
+    scheme = Scheme(box=box, layout=layout, stages=wcsph_stages(terms, walls=layout.n - nf > 0,
+                                                                bodies=layout.n_body > 0),
                     kernel=kernel, h_mode=opts["h_mode"], h_average=opts["h_average"], wall_bc=wall_bc)
     search = make_search_for(opts["nnps"], box, kappa=kernel.support, h_min=float(h_ratio * spacing.min()),
                              skin_fraction=opts["skin"], pair_h=scheme.pair_h)

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..geometry import BoxSurface, GradedSet, graded_fill, graded_spacing, lattice
+from ..geometry import BoxSurface, GradedSet, graded_fill, graded_spacing, hydrostatic_density, lattice
 from ._walls import graded_tank_walls, tank_walls
 
 
@@ -144,3 +144,32 @@ def overlaps_box(position, spacing, lo, hi) -> np.ndarray:
     than round-off (Chebyshev gap to the box < spacing / 2)."""
     gap = np.max(np.maximum(np.maximum(lo - position, position - hi), 0.0), axis=1)
     return gap < 0.5 * spacing * (1.0 - 1e-6)
+
+
+def initial_density(x, m: Material, density, pressure, surface: float, gravity) -> np.ndarray:
+    """Initial fluid density of ``SceneBuilder.fluid`` (its ``density`` / ``pressure`` arguments)."""
+    n = len(x)
+    if pressure is not None:
+        if density is not None:
+            raise ValueError("density: give density or pressure, not both")
+        p = np.broadcast_to(np.asarray(pressure(x) if callable(pressure) else pressure, np.float64), (n,))
+        with np.errstate(invalid="ignore"):
+            rho = m.rho0 * (p * m.gamma / (m.rho0 * m.c0**2) + 1.0) ** (1.0 / m.gamma)
+        if not np.all(np.isfinite(rho) & (rho > 0)):
+            raise ValueError(f"pressure: below -rho0 c0^2/gamma = {-m.rho0 * m.c0**2 / m.gamma:.4g} somewhere "
+                             "(no Tait density); raise c0 or add a background pressure")
+        return rho
+    if density is None:
+        return np.full(n, m.rho0)
+    if isinstance(density, str):
+        if density != "hydrostatic":
+            raise ValueError(f"density: must be None, 'hydrostatic', a number or a callable, got {density!r}")
+        if gravity is None or gravity[-1] >= 0:
+            raise ValueError("density: 'hydrostatic' needs gravity pointing down the last axis "
+                             f"(gravity[-1] < 0), got gravity={gravity}")
+        return hydrostatic_density(x, free_surface_y=surface, rho0=m.rho0, c0=m.c0, gamma=m.gamma,
+                                   g=-gravity[-1])
+    rho = np.broadcast_to(np.asarray(density(x) if callable(density) else density, np.float64), (n,))
+    if not np.all(np.isfinite(rho) & (rho > 0)):
+        raise ValueError("density: must be finite and > 0 everywhere")
+    return np.array(rho)

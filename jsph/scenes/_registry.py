@@ -24,7 +24,8 @@ from typing import Any
 
 from ._options import COMMON_OPTIONS, Option
 
-BUILTIN_SCENES = ("dam_break", "dam_break_3d", "taylor_green", "poiseuille", "hydrostatic")
+BUILTIN_SCENES = ("dam_break", "dam_break_3d", "taylor_green", "poiseuille", "hydrostatic", "wedge_entry",
+                  "wedge_drop")
 ENTRY_POINT_GROUP = "jsph.scenes"
 
 _registered: dict[str, Any] = {}

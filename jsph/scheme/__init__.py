@@ -2,8 +2,8 @@
 
 from .context import Context, Derivatives
 from .scheme import Scheme
-from .stages import AbstractStage, BodyForce, DensityUpdate, EquationOfState, PairStage, WallBoundary
+from .stages import AbstractStage, BodyForce, BodyLoads, DensityUpdate, EquationOfState, PairStage, WallBoundary
 from .wcsph import DEFAULT_TERMS, wcsph_stages
 
-__all__ = ["AbstractStage", "BodyForce", "Context", "DEFAULT_TERMS", "DensityUpdate", "Derivatives",
+__all__ = ["AbstractStage", "BodyForce", "BodyLoads", "Context", "DEFAULT_TERMS", "DensityUpdate", "Derivatives",
            "EquationOfState", "PairStage", "Scheme", "WallBoundary", "wcsph_stages"]

@@ -24,17 +24,20 @@ DERIVATIVE_FIELDS = ("density_rate", "acceleration", "energy_rate", "shift")
 class Derivatives(eqx.Module):
     """Per fluid row: density_rate [n_fluid], acceleration [n_fluid, d] (pair terms + body force),
     energy_rate [n_fluid], shift [n_fluid, d] (particle-shifting displacement; zero unless a term
-    produces it)."""
+    produces it); per body row: body_force [n_body, d], the force of the fluid on each body particle
+    (``scheme.stages.BodyLoads``; zero-length without bodies)."""
 
     density_rate: jnp.ndarray
     acceleration: jnp.ndarray
     energy_rate: jnp.ndarray
     shift: jnp.ndarray
+    body_force: jnp.ndarray
 
     @classmethod
-    def zeros(cls, n_fluid: int, dim: int, dtype) -> "Derivatives":
+    def zeros(cls, n_fluid: int, dim: int, dtype, n_body: int = 0) -> "Derivatives":
         return cls(density_rate=jnp.zeros(n_fluid, dtype), acceleration=jnp.zeros((n_fluid, dim), dtype),
-                   energy_rate=jnp.zeros(n_fluid, dtype), shift=jnp.zeros((n_fluid, dim), dtype))
+                   energy_rate=jnp.zeros(n_fluid, dtype), shift=jnp.zeros((n_fluid, dim), dtype),
+                   body_force=jnp.zeros((n_body, dim), dtype))
 
     def add(self, name: str, value) -> "Derivatives":
         return eqx.tree_at(lambda d: getattr(d, name), self, getattr(self, name) + value)

@@ -116,7 +116,7 @@ class Scheme(eqx.Module):
         if wall_acceleration is None:
             wall_acceleration = jnp.zeros((nb, self.dim), v.dtype)
         ctx = Context(particles=p, v=v, v_visc=v, wall_acceleration=wall_acceleration, dt=dt, geometry=geometry,
-                      derivatives=Derivatives.zeros(lay.n_fluid, self.dim, v.dtype))
+                      derivatives=Derivatives.zeros(lay.n_fluid, self.dim, v.dtype, lay.n_body))
         for stage in self.stages:
             ctx = stage(self, ctx, params)
         return ctx.particles, ctx.derivatives

@@ -4,6 +4,7 @@ PairStage         one neighbour gather for a group of pair terms acting on the s
 DensityUpdate     rho^{n+1} = rho^n + dt D on the fluid rows (the KDK density step; skipped at init)
 EquationOfState   p = EOS(rho) on the fluid rows, per material
 WallBoundary      Adami, Hu & Adams (2012) pressure, density and ghost velocity of wall/body rows
+BodyLoads         force of the fluid on every body particle (the reaction of the momentum terms)
 BodyForce         + g on the fluid acceleration
 """
 
@@ -150,6 +151,40 @@ class WallBoundary(AbstractStage):
         p = eqx.tree_at(lambda q: (q.density, q.pressure), p,
                         (p.density.at[rows].set(rho_w), p.pressure.at[rows].set(p_w)))
         return ctx.replace(particles=p, v_visc=ctx.v.at[rows].set(v_ghost))
+
+
+class BodyLoads(AbstractStage):
+    """Force of the fluid on each body particle j, from the SAME momentum pair terms that act on the fluid:
+
+        F_j = m_j sum_{i fluid} a_ji = - sum_{i fluid} m_i a_ij
+
+    Every momentum term is symmetric under i <-> j apart from the mass factor (pressure: Shi et al. 2017,
+    viscosities: Monaghan 1992, Morris et al. 1997; the wall pressure, density and ghost velocity of j
+    are those the fluid sees), so the force on the body is exactly opposite to the force the body
+    exerts on the fluid and fluid + bodies conserve momentum. Evaluated on the body rows' own
+    neighbour lists (few rows), into ``Derivatives.body_force`` [n_body, d]."""
+
+    terms: tuple[AbstractTerm, ...]
+
+    def geometry_rows(self):
+        return ("bodies",)
+
+    def describe(self) -> str:
+        return "body_loads[bodies]: " + ", ".join(t.name for t in self.terms)
+
+    def __call__(self, scheme, ctx: Context, params) -> Context:
+        rows = scheme.layout.bodies
+        if rows.stop == rows.start or not self.terms:
+            return ctx
+        view = scheme.view(ctx, params)
+        geom = ctx.geometry["bodies"]
+        pi, pj = view.rows(rows), gather(view.pad(), geom.j)
+
+        def per_pair(a, b, g):
+            return b.fluid * total([t.pair(a, b, g, params) for t in self.terms])
+
+        force = pi.m[:, None] * pair_sum(per_pair, pi, pj, geom)
+        return ctx.replace(derivatives=eqx.tree_at(lambda d: d.body_force, ctx.derivatives, force))
 
 
 class BodyForce(AbstractStage):

@@ -5,7 +5,8 @@
   3. p = EOS(rho) per material (fluid)                                           -> EquationOfState
   4. wall/body pressure, density, ghost velocity (Adami et al. 2012)            -> WallBoundary
   5. force stage: every other pair term (pressure, viscosities, energy, shift)  -> PairStage
-  6. + g                                                                         -> BodyForce
+  6. force of the fluid on the rigid bodies (scenes with bodies)                 -> BodyLoads
+  7. + g                                                                         -> BodyForce
 
 Forces see the density and pressure of step 2-3 (the semi-implicit KDK order of the seed's
 scheme): the density update lives in the stage list, not in the integrator, so this is the one
@@ -17,19 +18,23 @@ from __future__ import annotations
 from ..physics.continuity import Continuity
 from ..physics.pressure import PressureGradient
 from ..physics.viscosity import ArtificialViscosity
-from .stages import BodyForce, DensityUpdate, EquationOfState, PairStage, WallBoundary
+from .stages import BodyForce, BodyLoads, DensityUpdate, EquationOfState, PairStage, WallBoundary
 
 #: the terms of a scene that lists none: continuity, pressure gradient, Monaghan viscosity
 DEFAULT_TERMS = (Continuity(), PressureGradient(), ArtificialViscosity())
 
 
-def wcsph_stages(terms=DEFAULT_TERMS, *, walls: bool = True) -> tuple:
-    """The standard stages for ``terms`` (density-rate terms first, everything else in the force stage)."""
+def wcsph_stages(terms=DEFAULT_TERMS, *, walls: bool = True, bodies: bool = False) -> tuple:
+    """The standard stages for ``terms`` (density-rate terms first, everything else in the force stage;
+    ``bodies``: the loads on rigid bodies from the momentum terms)."""
     terms = tuple(terms)
     density = tuple(t for t in terms if t.produces == "density_rate")
     forces = tuple(t for t in terms if t.produces != "density_rate")
     stages = [PairStage("density", density), DensityUpdate(), EquationOfState()]
     if walls:
         stages.append(WallBoundary())
-    stages += [PairStage("forces", forces), BodyForce()]
+    stages.append(PairStage("forces", forces))
+    if bodies:
+        stages.append(BodyLoads(tuple(t for t in forces if t.produces == "acceleration")))
+    stages.append(BodyForce())
     return tuple(stages)

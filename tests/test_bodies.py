@@ -1,0 +1,219 @@
+"""Rigid bodies: loads equal and opposite to the fluid's, momentum of fluid + bodies conserved, buoyancy,
+prescribed motion, rotations, penetration count, resume and gradients through a rollout."""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from conftest import run_quiet
+
+import jsph
+from jsph.bodies import Bodies, rotate, rotation_matrix
+from jsph.scenes import Material, SceneBuilder
+
+
+def _pool_with_body(*, gravity=None, free=(1, 1, 1), velocity=(0.0, 0.0), fluid_velocity=None, walls=False,
+                    dx=0.05, delta=0.0, laminar=False):
+    """A fluid block with a square-ish body in it (no tank unless ``walls``), float64."""
+    from jsph.physics import ArtificialViscosity, Continuity, DensityDiffusion, LaminarViscosity, PressureGradient
+
+    b = SceneBuilder("pool", given={"dtype": "float64"}, dim=2, default_dx=dx, gravity=gravity)
+    b.material(Material(rho0=1000.0, c0=20.0, nu=1e-3 if laminar else 0.0))
+    b.fluid((0.0, 0.0), (1.0, 0.6), velocity=fluid_velocity,
+            density=(lambda x: 1000.0 * (1 + 0.01 * np.sin(7 * x[:, 0]) * np.cos(5 * x[:, 1]))))
+    if walls:
+        b.tank((0.0, 0.0), (1.0, 0.8), open_top=True)
+    b.body([(0.4, 0.2), (0.62, 0.25), (0.58, 0.45), (0.38, 0.4)], mass=30.0, velocity=velocity, free=free)
+    terms = [Continuity(), *([DensityDiffusion()] if delta else []), PressureGradient(), ArtificialViscosity(),
+             *([LaminarViscosity()] if laminar else [])]
+    return b.build(t_end=0.05, alpha=0.1, delta=delta, u_ref=1.0, terms=terms)
+
+
+def _evaluate(scene):
+    """(particles, derivatives) of one right-hand side at the initial state (body rows placed, BC applied)."""
+    from jsph.driver.chunk import init_run
+
+    state, _ = init_run(scene)
+    p, d = scene.scheme.rhs(state.particles, state.nbrs, scene.params, state.particles.velocity, None,
+                            wall_acceleration=state.acceleration[scene.scheme.layout.boundary])
+    return state, p, d
+
+
+@pytest.mark.parametrize("laminar", [False, True])
+def test_body_loads_are_equal_and_opposite_to_the_fluid_forces(laminar):
+    """No walls and no gravity: sum_i m_i a_i (fluid) + sum_j F_j (body particles) = 0 (every momentum pair
+    term is symmetric), and the moments too for the central terms (pressure, Monaghan viscosity; Morris'
+    laminar term is along v_ij, not x_ij, and does not conserve angular momentum). Float64: round-off only
+    (1e-12 of the largest)."""
+    scene = _pool_with_body(fluid_velocity=lambda x: np.stack([np.sin(3 * x[:, 1]), 0.5 * np.cos(2 * x[:, 0])], 1),
+                            laminar=laminar)
+    state, p, d = _evaluate(scene)
+    lay = scene.scheme.layout
+    m = np.asarray(p.mass[lay.fluid])[:, None]
+    f_fluid = m * np.asarray(d.acceleration)
+    f_body = np.asarray(d.body_force)
+    scale = np.abs(f_fluid).sum()
+    assert np.abs(f_body).sum() > 1e-3 * scale, "the body feels the fluid"
+    np.testing.assert_allclose(f_fluid.sum(0) + f_body.sum(0), 0.0, atol=1e-12 * scale)
+    x = np.asarray(p.position)
+    moment = lambda r, f: r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]  # noqa: E731
+    total = moment(x[lay.fluid], f_fluid).sum() + moment(x[lay.bodies], f_body).sum()
+    if not laminar:
+        assert abs(total) < 1e-12 * scale
+
+
+def test_free_body_conserves_momentum_of_fluid_and_body():
+    """Gravity off, a free body hit by a moving fluid: linear and angular momentum of fluid + body are
+    constant through 60 KDK steps (float64: round-off, 1e-10 relative), and the body did move and turn."""
+    scene = _pool_with_body(fluid_velocity=lambda x: np.stack([1.0 - x[:, 0], 0.3 * np.sin(4 * x[:, 0])], 1),
+                            delta=0.1)
+    from jsph.driver.chunk import init_run, run_chunk
+
+    state0, _ = init_run(scene)
+    state, _ = run_chunk(scene.scheme, scene.search, scene.stepper, tuple(scene.motions), state0, scene.params, 60,
+                         jnp.asarray(1e9))
+    assert int(state.nbrs.overflow) == 0 and int(state.step) == 60
+    lay = scene.scheme.layout
+    p0 = scene.particles
+
+    def momenta(x, v, m, bodies):
+        f = lay.fluid
+        lin = (m[f, None] * v[f]).sum(0) + bodies["mass"] * bodies["velocity"]
+        ang = (m[f] * (x[f, 0] * v[f, 1] - x[f, 1] * v[f, 0])).sum()
+        X, V = bodies["position"], bodies["velocity"]
+        ang += bodies["mass"] * (X[0] * V[1] - X[1] * V[0]) + bodies["inertia"] * bodies["omega"]
+        return lin, ang
+
+    rigid = [mo for mo in scene.motions if isinstance(mo, jsph.integrator.RigidBodies)][0]
+    b0 = rigid.initial
+    body0 = {"mass": float(b0.mass[0]), "velocity": np.asarray(b0.velocity[0]), "position": np.asarray(b0.position[0]),
+             "inertia": float(b0.inertia[0, 0, 0]), "omega": float(b0.angular_velocity[0, 0])}
+    l0, a0 = momenta(np.asarray(p0.position), np.asarray(p0.velocity), np.asarray(p0.mass), body0)
+    bf = state.bodies
+    body1 = {"mass": float(bf.mass[0]), "velocity": np.asarray(bf.velocity[0]), "position": np.asarray(bf.position[0]),
+             "inertia": float(bf.inertia[0, 0, 0]), "omega": float(bf.angular_velocity[0, 0])}
+    p1 = state.particles
+    l1, a1 = momenta(np.asarray(p1.position), np.asarray(p1.velocity), np.asarray(p1.mass), body1)
+    scale = float(np.sum(np.asarray(p0.mass)[lay.fluid] * np.linalg.norm(np.asarray(p0.velocity)[lay.fluid], axis=1)))
+    np.testing.assert_allclose(l1, l0, atol=1e-10 * scale)
+    assert abs(a1 - a0) < 1e-10 * scale
+    assert np.linalg.norm(body1["velocity"]) > 1e-3 and abs(body1["omega"]) > 1e-4, "the body was pushed"
+
+
+def test_held_body_feels_archimedes_buoyancy():
+    """A body held in still hydrostatic water (free = 0): the vertical fluid force equals rho g times the
+    submerged area (Archimedes) within 2 % (the Adami wall pressure extrapolation over one kernel support at
+    dx = H/30; measured ~0.5 %), and the horizontal force is small."""
+    G = 9.81
+    b = SceneBuilder("buoy", given={"dtype": "float64"}, dim=2, default_dx=0.02, gravity=(0.0, -G))
+    b.material(rho0=1000.0, c0=30.0)
+    b.fluid((0.0, 0.0), (1.2, 0.6), density="hydrostatic")
+    b.tank((0.0, 0.0), (1.2, 0.9), open_top=True)
+    verts = [(0.4, 0.3), (0.8, 0.3), (0.8, 0.8), (0.4, 0.8)]  # 0.4 wide, submerged 0.3 deep
+    b.body(verts, mass=50.0, free=(0, 0, 0))
+    scene = b.build(t_end=0.1, alpha=0.1, delta=0.1, u_ref=1.0)
+    state, _, _ = _evaluate(scene)
+    fx, fy = np.asarray(state.bodies.force[0])
+    archimedes = 1000.0 * G * 0.4 * 0.3
+    assert fy == pytest.approx(archimedes, rel=0.02), (fy, archimedes)
+    assert abs(fx) < 0.01 * archimedes
+
+
+def test_prescribed_body_moves_at_its_velocity(tmp_path):
+    """wedge_entry: every degree of freedom fixed, so the wedge keeps (vx, -V) exactly while the fluid pushes
+    it; its particles stay rigid (pairwise distances unchanged), the force on it is upwards and grows,
+    and no fluid particle gets inside it over a short impact."""
+    scene = jsph.make_scene("wedge_entry", dx=0.03, vx=0.5, heel=10.0, t_end=0.008)
+    s = run_quiet(scene, str(tmp_path), n_frames=4)
+    assert s.stopped is None
+    from jsph.io.hdf5 import read_diagnostics
+
+    d = read_diagnostics(s.h5_path)
+    v = d["body_velocity"][:, 0]
+    np.testing.assert_allclose(v, np.tile([0.5, -5.0], (len(v), 1)), rtol=1e-6)
+    x = d["body_position"][:, 0]
+    np.testing.assert_allclose(x[-1] - x[0], np.array([0.5, -5.0]) * d["time"][-1], rtol=1e-4)
+    fy = d["body_force"][:, 0, 1]
+    assert fy[-1] > fy[1] > 0, fy
+    assert np.all(d["n_penetrated"] == 0)
+    import h5py
+
+    with h5py.File(s.h5_path) as f:
+        body = f["particles/kind"][0] == jsph.BODY
+        a, b = f["particles/position"][0][body], f["particles/position"][-1][body]
+    da = np.linalg.norm(a[:, None] - a[None], axis=-1)
+    db = np.linalg.norm(b[:, None] - b[None], axis=-1)
+    np.testing.assert_allclose(db, da, atol=1e-5)
+
+
+def test_rotations_2d_and_quaternions_stay_normalised():
+    """rotate(): 2D angle + omega dt; 3D exact quaternion rotation (|q| = 1 after 10^4 random turns, R
+    orthonormal, and a turn of pi/2 about z maps x to y)."""
+    q = jnp.asarray([[1.0, 0.0, 0.0, 0.0]], jnp.float64)
+    key = jax.random.PRNGKey(0)
+    w = jax.random.normal(key, (10_000, 1, 3), jnp.float64)
+    q = jax.lax.fori_loop(0, 10_000, lambda i, q: rotate(q, w[i], 0.01), q)
+    assert abs(float(jnp.linalg.norm(q)) - 1.0) < 1e-12
+    r = rotation_matrix(q)[0]
+    np.testing.assert_allclose(np.asarray(r @ r.T), np.eye(3), atol=1e-12)
+    q90 = rotate(jnp.asarray([[1.0, 0, 0, 0]], jnp.float64), jnp.asarray([[0, 0, math.pi / 2]], jnp.float64), 1.0)
+    np.testing.assert_allclose(np.asarray(rotation_matrix(q90)[0] @ jnp.array([1.0, 0, 0])), [0, 1, 0], atol=1e-12)
+    a = rotate(jnp.asarray([[0.3]]), jnp.asarray([[2.0]]), 0.1)
+    assert float(a[0, 0]) == pytest.approx(0.5)
+    r2 = rotation_matrix(jnp.asarray([[math.pi / 2]], jnp.float64))[0]
+    np.testing.assert_allclose(np.asarray(r2 @ jnp.array([1.0, 0.0])), [0, 1], atol=1e-12)
+
+
+def test_bodies_create_checks_its_input():
+    with pytest.raises(ValueError, match="mass"):
+        Bodies.create(position=[[0, 0]], velocity=[0, 0], mass=[-1], inertia=[1], offset=[[0, 0]], particle_body=[0])
+    with pytest.raises(ValueError, match="inertia"):
+        Bodies.create(position=[[0, 0]], velocity=[0, 0], mass=[1], inertia=[0], offset=[[0, 0]], particle_body=[0])
+    with pytest.raises(ValueError, match="free"):
+        Bodies.create(position=[[0, 0]], velocity=[0, 0], mass=[1], inertia=[1], offset=[[0, 0]], particle_body=[0],
+                      free=[[0.5, 1, 1]])
+    b = SceneBuilder("x", dim=2, default_dx=0.1)
+    b.material(rho0=1000.0, c0=10.0)
+    with pytest.raises(ValueError, match="mass"):
+        b.body([(0, 0), (1, 0), (0, 1)], mass=0.0)
+    with pytest.raises(ValueError, match="polygon"):
+        b.body([(0, 0), (1, 0)], mass=1.0)
+
+
+def test_resume_with_a_free_body_is_bit_identical(tmp_path):
+    """The bodies' state is part of every frame's restart state: a run cut half-way and resumed equals
+    the uninterrupted one, body series included."""
+    from jsph.io.hdf5 import read_diagnostics
+
+    scene = jsph.make_scene("wedge_drop", dx=0.04, t_end=0.004)
+    full = run_quiet(scene, str(tmp_path / "full"), n_frames=4)
+    run_quiet(scene, str(tmp_path / "cut"), t_end=0.002, n_frames=2)
+    res = run_quiet(scene, str(tmp_path / "cut"), n_frames=4, resume=True)
+    a, b = read_diagnostics(full.h5_path), read_diagnostics(res.h5_path)
+    for k in ("body_position", "body_velocity", "body_force", "time"):
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    assert a["body_velocity"][-1, 0, 1] > a["body_velocity"][0, 0, 1], "the water slowed the wedge"
+
+
+def test_gradient_of_the_wedge_speed_wrt_its_mass_matches_finite_differences():
+    """d(wedge speed after 40 steps)/d(mass) through the rollout (the mass is a leaf of the rollout's
+    RigidBodies), float64, fixed step, against a central difference (relative step 1e-4): 1e-4 agreement."""
+    scene = jsph.make_scene("wedge_drop", dx=0.05, dtype="float64", time_step="fixed")
+    fn = jsph.make_rollout(scene, 40)
+    k = [i for i, m in enumerate(fn.motions) if isinstance(m, jsph.integrator.RigidBodies)][0]
+
+    def speed(mass):
+        f = eqx.tree_at(lambda r: r.motions[k].initial.mass, fn, jnp.reshape(mass, (1,)))
+        return f(scene.params).info.body_velocity[-1, 0, 1]
+
+    m0 = jnp.asarray(94.0, jnp.float64)
+    g = float(jax.grad(speed)(m0))
+    eps = 94.0 * 1e-4
+    fd = (float(speed(m0 + eps)) - float(speed(m0 - eps))) / (2 * eps)
+    assert g == pytest.approx(fd, rel=1e-4, abs=1e-9), (g, fd)
+    assert g < 0, "a heavier wedge keeps more of its (negative) vertical velocity"

@@ -21,6 +21,7 @@ nav:
       - Case files: case_files.md
       - Your own scene: custom_scene.md
       - Graded models and variable h: variable_h.md
+      - Water entry (rigid bodies): water_entry.md
       - Neighbour search: nnps.md
       - Gradients, calibration, batches: gradients.md
       - Architecture: architecture.md

@@ -75,14 +75,25 @@ class Bodies(eqx.Module):
         mass = np.broadcast_to(np.asarray(mass, np.float64), (b,))
         if not np.all(np.isfinite(mass) & (mass > 0)):
             raise ValueError(f"mass: must be finite and > 0, got {mass.tolist()}")
-        inertia = np.broadcast_to(np.asarray(inertia, np.float64).reshape(-1, n_in, n_in), (b, n_in, n_in))
-        if not np.all(np.isfinite(inertia)) or np.any(np.linalg.eigvalsh(inertia) <= 0):
+        inertia = np.asarray(inertia, np.float64)
+        if inertia.size == b * n_in and n_in == 3:  # principal moments per body
+            inertia = np.stack([np.diag(v) for v in inertia.reshape(b, 3)])
+        inertia = np.broadcast_to(inertia.reshape(-1, n_in, n_in), (b, n_in, n_in))
+        if (not np.all(np.isfinite(inertia)) or not np.allclose(inertia, np.swapaxes(inertia, 1, 2))
+                or np.any(np.linalg.eigvalsh(inertia) <= 0)):
             raise ValueError("inertia: must be finite, symmetric and positive definite (about the centre of mass)")
         if orientation is None:
             orientation = np.zeros((b, 1)) if dim == 2 else np.tile([1.0, 0, 0, 0], (b, 1))
-        orientation = np.broadcast_to(np.asarray(orientation, np.float64).reshape(-1, n_or), (b, n_or))
+        orientation = np.asarray(orientation, np.float64)
+        if orientation.size not in (n_or, b * n_or) or not np.all(np.isfinite(orientation)):
+            raise ValueError(f"orientation: expected {n_or} finite value(s) per body "
+                             f"({'an angle' if dim == 2 else 'a quaternion (w, x, y, z)'}), got shape {orientation.shape}")
+        orientation = np.broadcast_to(orientation.reshape(-1, n_or), (b, n_or))
         if dim == 3:
-            orientation = orientation / np.linalg.norm(orientation, axis=1, keepdims=True)
+            norm = np.linalg.norm(orientation, axis=1, keepdims=True)
+            if np.any(norm == 0):
+                raise ValueError("orientation: a quaternion of norm 0 is no rotation")
+            orientation = orientation / norm
         omega = np.zeros((b, n_om)) if angular_velocity is None else angular_velocity
         omega = np.broadcast_to(np.asarray(omega, np.float64).reshape(-1, n_om), (b, n_om))
         free = np.ones((b, dim + n_om)) if free is None else np.asarray(free, np.float64)
@@ -132,7 +143,8 @@ def rotate(orientation, omega, dt):
     exact rotation exp(dt omega / 2) applied to the quaternion, renormalised)."""
     if orientation.shape[-1] == 1:
         return orientation + dt * omega
-    angle = jnp.linalg.norm(omega, axis=-1, keepdims=True) * dt
+    sq = jnp.sum(omega * omega, axis=-1, keepdims=True)
+    angle = jnp.where(sq > 0, jnp.sqrt(jnp.where(sq > 0, sq, 1.0)), 0.0) * dt  # double where: finite grads at 0
     safe = jnp.where(angle > 0, angle, 1.0)
     axis = jnp.where(angle > 0, omega * dt / safe, 0.0)
     dq = jnp.concatenate([jnp.cos(0.5 * angle), jnp.sin(0.5 * angle) * axis], -1)

@@ -3,6 +3,7 @@ prescribed motion, rotations, penetration count, resume and gradients through a 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import equinox as eqx
@@ -105,18 +106,48 @@ def test_free_body_conserves_momentum_of_fluid_and_body():
     assert np.linalg.norm(body1["velocity"]) > 1e-3 and abs(body1["omega"]) > 1e-4, "the body was pushed"
 
 
+def _buoy_scene(**given):
+    G = 9.81
+    b = SceneBuilder("buoy", given={"dtype": "float64", **given}, dim=2, default_dx=0.02, gravity=(0.0, -G))
+    b.material(rho0=1000.0, c0=30.0)
+    b.fluid((0.0, 0.0), (1.2, 0.6), density="hydrostatic")
+    b.tank((0.0, 0.0), (1.2, 0.9), open_top=True)
+    b.body([(0.4, 0.3), (0.8, 0.3), (0.8, 0.8), (0.4, 0.8)], mass=50.0, free=(0, 0, 0))  # 0.3 m submerged
+    return b.build(t_end=0.1, alpha=0.1, delta=0.1, u_ref=1.0)
+
+
+def test_body_probes_read_the_pressure_on_the_body_and_move_with_it():
+    """Probes on the held box: at mid-depth of its side face the hydrostatic rho g 0.15 within 1 %; at the
+    centre of its bottom face rho g 0.3 within 6 %: the Shepard interpolation sees the fluid on one side
+    only, so it reads the pressure ~h/2 below the face (first order in h: rho g 0.5 * 1.23 dx = +4 % here;
+    measured +4.1 %). The points are stored as body-frame offsets: X0 + offset is the given point."""
+    from jsph.driver.chunk import init_run
+    from jsph.driver.probes import ProbeSampler
+
+    scene = _buoy_scene(body_probes="0.6,0.3;0.8,0.45")
+    state, _ = init_run(scene)
+    sampler = ProbeSampler(scene)
+    sampler.sample(state)
+    _, p = sampler.take()
+    assert p.shape == (1, 2)
+    assert p[0, 0] == pytest.approx(1000.0 * 9.81 * 0.3, rel=0.06), p
+    assert p[0, 0] > 1000.0 * 9.81 * 0.3, "one-sided: biased towards the deeper fluid"
+    assert p[0, 1] == pytest.approx(1000.0 * 9.81 * 0.15, rel=0.01), p  # mid-depth on the right face
+    from jsph.driver.probes import _body_offsets
+
+    off = _body_offsets(scene, np.array([[0.6, 0.3]]))
+    X0 = np.asarray(state.bodies.position[0])
+    np.testing.assert_allclose(X0 + off[0], [0.6, 0.3], atol=1e-12)
+    with pytest.raises(ValueError, match="body_probes"):
+        ProbeSampler(jsph.make_scene("hydrostatic", dx=0.1, body_probes="0.5,0.5"))
+
+
 def test_held_body_feels_archimedes_buoyancy():
     """A body held in still hydrostatic water (free = 0): the vertical fluid force equals rho g times the
     submerged area (Archimedes) within 2 % (the Adami wall pressure extrapolation over one kernel support at
     dx = H/30; measured ~0.5 %), and the horizontal force is small."""
     G = 9.81
-    b = SceneBuilder("buoy", given={"dtype": "float64"}, dim=2, default_dx=0.02, gravity=(0.0, -G))
-    b.material(rho0=1000.0, c0=30.0)
-    b.fluid((0.0, 0.0), (1.2, 0.6), density="hydrostatic")
-    b.tank((0.0, 0.0), (1.2, 0.9), open_top=True)
-    verts = [(0.4, 0.3), (0.8, 0.3), (0.8, 0.8), (0.4, 0.8)]  # 0.4 wide, submerged 0.3 deep
-    b.body(verts, mass=50.0, free=(0, 0, 0))
-    scene = b.build(t_end=0.1, alpha=0.1, delta=0.1, u_ref=1.0)
+    scene = _buoy_scene()  # a 0.4 m wide box, 0.3 m below the free surface
     state, _, _ = _evaluate(scene)
     fx, fy = np.asarray(state.bodies.force[0])
     archimedes = 1000.0 * G * 0.4 * 0.3
@@ -128,9 +159,17 @@ def test_prescribed_body_moves_at_its_velocity(tmp_path):
     """wedge_entry: every degree of freedom fixed, so the wedge keeps (vx, -V) exactly while the fluid pushes
     it; its particles stay rigid (pairwise distances unchanged), the force on it is upwards and grows,
     and no fluid particle gets inside it over a short impact."""
-    scene = jsph.make_scene("wedge_entry", dx=0.03, vx=0.5, heel=10.0, t_end=0.008)
+    scene = jsph.make_scene("wedge_entry", dx=0.03, vx=0.5, heel=10.0, t_end=0.008,
+                            body_probes="1.273,1.1193")  # on the starboard face, 1.9 cm above the water at t = 0
     s = run_quiet(scene, str(tmp_path), n_frames=4)
     assert s.stopped is None
+    from jsph.io.hdf5 import read_probes
+
+    pr = read_probes(s.h5_path)
+    # t = 0: above the water, only the fluid within one support (7 cm) below feeds the Shepard estimate
+    assert pr["n_body_probes"] == 1 and pr["pressure"][0, 0] < 1000 * 9.81 * 0.074
+    # 2 cm under water at the end: hydrostatic would be ~200 Pa; the slamming pressure is of order rho V^2
+    assert pr["pressure"][-1, 0] > 0.1 * 1000 * 5.0**2, pr["pressure"][:, 0]
     from jsph.io.hdf5 import read_diagnostics
 
     d = read_diagnostics(s.h5_path)
@@ -217,3 +256,77 @@ def test_gradient_of_the_wedge_speed_wrt_its_mass_matches_finite_differences():
     fd = (float(speed(m0 + eps)) - float(speed(m0 - eps))) / (2 * eps)
     assert g == pytest.approx(fd, rel=1e-4, abs=1e-9), (g, fd)
     assert g < 0, "a heavier wedge keeps more of its (negative) vertical velocity"
+
+
+@dataclasses.dataclass(frozen=True)
+class _Ball:
+    """A sphere of radius r about the body-frame origin (a hashable inside test)."""
+
+    r: float
+
+    def __call__(self, p):
+        return np.sum(np.asarray(p) ** 2, axis=1) <= self.r**2
+
+
+def test_free_3d_body_conserves_momentum_and_turns():
+    """3D, gravity off: a free off-centre ball (6-DOF, anisotropic inertia) in a moving fluid. Linear momentum
+    of fluid + body is conserved to round-off (1e-10); angular momentum (fluid + M X x V + I_w omega) to
+    1e-6 relative (the explicit Euler-equation update of omega is second order, not exactly conservative
+    in 3D), the quaternion stays normalised and the body turns."""
+    from jsph.driver.chunk import init_run, run_chunk
+
+    b = SceneBuilder("pool3d", given={"dtype": "float64"}, dim=3, default_dx=0.1)
+    b.material(rho0=1000.0, c0=20.0)
+    b.fluid((0.0, 0.0, 0.0), (1.2, 1.2, 1.2),
+            velocity=lambda x: np.stack([np.sin(2 * x[:, 2]), 0.3 * np.cos(2 * x[:, 0]), 0.2 * x[:, 1]], 1))
+    b.solid(_Ball(0.25), (-0.3, -0.3, -0.3), (0.3, 0.3, 0.3), mass=40.0, inertia=np.diag([1.0, 1.5, 2.0]),
+            position=(0.55, 0.62, 0.6), orientation=(0.9, 0.1, 0.3, 0.0))
+    scene = b.build(t_end=0.05, alpha=0.1, u_ref=1.0)
+    state0, _ = init_run(scene)
+    state, _ = run_chunk(scene.scheme, scene.search, scene.stepper, tuple(scene.motions), state0, scene.params, 30,
+                         jnp.asarray(1e9))
+    assert int(state.nbrs.overflow) == 0
+
+    def momenta(st):
+        p, bd = st.particles, st.bodies
+        f = scene.scheme.layout.fluid
+        m, x, v = np.asarray(p.mass)[f], np.asarray(p.position)[f], np.asarray(p.velocity)[f]
+        M, X, V = float(bd.mass[0]), np.asarray(bd.position[0]), np.asarray(bd.velocity[0])
+        rot = np.asarray(rotation_matrix(bd.orientation))[0]
+        iw = rot @ np.asarray(bd.inertia[0]) @ rot.T
+        lin = (m[:, None] * v).sum(0) + M * V
+        ang = np.cross(x, m[:, None] * v).sum(0) + M * np.cross(X, V) + iw @ np.asarray(bd.angular_velocity[0])
+        return lin, ang, float((m * np.linalg.norm(v, axis=1)).sum())
+
+    l0, a0, scale = momenta(state0)
+    l1, a1, _ = momenta(state)
+    np.testing.assert_allclose(l1, l0, atol=1e-10 * scale)
+    np.testing.assert_allclose(a1, a0, atol=1e-6 * scale)
+    q = np.asarray(state.bodies.orientation[0])
+    assert abs(np.linalg.norm(q) - 1) < 1e-12
+    assert np.linalg.norm(np.asarray(state.bodies.angular_velocity[0])) > 1e-4
+
+
+def test_rotation_gradient_at_rest_and_partly_fixed_rotations():
+    """d rotate / d omega is finite at omega = 0 (a 3D body at rest differentiates); a 3D body free to turn
+    about z only gets alpha = (0, 0, T_z / I_zz) even when its inertia couples z with x (the fixed axes are
+    constraints, not just masked)."""
+    from jsph.integrator.rigid import RigidBodies
+
+    q = jnp.asarray([[1.0, 0.0, 0.0, 0.0]], jnp.float64)
+    g = jax.grad(lambda w: jnp.sum(rotate(q, w, 0.1) * jnp.arange(4.0)))(jnp.zeros((1, 3), jnp.float64))
+    assert np.all(np.isfinite(np.asarray(g)))
+    inertia = np.array([[2.0, 0.0, 0.5], [0.0, 3.0, 0.0], [0.5, 0.0, 4.0]])
+    b = Bodies.create(position=[[0, 0, 0]], velocity=[0, 0, 0], mass=[1.0], inertia=inertia, offset=[[0, 0, 0]],
+                      particle_body=[0], free=[[1, 1, 1, 0, 0, 1]], dtype=jnp.float64)
+    b = eqx.tree_at(lambda x: x.torque, b, jnp.asarray([[1.0, 2.0, 3.0]]))
+    _, alpha = RigidBodies(b, gravity=False).accelerations(b, None)
+    np.testing.assert_allclose(np.asarray(alpha[0]), [0.0, 0.0, 3.0 / 4.0], atol=1e-14)
+    with pytest.raises(ValueError, match="inertia"):
+        Bodies.create(position=[[0, 0, 0]], velocity=[0, 0, 0], mass=[1.0], inertia=[[1, 0.5, 0], [0, 1, 0], [0, 0, 1]],
+                      offset=[[0, 0, 0]], particle_body=[0])
+    with pytest.raises(ValueError, match="orientation"):
+        Bodies.create(position=[[0, 0, 0]], velocity=[0, 0, 0], mass=[1.0], inertia=[1, 1, 1], offset=[[0, 0, 0]],
+                      particle_body=[0], orientation=[0, 0, 0, 0])
+    with pytest.raises(ValueError, match="heel"):
+        jsph.make_scene("wedge_entry", dx=0.05, beta=10.0, heel=15.0)

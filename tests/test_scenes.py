@@ -25,6 +25,8 @@ COARSE = {
     "hydrostatic": 0.1,
     "wedge_entry": 0.05,
     "wedge_drop": 0.05,
+    "wedge_asymmetric": 0.05,
+    "capsule_3d": 0.6,
 }
 
 

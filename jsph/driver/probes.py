@@ -8,6 +8,11 @@ shorter or longer: the recorded times are the exact sample times). Sampling does
 steps: no step is shortened for a probe. Samples are written with the next frame (its commit),
 to ``/diagnostics/probe_time`` [T] and ``/diagnostics/probe_pressure`` [T, P]; the points are the
 root attr ``probes`` (JSON) and the scene option.
+
+Body probes (option ``body_probes``: points where they are at t = 0, e.g. on a wedge's face) move rigidly
+with the scene's first rigid body, x_k(t) = X(t) + R(t) R(0)^T (x_k(0) - X(0)); their pressures are the
+columns after the fixed probes (root attr ``body_probes``). A point on the body surface sees fluid on
+one side only: the Shepard normalisation is what makes that estimate the fluid's pressure there.
 """
 
 from __future__ import annotations
@@ -15,10 +20,25 @@ from __future__ import annotations
 import math
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
+from ..bodies import rotation_matrix
 from ..checks import parse_points
+from ..integrator.rigid import rigid_of
 from ..physics.probe import probe_pressure
+
+
+def _body_offsets(scene, points: np.ndarray) -> np.ndarray:
+    """Body-frame offsets of ``points`` (their t = 0 positions) from the first rigid body's centre of mass."""
+    if not len(points):
+        return points
+    rigid = rigid_of(scene.motions)
+    if rigid is None or rigid.initial.n == 0:
+        raise ValueError(f"body_probes: scene {scene.name!r} has no rigid body; use probes for fixed points")
+    b = rigid.initial
+    rot0 = np.asarray(rotation_matrix(b.orientation[:1])[0], np.float64)
+    return (points - np.asarray(b.position[0], np.float64)) @ rot0
 
 
 class ProbeSampler:
@@ -27,13 +47,20 @@ class ProbeSampler:
     def __init__(self, scene):
         opts = scene.options
         dim = int(np.asarray(scene.particles.position).shape[1])
-        self.points = np.asarray(parse_points(opts.get("probes", ""), dim), np.float64).reshape(-1, dim)
+        fixed = np.asarray(parse_points(opts.get("probes", ""), dim), np.float64).reshape(-1, dim)
+        moving = np.asarray(parse_points(opts.get("body_probes", ""), dim), np.float64).reshape(-1, dim)
+        self.points = np.concatenate([fixed, moving])
         self.probe_dt = float(opts.get("probe_dt", 0.0) or 0.0)
         self.per_chunk = self.active and self.probe_dt > 0
         fluid = np.asarray(scene.particles.kind) == 0
-        kernel, pts = scene.scheme.kernel, self.points
+        kernel = scene.scheme.kernel
+        offsets = _body_offsets(scene, moving)
 
-        def sample(p):
+        def sample(p, bodies):
+            pts = jnp.asarray(fixed, p.position.dtype)
+            if len(moving):
+                rot = rotation_matrix(bodies.orientation[:1])[0]
+                pts = jnp.concatenate([pts, bodies.position[0] + jnp.asarray(offsets, p.position.dtype) @ rot.T])
             return probe_pressure(pts, p.position, p.pressure, p.mass, p.density, p.h, fluid, kernel)
 
         self._fn = jax.jit(sample)
@@ -53,7 +80,7 @@ class ProbeSampler:
     def sample(self, state):
         if self.active:
             self.times.append(float(state.time))
-            self.values.append(np.asarray(self._fn(state.particles), np.float64))
+            self.values.append(np.asarray(self._fn(state.particles, state.bodies), np.float64))
 
     def take(self):
         """(times [T], pressure [T, P]) since the last call, or None when probes are off."""

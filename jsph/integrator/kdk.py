@@ -48,6 +48,11 @@ def kick_drift_kick(scheme, search, time_step: AbstractTimeStep | float, motions
     if rigid is not None and lay.n_body != rigid.initial.offset.shape[0]:
         raise ValueError(f"bodies: the layout has {lay.n_body} body rows, the RigidBodies "
                          f"{rigid.initial.offset.shape[0]} body-particle offsets")
+    if rigid is not None and any(scheme.box.periodic):
+        raise ValueError("bodies: rigid bodies need a box without periodic axes (body rows are not wrapped)")
+    if rigid is not None and not any(type(s).__name__ == "BodyLoads" for s in scheme.stages):
+        raise ValueError("bodies: the scheme has no BodyLoads stage, so the fluid would exert no force on the "
+                         "bodies; build the stages with wcsph_stages(terms, bodies=True)")
 
     def evaluate(p, nbrs, params, v, dt, acc):
         p, d = scheme.rhs(p, nbrs, params, v, dt, wall_acceleration=acc[b])
@@ -71,7 +76,9 @@ def kick_drift_kick(scheme, search, time_step: AbstractTimeStep | float, motions
         if rigid is not None:
             particles, acc = rigid.place(lay, bodies, particles, acc, params)
         particles, acc, d = evaluate(particles, nbrs, params, particles.velocity, None, acc)
-        if rigid is not None:
+        if rigid is not None:  # twice: the first loads set the body acceleration the wall BC of the second sees
+            bodies, particles, acc = body_loads(bodies, particles, acc, d, params)
+            particles, acc, d = evaluate(particles, nbrs, params, particles.velocity, None, acc)
             bodies, particles, acc = body_loads(bodies, particles, acc, d, params)
         state = SimState(particles, acc, nbrs, bodies, t, jnp.int32(0), jnp.zeros((), dtype))
         return eqx.tree_at(lambda s: s.dt, state, time_step(scheme, state, params))

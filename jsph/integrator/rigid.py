@@ -36,17 +36,19 @@ class RigidBodies(eqx.Module):
     shapes: tuple = eqx.field(static=True, default=())
 
     def penetrated(self, bodies: Bodies, fluid_position) -> int:
-        """Fluid particles inside a body (host; 2D polygon ``shapes`` in the body frame; 0 without shapes)."""
+        """Fluid particles inside a body (host): ``shapes`` in the body frame, a 2D polygon (vertex tuples) or
+        an inside test of body-frame points [N, d] -> bool [N]; 0 without shapes."""
         import numpy as np
 
         from ..geometry import polygon_contains
 
         x = np.asarray(fluid_position, np.float64)
+        rot = np.asarray(rotation_matrix(bodies.orientation), np.float64)
         n = 0
         for k, shape in enumerate(self.shapes):
-            c, s = np.cos(float(bodies.orientation[k, 0])), np.sin(float(bodies.orientation[k, 0]))
-            local = (x - np.asarray(bodies.position[k], np.float64)) @ np.array([[c, -s], [s, c]])
-            n += int(np.sum(polygon_contains(np.asarray(shape), local)))
+            local = (x - np.asarray(bodies.position[k], np.float64)) @ rot[k]  # R^T (x - X) for row vectors
+            inside = shape(local) if callable(shape) else polygon_contains(np.asarray(shape), local)
+            n += int(np.sum(inside))
         return n
 
     @property
@@ -77,7 +79,12 @@ class RigidBodies(eqx.Module):
             inertia = rot @ bodies.inertia @ jnp.swapaxes(rot, 1, 2)
             w = bodies.angular_velocity
             gyro = jnp.cross(w, jnp.einsum("bij,bj->bi", inertia, w))
-            alpha = jnp.linalg.solve(inertia, (bodies.torque - gyro)[..., None])[..., 0]
+            # fixed rotation axes: solve the free block only, (F I F + 1 - F) alpha = F (T - gyro), F = diag(free)
+            fr = bodies.free[:, d:]
+            eye = jnp.eye(3, dtype=inertia.dtype)
+            lhs = fr[:, :, None] * inertia * fr[:, None, :] + eye * (1.0 - fr)[:, None, :]
+            alpha = jnp.linalg.solve(lhs, (fr * (bodies.torque - gyro))[..., None])[..., 0]
+            return acc * bodies.free[:, :d], alpha
         return acc * bodies.free[:, :d], alpha * bodies.free[:, d:]
 
     def kick(self, bodies: Bodies, dt, params) -> Bodies:

@@ -153,13 +153,14 @@ def _root_attrs(scene, case_text: str) -> dict:
             "jsph_version": __version__, "scene": scene.name, "dt": scene.dt, "n_fluid": scene.scheme.n_fluid,
             "scheme": json.dumps(scene.scheme.describe()),  # the stages and terms, in order
             "layout": json.dumps(scene.scheme.layout.describe()),  # row blocks
-            "time_step": repr(scene.stepper), "probes": json.dumps(_probe_points(scene))}
+            "time_step": repr(scene.stepper), "probes": json.dumps(_probe_points(scene)),
+            "body_probes": json.dumps(_probe_points(scene, "body_probes"))}
 
 
-def _probe_points(scene) -> list:
+def _probe_points(scene, option: str = "probes") -> list:
     from ..checks import parse_points
 
-    text = (getattr(scene, "options", None) or {}).get("probes", "")
+    text = (getattr(scene, "options", None) or {}).get(option, "")
     return [list(p) for p in parse_points(text)] if text else []
 
 
@@ -268,13 +269,18 @@ def read_diagnostics(path: str) -> dict:
 
 
 def read_probes(path: str) -> dict:
-    """Pressure probes of a run: 'time' [T], 'pressure' [T, P], 'points' [P, d] (empty without probes)."""
+    """Pressure probes of a run: 'time' [T], 'pressure' [T, P], 'points' [P, d] (empty without probes): the
+    fixed points, then the body probes at their t = 0 positions ('n_body_probes' of them, the last columns)."""
     with open_h5(path) as f:
         d = f["diagnostics"]
         points = json.loads(f.attrs["probes"]) if "probes" in f.attrs else []
+        moving = json.loads(f.attrs["body_probes"]) if "body_probes" in f.attrs else []
+        points = points + moving
         if "probe_time" not in d:
-            return {"time": np.zeros(0), "pressure": np.zeros((0, len(points))), "points": np.asarray(points)}
-        return {"time": d["probe_time"][:], "pressure": d["probe_pressure"][:], "points": np.asarray(points, float)}
+            return {"time": np.zeros(0), "pressure": np.zeros((0, len(points))), "points": np.asarray(points),
+                    "n_body_probes": len(moving)}
+        return {"time": d["probe_time"][:], "pressure": d["probe_pressure"][:], "points": np.asarray(points, float),
+                "n_body_probes": len(moving)}
 
 
 def read_config(path: str) -> dict:

@@ -32,11 +32,12 @@ from ._common import assemble, finish_scene, fluid_fill, kernel_and_ratio, resol
 from ._parts import (FluidPart, Material, WallPart, check_corners, fit_tank_walls, graded_walls, initial_density,
                      obstacle_particles, overlaps_box)
 from ._scene import COMMON_OPTIONS, Scene, stable_dt
+from ._bodies import BodyMixin
 from ._walls import wall_layers_needed
 from ..state import BODY
 
 
-class SceneBuilder:
+class SceneBuilder(BodyMixin):
     """Collects materials, fluid regions, a tank and obstacles, then ``build()`` returns the Scene.
 
     name         scene name (HDF5 file DIR/NAME.h5, ``scene`` attribute).
@@ -177,7 +178,7 @@ class SceneBuilder:
         part = FluidPart(x, s, rho, rho_mass, vel, mi, lo, hi)
         for olo, ohi in self.obstacles:
             part.keep(~overlaps_box(part.position, part.spacing, olo, ohi))
-        for body in self.bodies:
+        for body in self.bodies:  # bodies added before this fluid (``body``, ``solid``: _bodies.BodyMixin)
             part.keep(~body.overlaps(part.position, part.spacing))
         self.fluids.append(part)
         return len(part.position)
@@ -238,24 +239,6 @@ class SceneBuilder:
         for f in self.fluids:
             f.keep(~overlaps_box(f.position, f.spacing, lo, hi))
         return len(g.position)
-
-    def body(self, vertices, *, mass: float, inertia: float | None = None, com=None, velocity=(0.0, 0.0),
-             angular_velocity: float = 0.0, free=(1, 1, 1), material: int = 0) -> int:
-        """A 2D rigid body: the polygon ``vertices`` of dummy particles (``layers`` rows along every edge), with
-        ``mass`` (kg per unit width), ``inertia`` (default: a uniform plate), centre of mass ``com``
-        (default: the centroid), initial ``velocity`` / ``angular_velocity`` and ``free`` = (x, y, rotation)
-        flags (0: that velocity stays as given). Fluid overlapping it is removed. Returns its index."""
-        from ._bodies import make_body
-
-        if self.dim != 2:
-            raise ValueError("body: polygon bodies are 2D (3D bodies are not built yet)")
-        part = make_body(vertices, dx=self.dx, layers=self.layers, mass=mass, inertia=inertia, com=com,
-                         velocity=velocity, angular_velocity=angular_velocity, free=free,
-                         material=self._material_index(material), name=f"body{len(self.bodies)}")
-        self.bodies.append(part)
-        for f in self.fluids:
-            f.keep(~part.overlaps(f.position, f.spacing))
-        return len(self.bodies) - 1
 
     def obstacle_roi(self, i: int = -1) -> BoxSurface:
         """Region of interest "around obstacle i" (its box, fine outside it): for ``fluid(roi=...)``

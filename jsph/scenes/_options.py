@@ -106,6 +106,9 @@ COMMON_OPTIONS: dict[str, Option] = {
     "probes": Option("", str, "pressure probes at points 'x,y;x,y' (3D 'x,y,z;...') [m]: Shepard-normalised "
                      "kernel interpolation of the fluid pressure -> /diagnostics/probe_pressure",
                      lambda v: _points_ok(v), "'' or points 'x,y;x,y' (3D 'x,y,z;...') of finite coordinates"),
+    "body_probes": Option("", str, "pressure probes that move with the first rigid body: points 'x,y;x,y' [m] "
+                          "given where they are at t = 0 (e.g. on the body's surface); columns after `probes`",
+                          lambda v: _points_ok(v), "'' or points 'x,y;x,y' (3D 'x,y,z;...') of finite coordinates"),
     "probe_dt": Option(0.0, float, "probe sampling interval [s] (0 = at every output frame)", lambda v: v >= 0,
                        "probe_dt >= 0 (0 = every frame)"),
     "skin": Option(0.25, float, "Verlet skin as a fraction of the smallest h (0 = rebuild every step)",

@@ -25,7 +25,7 @@ from typing import Any
 from ._options import COMMON_OPTIONS, Option
 
 BUILTIN_SCENES = ("dam_break", "dam_break_3d", "taylor_green", "poiseuille", "hydrostatic", "wedge_entry",
-                  "wedge_drop")
+                  "wedge_drop", "wedge_asymmetric", "capsule_3d")
 ENTRY_POINT_GROUP = "jsph.scenes"
 
 _registered: dict[str, Any] = {}

@@ -41,7 +41,7 @@ def wedge_vertices(apex, breadth: float, beta_deg: float, heel_deg: float = 0.0)
 
 
 def build_wedge(name: str, options: dict, given: dict, *, description: str, speed: float, vx: float, mass: float,
-                free, heel: float = 0.0, default_dx: float = 0.01, t_end: float = 0.04, diagnostics=None,
+                free, heel: float = 0.0, inertia: float | None = None, default_dx: float = 0.01, t_end: float = 0.04, diagnostics=None,
                 validate=None):
     """The scene (see the module docstring); ``free`` = (x, y, rotation) flags of the wedge's motion."""
     opts = resolve_options(name, options, given)
@@ -49,6 +49,9 @@ def build_wedge(name: str, options: dict, given: dict, *, description: str, spee
     D, W, B = opts["depth"], opts["tank_width"], opts["breadth"]
     if B >= W:
         raise ValueError(f"breadth: {B} must be below the tank width {W}")
+    if abs(heel) >= opts["beta"]:
+        raise ValueError(f"heel: |{heel}| must be below the deadrise beta = {opts['beta']} (a chine would start "
+                         "below the apex, under water)")
     preflight(name, opts, [0.0, 0.0], [W, D], dx, length=min(D, B * math.tan(math.radians(opts["beta"]))),
               minimum=8, tank=([0.0, 0.0], [W, D + B]))
     from ._builder import SceneBuilder
@@ -66,11 +69,20 @@ def build_wedge(name: str, options: dict, given: dict, *, description: str, spee
         b.fluid([0.0, 0.0], [W, D], density="hydrostatic")
     b.tank([0.0, 0.0], [W, D + 0.5 * B], open_top=True,
            fine=[BoxSurface(lo=tuple(zone_lo), hi=tuple(zone_hi), fill="outside")])
-    b.body(wedge_vertices((xc, D), B, opts["beta"], heel), mass=mass, velocity=(vx, -speed), free=free)
+    b.body(wedge_vertices((xc, D), B, opts["beta"], heel), mass=mass, inertia=inertia, velocity=(vx, -speed),
+           free=free)
     pad = b.layers * float(b.walls[0].spacing.max()) + 0.1 * W
     b.domain([-pad, -pad], [W + pad, D + 2.0 * B + pad])
+    body_rows = slice(b.n_fluid + b.n_wall, None)
+    v_ref2 = speed**2 + vx**2
+
+    def wedge_diagnostics(frame):
+        """cp_max: the largest wedge-particle pressure / (rho V^2) (Adami extrapolation at the body particles)."""
+        out = {"cp_max": float(np.max(frame["pressure"][body_rows], initial=0.0)) / (RHO0 * v_ref2)}
+        return {**out, **(diagnostics(frame) if diagnostics is not None else {})}
+
     return b.build(t_end=t_end, alpha=opts["alpha"], delta=opts["delta"], u_ref=abs(speed), terms=_terms(opts),
-                   diagnostics=diagnostics, validate=validate)
+                   diagnostics=wedge_diagnostics, validate=validate)
 
 
 def _impact_zone(xc: float, D: float, B: float, W: float, dx: float):
@@ -93,4 +105,5 @@ def wedge_series(path: str) -> dict:
 
     d = read_diagnostics(path)
     return {"time": d["time"], "position": d["body_position"][:, 0], "velocity": d["body_velocity"][:, 0],
-            "force": d["body_force"][:, 0], "n_penetrated": d.get("n_penetrated")}
+            "force": d["body_force"][:, 0], "torque": d["body_torque"][:, 0, 0],
+            "angle": d["body_orientation"][:, 0, 0], "n_penetrated": d.get("n_penetrated"), "cp_max": d["cp_max"]}

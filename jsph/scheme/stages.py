@@ -162,9 +162,17 @@ class BodyLoads(AbstractStage):
     viscosities: Monaghan 1992, Morris et al. 1997; the wall pressure, density and ghost velocity of j
     are those the fluid sees), so the force on the body is exactly opposite to the force the body
     exerts on the fluid and fluid + bodies conserve momentum. Evaluated on the body rows' own
-    neighbour lists (few rows), into ``Derivatives.body_force`` [n_body, d]."""
+    neighbour lists (few rows), into ``Derivatives.body_force`` [n_body, d]. Only terms whose neighbours
+    are "all" act between fluid and bodies (a "fluid"/"same_material" term never sees a body, so it has
+    no reaction on one): the others are left out here."""
 
     terms: tuple[AbstractTerm, ...]
+
+    def __check_init__(self):
+        for t in self.terms:
+            if t.neighbours != "all":
+                raise ValueError(f"body_loads: {t.name} acts on fluid neighbours only ({t.neighbours!r}): it "
+                                 "exerts no force on a body; leave it out of BodyLoads")
 
     def geometry_rows(self):
         return ("bodies",)

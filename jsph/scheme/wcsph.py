@@ -35,6 +35,6 @@ def wcsph_stages(terms=DEFAULT_TERMS, *, walls: bool = True, bodies: bool = Fals
         stages.append(WallBoundary())
     stages.append(PairStage("forces", forces))
     if bodies:
-        stages.append(BodyLoads(tuple(t for t in forces if t.produces == "acceleration")))
+        stages.append(BodyLoads(tuple(t for t in forces if t.produces == "acceleration" and t.neighbours == "all")))
     stages.append(BodyForce())
     return tuple(stages)

@@ -45,6 +45,16 @@ TOL = {
 }
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _release_compiled_programs():
+    """After each test module: drop JAX's in-process caches of traced and compiled programs. A test worker
+    otherwise keeps every executable of every module it ran (hundreds), and jaxlib 0.10.1 crashed
+    intermittently inside XLA compilation in such workers (docs/reliability.md); programs are rarely
+    shared across modules, so this costs few recompiles."""
+    yield
+    jax.clear_caches()
+
+
 def tol(dtype) -> dict:
     """The tolerance row for ``dtype`` (a NumPy/JAX dtype or its name)."""
     return TOL[np.dtype(dtype).name]

@@ -76,12 +76,10 @@ class Bodies(eqx.Module):
         if not np.all(np.isfinite(mass) & (mass > 0)):
             raise ValueError(f"mass: must be finite and > 0, got {mass.tolist()}")
         inertia = np.asarray(inertia, np.float64)
-        if inertia.size == b * n_in and n_in == 3:  # principal moments per body
-            inertia = np.stack([np.diag(v) for v in inertia.reshape(b, 3)])
-        inertia = np.broadcast_to(inertia.reshape(-1, n_in, n_in), (b, n_in, n_in))
-        if (not np.all(np.isfinite(inertia)) or not np.allclose(inertia, np.swapaxes(inertia, 1, 2))
-                or np.any(np.linalg.eigvalsh(inertia) <= 0)):
-            raise ValueError("inertia: must be finite, symmetric and positive definite (about the centre of mass)")
+        if inertia.size % b or inertia.size // b not in (1, n_in, n_in * n_in):
+            raise ValueError(f"inertia: expected a scalar, {n_in} principal moments or a {n_in}x{n_in} matrix per "
+                             f"body ({b} bodies), got shape {inertia.shape}")
+        inertia = np.stack([inertia_matrix(v, n_in) for v in inertia.reshape(b, -1)])
         if orientation is None:
             orientation = np.zeros((b, 1)) if dim == 2 else np.tile([1.0, 0, 0, 0], (b, 1))
         orientation = np.asarray(orientation, np.float64)
@@ -112,16 +110,29 @@ class Bodies(eqx.Module):
 
 # -- rotations -------------------------------------------------------------------------------------
 
-def rotation_matrix(orientation):
-    """[B, d, d] rotation matrices from angles [B, 1] (2D) or unit quaternions (w, x, y, z) [B, 4] (3D)."""
+def rotation_matrix(orientation, xp=jnp):
+    """[B, d, d] rotation matrices from angles [B, 1] (2D) or unit quaternions (w, x, y, z) [B, 4] (3D);
+    ``xp=numpy`` for host arrays in float64 (scene building)."""
     if orientation.shape[-1] == 1:
-        c, s = jnp.cos(orientation[:, 0]), jnp.sin(orientation[:, 0])
-        return jnp.stack([jnp.stack([c, -s], -1), jnp.stack([s, c], -1)], -2)
+        c, s = xp.cos(orientation[:, 0]), xp.sin(orientation[:, 0])
+        return xp.stack([xp.stack([c, -s], -1), xp.stack([s, c], -1)], -2)
     w, x, y, z = (orientation[:, k] for k in range(4))
-    return jnp.stack([
-        jnp.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        jnp.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        jnp.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+    return xp.stack([
+        xp.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        xp.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        xp.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+
+
+def inertia_matrix(value, n_rot: int) -> np.ndarray:
+    """One body's inertia about its centre of mass (body frame) as [n_rot, n_rot] from a scalar (isotropic),
+    the n_rot principal moments or the matrix; finite, symmetric, positive definite (else ValueError)."""
+    v = np.asarray(value, np.float64)
+    m = (np.eye(n_rot) * float(v.ravel()[0]) if v.size == 1 else np.diag(v.ravel()) if v.size == n_rot
+         else v.reshape(n_rot, n_rot) if v.size == n_rot * n_rot else None)
+    if m is None or not np.all(np.isfinite(m)) or not np.allclose(m, m.T) or np.any(np.linalg.eigvalsh(m) <= 0):
+        raise ValueError("inertia: a scalar, the principal moments or a symmetric positive-definite matrix "
+                         "(kg m^2, about the centre of mass), per body")
+    return m
 
 
 def cross(omega, r):

@@ -24,6 +24,7 @@ import jax
 import jax.numpy as jnp
 
 from ..bodies import Bodies
+from ..scheme.stages import BodyLoads
 from .flags import blowup_bits
 from .rigid import rigid_of
 from .simstate import SimState, StepInfo
@@ -50,7 +51,7 @@ def kick_drift_kick(scheme, search, time_step: AbstractTimeStep | float, motions
                          f"{rigid.initial.offset.shape[0]} body-particle offsets")
     if rigid is not None and any(scheme.box.periodic):
         raise ValueError("bodies: rigid bodies need a box without periodic axes (body rows are not wrapped)")
-    if rigid is not None and not any(type(s).__name__ == "BodyLoads" for s in scheme.stages):
+    if rigid is not None and not any(isinstance(s, BodyLoads) for s in scheme.stages):
         raise ValueError("bodies: the scheme has no BodyLoads stage, so the fluid would exert no force on the "
                          "bodies; build the stages with wcsph_stages(terms, bodies=True)")
 

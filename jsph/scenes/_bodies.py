@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from ..bodies import inertia_matrix, rotation_matrix
 from ..geometry import polygon_contains, polygon_distance, polygon_layers, polygon_properties
 from ..geometry._solid import solid_shell
 
@@ -64,14 +65,11 @@ class BodyPart:
 
 
 def _rotation(orientation) -> np.ndarray:
-    q = np.asarray(orientation, np.float64).reshape(-1)
-    if q.size == 1:
-        c, s = math.cos(q[0]), math.sin(q[0])
-        return np.array([[c, -s], [s, c]])
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    """The host (float64) rotation matrix of one body's angle [1] or quaternion [4]."""
+    q = np.asarray(orientation, np.float64).reshape(1, -1)
+    if q.shape[1] == 4:
+        q = q / np.linalg.norm(q)
+    return rotation_matrix(q, np)[0]
 
 
 def _vector(name: str, value, n: int) -> np.ndarray:
@@ -124,13 +122,7 @@ def make_solid(inside, lo, hi, *, dx: float, layers: int, mass: float, inertia, 
     mass, velocity, omega, free = _motion(dim, mass, np.zeros(dim) if velocity is None else velocity,
                                           np.zeros(n_om) if angular_velocity is None else angular_velocity,
                                           np.ones(dim + n_om) if free is None else free)
-    inertia = np.asarray(inertia, np.float64)
-    inertia = (np.eye(n_om) * float(inertia) if inertia.size == 1 else np.diag(inertia.ravel()) if inertia.size == n_om
-               else inertia.reshape(n_om, n_om) if inertia.size == n_om * n_om else None)
-    if (inertia is None or not np.all(np.isfinite(inertia)) or not np.allclose(inertia, inertia.T)
-            or np.any(np.linalg.eigvalsh(inertia) <= 0)):
-        raise ValueError("inertia: a scalar, the principal moments or a symmetric positive-definite matrix "
-                         "(kg m^2, about the centre of mass)")
+    inertia = inertia_matrix(inertia, n_om)
     n_or = 1 if dim == 2 else 4
     orientation = (np.zeros(1) if dim == 2 else np.array([1.0, 0, 0, 0])) if orientation is None else \
         np.asarray(orientation, np.float64).reshape(-1)

@@ -107,3 +107,9 @@ def wedge_series(path: str) -> dict:
     return {"time": d["time"], "position": d["body_position"][:, 0], "velocity": d["body_velocity"][:, 0],
             "force": d["body_force"][:, 0], "torque": d["body_torque"][:, 0, 0],
             "angle": d["body_orientation"][:, 0, 0], "n_penetrated": d.get("n_penetrated"), "cp_max": d["cp_max"]}
+
+
+def penetration_figure(series: dict) -> dict:
+    """{"n_penetrated_max": the most fluid particles inside the wedge in any frame} (empty without the count)."""
+    n = series["n_penetrated"]
+    return {} if n is None else {"n_penetrated_max": int(np.max(n))}

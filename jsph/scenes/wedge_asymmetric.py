@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ._options import Option, positive
-from ._wedge import COMMON, build_wedge, wedge_series
+from ._wedge import COMMON, build_wedge, penetration_figure, wedge_series
 
 if TYPE_CHECKING:
     from ._scene import Scene
@@ -49,9 +49,7 @@ def build(**given) -> Scene:
                                                                                      s["position"][0, 0]),
                "roll_end_deg": float(np.degrees(s["angle"][-1] - s["angle"][0])),
                "speed_end": float(-s["velocity"][-1, 1])}
-        if s["n_penetrated"] is not None:
-            out["n_penetrated_max"] = int(np.max(s["n_penetrated"]))
-        return out
+        return {**out, **penetration_figure(s)}
 
     return build_wedge("wedge_asymmetric", OPTIONS, given, description=DESCRIPTION, speed=opts["speed"],
                        vx=opts["vx"], mass=opts["mass"], inertia=opts["inertia"] or None, free=(1, 1, 1),

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ._options import Option, positive
-from ._wedge import COMMON, build_wedge, wedge_series
+from ._wedge import COMMON, build_wedge, penetration_figure, wedge_series
 
 if TYPE_CHECKING:
     from ._scene import Scene
@@ -65,9 +65,7 @@ def build(**given) -> Scene:
     def validate(path):
         s = wedge_series(path)
         out = velocity_error(s["time"], -s["velocity"][:, 1])
-        if s["n_penetrated"] is not None:
-            out["n_penetrated_max"] = int(np.max(s["n_penetrated"]))
-        return out
+        return {**out, **penetration_figure(s)}
 
     return build_wedge("wedge_drop", OPTIONS, given, description=DESCRIPTION, speed=opts["speed"], vx=0.0,
                        mass=opts["mass"], free=(0, 1, 0), t_end=0.04, validate=validate)

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ._options import Option, positive
-from ._wedge import COMMON, RHO0, build_wedge, wedge_series
+from ._wedge import COMMON, RHO0, build_wedge, penetration_figure, wedge_series
 
 if TYPE_CHECKING:
     from ._scene import Scene
@@ -64,9 +64,7 @@ def build(**given) -> Scene:
         out = {"force_coefficient_mean": float(np.mean(c)) if c.size else float("nan"),
                "force_coefficient_spread": float(np.std(c) / np.mean(c)) if c.size else float("nan"),
                "von_karman": math.pi, "wagner": math.pi**3 / 4, "n_points": int(c.size)}
-        if s["n_penetrated"] is not None:
-            out["n_penetrated_max"] = int(np.max(s["n_penetrated"]))
-        return out
+        return {**out, **penetration_figure(s)}
 
     return build_wedge("wedge_entry", OPTIONS, given, description=DESCRIPTION, speed=V, vx=opts["vx"], mass=100.0,
                        free=(0, 0, 0), heel=opts["heel"], t_end=min(0.04, t_chine), validate=validate)

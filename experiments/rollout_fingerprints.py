@@ -12,7 +12,8 @@ import jsph
 
 EXTRA = {"time_step": "fixed"} if "--fixed" in sys.argv else {}
 for name, kw in [("dam_break", {}), ("taylor_green", {}), ("poiseuille", {}), ("hydrostatic", {}),
-                 ("dam_break", {"graded": 3.0}), ("dam_break_3d", {"dx": 0.1})]:
+                 ("dam_break", {"graded": 3.0}), ("dam_break_3d", {"dx": 0.1}), ("wedge_drop", {"dx": 0.02}),
+                 ("wedge_asymmetric", {"dx": 0.02}), ("capsule_3d", {"dx": 0.6})]:
     sc = jsph.make_scene(name, **EXTRA, **kw)
     r = jsph.rollout(sc, sc.params, 40)
     f = r.final

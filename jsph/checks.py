@@ -105,6 +105,11 @@ PARAM_RANGES: dict[str, tuple] = {
     "delta": (0.0, 1.0, False),
     "surface_tension": (0.0, None, False),
     "shifting": (0.0, 1.0, False),
+    "body_mass": (0.0, None, True),
+    "body_inertia": (None, None, False),  # symmetric positive definite per body (checked below)
+    "body_velocity": (None, None, False),
+    "body_angular_velocity": (None, None, False),
+    "body_orientation": (None, None, False),  # a quaternion must not be 0 (checked below)
 }
 
 
@@ -156,6 +161,15 @@ def check_param_values(name: str, value, *, where: str | None = None) -> np.ndar
         bad |= a > hi
     if bad.any():
         fail(label, value if a.ndim == 0 else a[bad].ravel()[0].item(), text)
+    if name == "body_inertia" and a.size:
+        r = 1 if a.size % 9 else 3
+        m = a.reshape(-1, r, r)
+        if not np.allclose(m, np.swapaxes(m, 1, 2), rtol=1e-6, atol=0) or np.any(np.linalg.eigvalsh(m) <= 0):
+            raise ValidationError(f"{label}: must be symmetric positive definite per body (about the centre of "
+                                  f"mass), got {_show(value)}; valid: moments > 0")
+    if name == "body_orientation" and a.size and a.size % 4 == 0 and a.ndim >= 1 and a.shape[-1] == 4:
+        if np.any(np.linalg.norm(a.reshape(-1, 4), axis=1) == 0):
+            raise ValidationError(f"{label}: a quaternion of norm 0 is no rotation; valid: (w, x, y, z) != 0")
     return a
 
 

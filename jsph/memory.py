@@ -7,6 +7,7 @@
     check_memory(estimate: dict, what: str) -> raises MemoryLimitError if sum > available_bytes()
     check_scene_size(opts, lo, hi, dx, dim, name=) -> the estimate (called where a scene resolves dx)
     check_rollout_memory(scene, n_steps, checkpoint_every=, grad=, batch=) -> refuse a gradient / batch
+    check_list_memory(scene, nbrs, what) -> refuse a run once the list is allocated (its real width K)
 
 Estimates (deliberately on the generous side of the measured peak RSS, ``experiments/memory_peak.py``):
 * particles: the fluid box volume / dx^d for a uniform model; for a graded model of ratio R and
@@ -197,3 +198,16 @@ def check_rollout_memory(scene, n_steps: int, *, checkpoint_every=None, grad: bo
     what = (f"{'gradient through ' if grad else ''}{n_steps} steps of {scene.name} ({n:,} particles, K = {K}"
             + (f", batch {batch}" if batch > 1 else "") + ")")
     return check_memory(est, what)
+
+
+def check_list_memory(scene, nbrs, what: str = "the run") -> dict:
+    """After the host allocated the neighbour list: the forward-run estimate with its actual width K
+    (a graded 3D model with variable h can need several times the uniform K: coarse particles next to
+    fine ones list many of them), refused before XLA tries to allocate it."""
+    idx = getattr(nbrs, "idx", None)
+    if idx is None or idx.ndim != 2:
+        return {}
+    n, K = (int(v) for v in idx.shape)
+    dim = int(scene.particles.position.shape[1])
+    itemsize = int(np.dtype(scene.particles.position.dtype).itemsize)
+    return check_memory(run_bytes(n, dim, K, itemsize), f"{what} ({n} particles, a neighbour list {K} wide)")

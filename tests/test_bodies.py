@@ -224,6 +224,31 @@ def test_bodies_create_checks_its_input():
         b.body([(0, 0), (1, 0)], mass=1.0)
 
 
+def test_body_parameters_are_checked_where_they_are_set(tmp_path):
+    """Params.body_* leaves: one-line errors naming the leaf and the valid range, for with_params and
+    calibrate; the scene's values are the body's (mass, inertia, velocity, orientation)."""
+    from jsph.calibration import target_from_spec
+
+    scene = jsph.make_scene("wedge_drop", dx=0.06)
+    p = scene.params
+    assert p.body_mass.shape == (1,) and float(p.body_mass[0]) == 94.0
+    np.testing.assert_allclose(np.asarray(p.body_velocity), [[0.0, -5.05]], rtol=1e-6)
+    assert p.body_inertia.shape == (1, 1, 1) and p.body_orientation.shape == (1, 1)
+    assert jsph.make_scene("dam_break", a=0.1, dx=0.0125).params.body_mass.shape == (0,)
+    with pytest.raises(ValueError, match="body_mass.*> 0"):
+        scene.with_params(body_mass=[-1.0])
+    with pytest.raises(ValueError, match="body_inertia.*positive definite"):
+        scene.with_params(body_inertia=[[[0.0]]])
+    with pytest.raises(ValueError, match="body_mass: expected 1 value"):
+        scene.with_params(body_mass=[1.0, 2.0])
+    with pytest.raises(ValueError, match="body_mass.*no rigid body"):
+        jsph.calibrate(jsph.make_scene("dam_break", a=0.1, dx=0.0125), "body_mass", lambda out, p0: 0.0, n_steps=2)
+    h5 = tmp_path / "x.h5"
+    h5.write_bytes(b"")
+    with pytest.raises(ValueError, match="body_velocity, body_position, body_force"):
+        target_from_spec(f"{h5}:speed", scene)
+
+
 def test_resume_with_a_free_body_is_bit_identical(tmp_path):
     """The bodies' state is part of every frame's restart state: a run cut half-way and resumed equals
     the uninterrupted one, body series included."""
@@ -239,23 +264,46 @@ def test_resume_with_a_free_body_is_bit_identical(tmp_path):
     assert a["body_velocity"][-1, 0, 1] > a["body_velocity"][0, 0, 1], "the water slowed the wedge"
 
 
-def test_gradient_of_the_wedge_speed_wrt_its_mass_matches_finite_differences():
-    """d(wedge speed after 40 steps)/d(mass) through the rollout (the mass is a leaf of the rollout's
-    RigidBodies), float64, fixed step, against a central difference (relative step 1e-4): 1e-4 agreement."""
+def test_gradient_of_the_wedge_speed_wrt_its_mass_and_entry_velocity_matches_finite_differences():
+    """d(wedge speed after 40 steps)/d(body_mass) and /d(initial vertical velocity), both Params leaves,
+    through the rollout; float64, fixed step, against central differences (relative step 1e-4, error
+    O(eps^2) ~ 1e-8 of the derivative): 1e-4 agreement."""
     scene = jsph.make_scene("wedge_drop", dx=0.05, dtype="float64", time_step="fixed")
     fn = jsph.make_rollout(scene, 40)
-    k = [i for i, m in enumerate(fn.motions) if isinstance(m, jsph.integrator.RigidBodies)][0]
+    base = scene.params
 
-    def speed(mass):
-        f = eqx.tree_at(lambda r: r.motions[k].initial.mass, fn, jnp.reshape(mass, (1,)))
-        return f(scene.params).info.body_velocity[-1, 0, 1]
+    def speed(mass, v0):
+        p = eqx.tree_at(lambda q: (q.body_mass, q.body_velocity), base,
+                        (jnp.reshape(mass, (1,)), base.body_velocity.at[0, 1].set(v0)))
+        return fn(p).info.body_velocity[-1, 0, 1]
 
-    m0 = jnp.asarray(94.0, jnp.float64)
-    g = float(jax.grad(speed)(m0))
-    eps = 94.0 * 1e-4
-    fd = (float(speed(m0 + eps)) - float(speed(m0 - eps))) / (2 * eps)
-    assert g == pytest.approx(fd, rel=1e-4, abs=1e-9), (g, fd)
-    assert g < 0, "a heavier wedge keeps more of its (negative) vertical velocity"
+    m0, v0 = jnp.asarray(94.0, jnp.float64), jnp.asarray(-5.05, jnp.float64)
+    g_m, g_v = (float(g) for g in jax.grad(speed, argnums=(0, 1))(m0, v0))
+    fd_m = (float(speed(m0 + 94e-4, v0)) - float(speed(m0 - 94e-4, v0))) / (2 * 94e-4)
+    fd_v = (float(speed(m0, v0 + 5.05e-4)) - float(speed(m0, v0 - 5.05e-4))) / (2 * 5.05e-4)
+    assert g_m == pytest.approx(fd_m, rel=1e-4, abs=1e-9), (g_m, fd_m)
+    assert g_v == pytest.approx(fd_v, rel=1e-4, abs=1e-9), (g_v, fd_v)
+    assert g_m < 0, "a heavier wedge keeps more of its (negative) vertical velocity"
+    assert 0 < g_v < 1, "a faster entry is still faster after 40 steps, but the water takes part of it"
+
+
+def test_twin_calibration_recovers_the_wedge_mass_from_its_velocity_trace():
+    """Twin experiment: the vertical velocity of a 94 kg wedge_drop run (every 3rd of 30 steps) is the
+    target; ``calibrate`` starts from 130 kg and fits ``body_mass`` by gradient through the rollout.
+    The synthetic trace is exact, so the optimum is 94 kg; 0.5 % allows the optimiser's last step
+    (the loss is ~1e-5 x (dm/m)^2 around it, Adam's steps shrink with the cosine schedule)."""
+    from jsph.calibration import BodySeriesTarget
+
+    scene = jsph.make_scene("wedge_drop", dx=0.05, dtype="float64", time_step="fixed")
+    n = 30
+    out = jsph.rollout(scene, n_steps=n)
+    t, v = np.asarray(out.info.time), np.asarray(out.info.body_velocity[:, 0, 1])
+    target = BodySeriesTarget("twin: wedge velocity at 94 kg", t[::3], v[::3], "body_velocity", 0, 1)
+    res = jsph.calibrate(scene.with_params(body_mass=[130.0]), {"body_mass": (40.0, 250.0)}, target, n_steps=n,
+                         iterations=14, learning_rate=0.5, progress=False)
+    assert res.stopped is None
+    assert res.values["body_mass"][0] == pytest.approx(94.0, rel=5e-3), res.history[-1]
+    assert res.history[0]["loss"] > 1e3 * res.loss, "the fit reduced the loss by orders of magnitude"
 
 
 @dataclasses.dataclass(frozen=True)

@@ -409,3 +409,17 @@ def test_frames_land_on_output_times_and_run_ends_at_t_end(tmp_path):
     with h5py.File(s.h5_path, "r") as f:
         dts = f["diagnostics/dt"][1:]
     assert np.all(dts > 0)
+
+
+def test_summary_separates_compilation_from_time_stepping(tmp_path):
+    """RunSummary: compile_time (jax.monitoring compile events in the run) and the part of it inside the
+    step chunks; the particle-step rate uses the stepping alone. A second run of the same scene in the
+    same process reuses the compiled chunk: its chunks compile nothing."""
+    scene = jsph.make_scene("hydrostatic", dx=0.125, t_end=0.01)
+    a = jsph.simulate(scene, out=str(tmp_path / "a"), progress=False, png=False, n_frames=2)
+    assert a.compile_time > 0 and 0 < a.compute_compile_time <= a.compile_time
+    assert a.compute_compile_time <= a.compute_time and a.stepping_time == a.compute_time - a.compute_compile_time
+    assert a.particle_steps_per_s == pytest.approx(a.n_particles * a.n_steps / a.stepping_time, rel=1e-6)
+    assert "of which compiling" in a.lines()[1]
+    b = jsph.simulate(scene, out=str(tmp_path / "b"), progress=False, png=False, n_frames=2)
+    assert b.compute_compile_time < 0.1 * a.compute_compile_time, (a.compute_compile_time, b.compute_compile_time)

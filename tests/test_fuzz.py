@@ -417,3 +417,19 @@ def test_gradient_memory_is_estimated_and_refused(scene):
         check_rollout_memory(scene, 1000)
     _one_line_naming(str(e.value), "memory")
     assert "checkpoint_every" in str(e.value) and "JSPH_MAX_MEMORY" in str(e.value)
+
+
+def test_run_is_refused_once_the_allocated_list_is_too_wide(scene, tmp_path):
+    """The scene-size check only estimates the list width; after the host allocation the run is
+    checked again with the real width K (a graded 3D model can need 4x the uniform K), in one line,
+    before XLA allocates anything."""
+    from jsph.memory import max_memory, run_bytes
+
+    nbrs = scene.search.allocate(scene.particles.position, scene.scheme.smoothing_length(scene.particles,
+                                                                                         scene.params))
+    n, k = nbrs.idx.shape
+    need = sum(run_bytes(n, scene.particles.position.shape[1], k).values())
+    with max_memory(int(need * 0.99)), pytest.raises(ValidationError) as e:
+        jsph.simulate(scene, out=str(tmp_path), progress=False)
+    _one_line_naming(str(e.value), "memory")
+    assert f"{k} wide" in str(e.value)

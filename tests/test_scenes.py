@@ -221,3 +221,43 @@ def test_dam_break_general_geometry_column_tank_and_probes():
         jsph.make_scene("dam_break", height=0.01)
     with pytest.raises(ValidationError, match="tank_height"):
         jsph.make_scene("dam_break", tank_height=0.5)
+
+
+def test_graded_capsule_walls_are_as_coarse_as_the_fluid_along_them():
+    """capsule_3d graded (dx 0.15: the walls come out at 0.249, 1.66 dx): the fluid is coarse along the pool's walls, and so are the walls (uniform at
+    the smallest spacing of the fluid beside them): fine walls would give each coarse fluid particle
+    (h_ij / dx)^3 ~ 10x the wall neighbours (measured at dx = 0.1: list width 484 -> 113). Uniform
+    models keep walls at dx."""
+    from jsph.state import WALL
+
+    for graded in (1.0, 3.0):
+        s = jsph.make_scene("capsule_3d", dx=0.15, graded=graded)
+        kind, sp = np.asarray(s.particles.kind), np.asarray(s.particles.spacing)
+        x = np.asarray(s.particles.position)
+        L = s.options["pool"]
+        walls = sp[kind == WALL]
+        assert np.ptp(walls) < 1e-9, "the pool walls are uniform"
+        f = kind == 0
+        gap = np.minimum(np.minimum(x[f, 0], L - x[f, 0]), np.minimum(x[f, 1], L - x[f, 1]))
+        gap = np.minimum(gap, x[f, 2])
+        near = gap < 2.0 * sp[f]
+        if graded == 1.0:
+            assert walls[0] == pytest.approx(0.15)
+        else:
+            assert walls[0] > 1.5 * 0.15, "coarse walls"
+            assert walls[0] == pytest.approx(sp[f][near].min()), "as coarse as the finest fluid beside them"
+
+
+def test_uniform_lattice_that_stops_short_of_the_surface_warns():
+    """wedge_drop's 1.1 m of water at dx = 0.03 is 36.67 rows: the lattice fills 36, the surface is 0.02 m
+    low and the wedge would hit it late; that is said (LatticeRemainderWarning), not silent. At dx = 0.02
+    (55 rows) nothing is said."""
+    import warnings
+
+    from jsph.scenes._common import LatticeRemainderWarning
+
+    with pytest.warns(LatticeRemainderWarning, match=r"1\.1 / 0\.03 = 36\.667.*ends at 1\.08"):
+        jsph.make_scene("wedge_drop", dx=0.03)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LatticeRemainderWarning)
+        jsph.make_scene("wedge_drop", dx=0.02)

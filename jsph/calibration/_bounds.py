@@ -28,6 +28,10 @@ DEFAULT_BOUNDS: dict[str, tuple[float, float | None]] = {
     "background_pressure": (0.0, None),
 }
 
+#: leaves whose default range is relative to the scene's value x0: (x0 min / 4, x0 max * 4), so a
+#: sigmoid step moves them by a similar fraction whatever their scale (kg of a capsule or of a wedge strip)
+RELATIVE_BOUNDS: dict[str, tuple[float, float]] = {"body_mass": (0.25, 4.0)}
+
 
 class Bounds(eqx.Module):
     """Interval (lo, hi) of one leaf; hi = inf means bounded below only."""

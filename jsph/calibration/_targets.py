@@ -13,7 +13,8 @@ it needs (None: the final frame and the per-step ``info`` are enough).
 * ``FieldTarget`` (``field_target(rollout, scene, fields)``) - the final frame of another simulation
   of the same particles: L = sum_f |q_f - q_f^target|^2 / |q_f^target|^2 over the fluid rows, and for
   positions mean_i |x_i - x_i^target|^2 / dx^2 (minimum image, so periodic wrapping is no jump).
-* ``target_from_spec("analytic" | "FILE.csv[:column]" | "FILE.h5", scene)`` for the CLI.
+* ``BodySeriesTarget`` (``_body_target.py``) - a rigid body's velocity / position / force history.
+* ``target_from_spec("analytic" | "FILE.csv[:column]" | "FILE.h5[:body_velocity]", scene)`` for the CLI.
 """
 
 from __future__ import annotations
@@ -157,6 +158,18 @@ def target_from_spec(spec, scene):
     if not os.path.exists(path) and ":" in spec:
         path, column = spec.rsplit(":", 1)
     nf = scene.scheme.n_fluid
+    if path.endswith((".h5", ".hdf5")) and column is not None:
+        from ._body_target import BODY_QUANTITIES, BodySeriesTarget
+
+        if not os.path.exists(path):
+            raise FileNotFoundError(f"--target: {path} not found")
+        if column not in BODY_QUANTITIES:
+            raise ValueError(f"--target: {spec}: an HDF5 target takes :QUANTITY with QUANTITY one of "
+                             f"{', '.join(BODY_QUANTITIES)} (the first body's history), got {column!r}")
+        from ..io.compat import check_jsph_file
+
+        check_jsph_file(path, {"scene": scene.name}, purpose="--target")
+        return BodySeriesTarget.from_run(path, column)
     if path.endswith((".h5", ".hdf5")):
         from ..io.compat import check_jsph_file
         from ..io.hdf5 import read_diagnostics

@@ -6,7 +6,8 @@
 Each iteration evaluates loss(params) = target(rollout(scene, params, n_steps), p0) and its
 gradient with one ``jax.value_and_grad`` of the jitted rollout (compiled once; the parameter
 values are traced, so iterations never recompile). The fitted leaves are kept in their ranges
-(``calibration.DEFAULT_BOUNDS``, e.g. h_ratio in [0.9, 2.0]) by optimising z with
+(``calibration.DEFAULT_BOUNDS``, e.g. h_ratio in [0.9, 2.0]; ``RELATIVE_BOUNDS``: body_mass in
+[m0 / 4, 4 m0] of the scene's m0) by optimising z with
 x = lo + (hi - lo) sigmoid(z) (``calibration/_bounds.py``); the optimiser (default: Adam with a
 cosine-decayed step and b1 = 0.5) sees only z. The history (loss, parameter values, d loss/d parameter, time
 per iteration) is kept and, with ``out``, saved as ``calib_<scene>.json``/``.csv`` plus a plot.
@@ -31,7 +32,7 @@ import numpy as np
 from ..run.flags import describe_bad, needs_reallocation
 from ..neighbors import describe_overflow
 from ..run.rollout import capacity_ratio, jitted, make_rollout
-from ._bounds import as_array, resolve_bounds
+from ._bounds import RELATIVE_BOUNDS, as_array, resolve_bounds
 from ._history import plot_history, save_history
 from ._targets import target_from_spec
 
@@ -96,6 +97,11 @@ def _names_and_bounds(scene, params_to_fit, bounds):
         if not hasattr(scene.params, k):
             raise ValueError(f"--param {k}: not a parameter; valid: {', '.join(scene.params.__dataclass_fields__)}")
     _check_active(scene, names)
+    bounds = dict(bounds or {})
+    for k, (lo, hi) in RELATIVE_BOUNDS.items():
+        if k in names and k not in bounds:
+            x0 = np.asarray(getattr(scene.params, k), np.float64)
+            bounds[k] = (lo * float(x0.min()), hi * float(x0.max()))
     return names, resolve_bounds(names, bounds)
 
 
@@ -266,6 +272,9 @@ def _check_active(scene, names):
     from ..physics import ArtificialViscosity, DensityDiffusion, EnergyEquation, LaminarViscosity, ParticleShifting
 
     kinds = {type(t) for t in scene.scheme.terms()}
+    body = [k for k in names if k.startswith("body_")]
+    if body and scene.params.body_mass.shape[0] == 0:
+        raise ValueError(f"--param {body[0]}: scene {scene.name!r} has no rigid body")
     if "alpha" in names and not kinds & {ArtificialViscosity, EnergyEquation}:
         raise ValueError("--param alpha: this scene was built without artificial viscosity (alpha = 0 switches the "
                          "term off); build it with alpha > 0, e.g. --set alpha=0.05")

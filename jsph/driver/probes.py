@@ -36,7 +36,7 @@ def _body_offsets(scene, points: np.ndarray) -> np.ndarray:
     rigid = rigid_of(scene.motions)
     if rigid is None or rigid.initial.n == 0:
         raise ValueError(f"body_probes: scene {scene.name!r} has no rigid body; use probes for fixed points")
-    b = rigid.initial
+    b = rigid.start(scene.params)
     rot0 = np.asarray(rotation_matrix(b.orientation[:1])[0], np.float64)
     return (points - np.asarray(b.position[0], np.float64)) @ rot0
 

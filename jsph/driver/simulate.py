@@ -23,6 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..compile_cache import enable_compile_cache
+from .compile_timer import compile_seconds
 from ..io.compat import check_jsph_file, run_lock
 from ..io.console import ProgressBar, overflow_message, validation_skipped_message
 from ..integrator.rigid import rigid_of
@@ -69,6 +70,7 @@ def simulate(scene, out: str = "results", *, t_end: float | None = None, n_frame
 def _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blowup, resume, case) -> RunSummary:
     enable_compile_cache()  # a second run of the same program does not wait for XLA
     t_wall0 = _time.perf_counter()
+    c0 = compile_seconds()
     if resume:
         if not os.path.exists(h5_path):
             raise ValueError(f"resume: no previous run at {h5_path!r}")
@@ -105,7 +107,7 @@ def _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blow
             bar.update_to(float(loop.state.time))
     finally:
         bar.close(float(loop.state.time))
-    summary = _finish(scene, out, h5_path, loop, t_wall0, notes, png, writer)
+    summary = _finish(scene, out, h5_path, loop, t_wall0, notes, png, writer, compile_seconds() - c0)
     writer.close()  # a clean end: the backup copy goes (an exception above leaves it for --resume)
     return summary
 
@@ -117,6 +119,7 @@ class _Loop:
         self.scene, self.state, self.chunk, self.bar, self.probes = scene, state, chunk, bar, probes
         self.n_realloc = self.n_builds = self.steps = 0
         self.compute = 0.0
+        self.compiled = 0.0  # compilation seconds inside ``compute`` (first chunk, reallocations)
         self.stopped = None
         self.dts: list = []
 
@@ -154,11 +157,12 @@ class _Loop:
     def _chunk(self, t_stop):
         sc, start = self.scene, self.state
         while True:
-            t0 = _time.perf_counter()
+            t0, c0 = _time.perf_counter(), compile_seconds()
             new, infos = run_chunk(sc.scheme, sc.search, sc.stepper, tuple(sc.motions), start, sc.params,
                                    self.chunk, jnp.asarray(t_stop))
             overflow = int(new.nbrs.overflow)
             self.compute += _time.perf_counter() - t0
+            self.compiled += compile_seconds() - c0
             if not needs_reallocation(overflow, infos):
                 return new, infos
             self.n_realloc += 1
@@ -170,7 +174,7 @@ class _Loop:
                                             what=describe_overflow(overflow)))
 
 
-def _finish(scene, out, h5_path, loop: _Loop, t_wall0, notes, png: bool, writer) -> RunSummary:
+def _finish(scene, out, h5_path, loop: _Loop, t_wall0, notes, png: bool, writer, compiled: float) -> RunSummary:
     png_path = None
     if png:
         from ..io.plot import snapshot
@@ -189,9 +193,10 @@ def _finish(scene, out, h5_path, loop: _Loop, t_wall0, notes, png: bool, writer)
     dts = [d for d in loop.dts if math.isfinite(d) and d > 0]
     return RunSummary(scene.name, st.particles.n, scene.scheme.n_fluid, int(st.step), float(st.time),
                       _time.perf_counter() - t_wall0, loop.compute,
-                      st.particles.n * loop.steps / max(loop.compute, 1e-9), loop.n_realloc, loop.n_builds, h5_path,
+                      st.particles.n * loop.steps / max(loop.compute - loop.compiled, 1e-9), loop.n_realloc,
+                      loop.n_builds, h5_path,
                       png_path, validation, loop.stopped, notes, min(dts, default=float("nan")),
-                      max(dts, default=float("nan")))
+                      max(dts, default=float("nan")), compiled, loop.compiled)
 
 
 def _diagnostics(scene, state):

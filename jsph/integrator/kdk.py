@@ -71,7 +71,7 @@ def kick_drift_kick(scheme, search, time_step: AbstractTimeStep | float, motions
         acc = jnp.zeros_like(particles.position)
         particles, acc = _apply_motions(scheme, motions, particles, acc, t, t)
         if bodies is None:
-            bodies = Bodies.empty(scheme.dim, dtype) if rigid is None else rigid.initial
+            bodies = Bodies.empty(scheme.dim, dtype) if rigid is None else rigid.start(params)
         bodies = jax.tree_util.tree_map(lambda a: a.astype(dtype) if jnp.issubdtype(a.dtype, jnp.floating) else a,
                                         bodies)
         if rigid is not None:

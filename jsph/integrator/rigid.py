@@ -55,6 +55,31 @@ class RigidBodies(eqx.Module):
     def block(self) -> str:
         return "bodies"
 
+    def start(self, params) -> Bodies:
+        """The bodies at t = 0: ``initial`` with the mass, inertia, velocities and orientation of ``params``
+        (``Params.body_*`` leaves, so gradients and batches reach them; a 3D quaternion is normalised here).
+        Params without body leaves (B = 0, e.g. built by hand) leave ``initial`` as it is."""
+        from ..params import BODY_LEAVES
+
+        b = self.initial
+        n = params.body_mass.shape[0]
+        if n == 0:
+            return b
+        if n != b.n:
+            raise ValueError(f"params.body_mass: expected {b.n} value(s), one per body of the scene, got {n}")
+        vals = {}
+        for k in BODY_LEAVES:
+            field = k[len("body_"):]
+            leaf, ref = getattr(params, k), getattr(b, field)
+            if leaf.shape != ref.shape:
+                raise ValueError(f"params.{k}: expected shape {ref.shape}, got {leaf.shape}")
+            vals[field] = leaf.astype(ref.dtype)
+        if b.dim == 3:
+            q = vals["orientation"]
+            vals["orientation"] = q / jnp.linalg.norm(q, axis=-1, keepdims=True)
+        names = tuple(vals)
+        return eqx.tree_at(lambda x: tuple(getattr(x, f) for f in names), b, tuple(vals[f] for f in names))
+
     def loads(self, bodies: Bodies, particle_force, position):
         """(F [B, d], T [B, 1|3]) from the force on each body particle [n_body, d] at ``position``."""
         pb = bodies.particle_body

@@ -29,8 +29,8 @@ from ..geometry import BoxSurface, GradedReachWarning, GradedSet, graded_reach
 from ..params import Params
 from ..space import Box
 from ._common import assemble, finish_scene, fluid_fill, kernel_and_ratio, resolve_options
-from ._parts import (FluidPart, Material, WallPart, check_corners, fit_tank_walls, graded_walls, initial_density,
-                     obstacle_particles, overlaps_box)
+from ._parts import (FluidPart, Material, WallPart, check_corners, coarse_wall_spacing, fit_tank_walls, graded_walls,
+                     initial_density, obstacle_particles, overlaps_box)
 from ._scene import COMMON_OPTIONS, Scene, stable_dt
 from ._bodies import BodyMixin
 from ._walls import wall_layers_needed
@@ -192,7 +192,8 @@ class SceneBuilder(BodyMixin):
         except ValueError:
             raise ValueError(f"velocity: expected [{self.dim}] or [N, {self.dim}], got shape {v.shape}") from None
 
-    def tank(self, lo, hi, *, open_top: bool = True, open_axes=(), fine=None, material: int = 0) -> int:
+    def tank(self, lo, hi, *, open_top: bool = True, open_axes=(), fine=None, spacing: float | None = None,
+             material: int = 0) -> int:
         """Dummy-wall tank (Adami et al. 2012) around the inner box [lo, hi], ``layers`` deep; returns
         the number of wall particles.
 
@@ -200,6 +201,9 @@ class SceneBuilder(BodyMixin):
         fine       graded models (graded > 1, 2D): the walls are graded along their faces by the layer
                    law of the distance from these regions of interest (list; spacing = min over them),
                    or a callable spacing field; None: uniform walls at dx.
+        spacing    uniform walls at this spacing instead of dx: a graded model whose fluid is coarse along
+                   every wall (3D; e.g. ``coarse_wall_spacing``): coarse fluid next to fine walls would list
+                   (h_ij / dx)^3 times the wall neighbours and set the list width of every particle.
         """
         if self.tank_box is not None:
             raise ValueError("tank: a scene has one tank (add obstacles for walls inside it)")
@@ -212,11 +216,21 @@ class SceneBuilder(BodyMixin):
             g = graded_walls(lo, hi, self.dx, self.layers, fine, self.law, open_top=open_top)
             x, s = g.position, g.spacing
         else:
-            x = fit_tank_walls(lo, hi, self.dx, self.layers, open_top=open_top, open_axes=open_axes)
-            s = np.full(len(x), self.dx)
+            w = self.dx if spacing is None else float(spacing)
+            if not (np.isfinite(w) and w >= self.dx * (1 - 1e-9)):
+                raise ValueError(f"spacing: tank walls need a finite spacing >= dx = {self.dx:g}, got {spacing}")
+            x = fit_tank_walls(lo, hi, w, self.layers, open_top=open_top, open_axes=open_axes)
+            s = np.full(len(x), w)
         self.tank_box = (lo, hi, bool(open_top), open_axes)
-        self.walls.insert(0, WallPart(x, s, mi, self.dx, "tank"))  # tank walls before obstacles, whatever the order
+        # tank walls before obstacles, whatever the order
+        self.walls.insert(0, WallPart(x, s, mi, float(s.min(initial=self.dx)), "tank"))
         return len(x)
+
+    def coarse_wall_spacing(self, lo, hi, *, open_top: bool = True) -> float:
+        """The largest uniform wall spacing that matches the fluid along every face of the tank [lo, hi]:
+        the smallest spacing of the fluid particles within 2 of their spacings of a wall face (dx for a
+        uniform model). Call after the fluid is added."""
+        return coarse_wall_spacing(self.fluids, lo, hi, self.dx, open_top=open_top)
 
     def obstacle(self, lo, hi, *, spacing: float | None = None, graded: bool = False, material: int = 0) -> int:
         """A solid rectangular obstacle [lo, hi] of wall particles; fluid is removed where it overlaps.
@@ -344,15 +358,18 @@ class SceneBuilder(BodyMixin):
             + [(b.name, len(b.position), BODY) for b in self.bodies],
             material=material, rho_mass=np.concatenate([f.rho_mass for f in self.fluids]), terms=terms)
         dt = self.stable_dt(u_ref=u_ref, cfl=cfl) if dt is None else float(dt)
+        rigid = None
+        if self.bodies:
+            from ._bodies import rigid_bodies
+
+            rigid = rigid_bodies(self.bodies, dtype)
+            motions = tuple(motions) + (rigid,)
         params = Params.create(dim=self.dim, h_ratio=self.h_ratio, alpha=alpha, beta=beta,
                                c0=[m.c0 for m in mats], rho0=[m.rho0 for m in mats], gamma=[m.gamma for m in mats],
                                viscosity=[m.rho0 * m.nu for m in mats],
                                background_pressure=[m.background_pressure for m in mats], gravity=self.gravity,
-                               delta=delta, surface_tension=surface_tension, shifting=shifting, dtype=dtype)
-        if self.bodies:
-            from ._bodies import rigid_bodies
-
-            motions = tuple(motions) + (rigid_bodies(self.bodies, dtype),)
+                               delta=delta, surface_tension=surface_tension, shifting=shifting,
+                               bodies=None if rigid is None else rigid.initial, dtype=dtype)
         t_end = self.options["t_end"] or float(t_end)
         options = {**self.options, "dx": self.dx, "t_end": t_end, "graded_reached": self.graded_reached()}
         return finish_scene(self.name, options, p, params, scheme, dt, t_end, search, diagnostics=diagnostics,

@@ -88,6 +88,29 @@ def finish_scene(name: str, options: dict, particles, params, scheme, dt: float,
                  **fields)
 
 
+class LatticeRemainderWarning(UserWarning):
+    """A uniform fluid box whose edge is no whole number of dx: the lattice leaves the remainder empty."""
+
+
+def _warn_short_lattice(opts: dict, lo, hi, dx: float):
+    """Warn when the uniform lattice stops short of ``hi`` (e.g. a free surface below the asked depth: a
+    water entry then hits the water late; graded fills keep their fine region's faces)."""
+    import warnings
+
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    ext = hi - lo
+    n = np.floor(ext / dx * (1 + 1e-6))
+    short = ext - n * dx
+    if np.any(short > 1e-6 * ext):
+        a = int(np.argmax(short))
+        warnings.warn(LatticeRemainderWarning(
+            f"dx: {ext[a]:g} / {dx:g} = {ext[a] / dx:.3f} is no whole number of rows on axis {a}: the uniform fluid "
+            f"ends at {lo[a] + n[a] * dx:.6g} instead of {hi[a]:g} ({short[a]:.3g} short; scene "
+            f"{opts.get('scene', '?')!r}); for the full extent use dx = {ext[a]:g} / k, "
+            f"e.g. {ext[a] / max(n[a], 1):.6g}"),
+            stacklevel=3)
+
+
 def fluid_fill(opts: dict, lo, hi, dx: float, roi=None):
     """Fluid particles in the box [lo, hi]: a uniform lattice (graded = 1) or the particle diffusion
     model of Shi et al. (2017) graded from dx at ``roi`` (default: every face of the box, so that
@@ -101,6 +124,7 @@ def fluid_fill(opts: dict, lo, hi, dx: float, roi=None):
     ratio = opts["graded"]
     if ratio == 1.0:
         x = lattice(lo, hi, dx)
+        _warn_short_lattice(opts, lo, hi, dx)
         return x, np.full(len(x), dx)
     roi = BoxSurface(faces="all", fill="inside") if roi is None else roi
     g = graded_fill(lo, hi, dx_min=dx, ratio=ratio, roi=roi, growth=opts["growth"])

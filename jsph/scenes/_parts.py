@@ -94,6 +94,22 @@ class WallPart:
     name: str = "walls"
 
 
+def coarse_wall_spacing(fluids, lo, hi, dx: float, *, open_top: bool = True) -> float:
+    """The smallest spacing of the fluid particles within 2 of their own spacings of a face of the tank
+    [lo, hi] (the lid only when closed), at least dx: uniform walls at it match the fluid along every wall."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    s_min = np.inf
+    for f in fluids:
+        x, sp = f.position, f.spacing
+        gap = np.minimum(x - lo, hi - x)
+        if open_top:
+            gap[:, -1] = x[:, -1] - lo[-1]
+        near = np.min(gap, axis=1) < 2.0 * sp
+        if near.any():
+            s_min = min(s_min, float(sp[near].min()))
+    return dx if not np.isfinite(s_min) else max(dx, s_min)
+
+
 def fit_tank_walls(lo, hi, dx: float, layers: int, *, open_top: bool, open_axes=()) -> np.ndarray:
     """Uniform tank walls around [lo, hi]; an axis closed on both sides whose length is not a whole
     number n of dx is built on n dx and scaled to span [lo, hi] exactly (the wall then sits at the

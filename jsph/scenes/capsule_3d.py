@@ -136,7 +136,10 @@ def build(**given) -> Scene:
         b.fluid(zlo, zhi, density="hydrostatic", surface=D, uniform=True)
     else:
         b.fluid([0.0, 0.0, 0.0], [L, L, D], density="hydrostatic")
-    b.tank([0.0, 0.0, 0.0], [L, L, D + 1.0], open_top=True)
+    # graded: the fluid is coarse along every wall, so are the walls (fine walls would give the coarse
+    # fluid beside them (h_ij / dx)^3 ~ 10x the neighbours and widen everyone's list)
+    wall_dx = b.coarse_wall_spacing([0.0, 0.0, 0.0], [L, L, D + 1.0]) if b.graded > 1.0 else dx
+    b.tank([0.0, 0.0, 0.0], [L, L, D + 1.0], open_top=True, spacing=wall_dx)
     q = _quaternion_y(pitch)
     com = np.array([xc, xc, D - _lowest_offset(shape, q)])
     inertia = np.diag(INERTIA_3900) * mass / 3900.0

@@ -77,8 +77,9 @@ BODY_LEAVES = ("body_mass", "body_inertia", "body_velocity", "body_angular_veloc
 
 def body_leaves(bodies, dim: int, dtype) -> dict:
     """The Params body leaves from a ``Bodies`` (or zero-length ones for ``None``)."""
-    if bodies is None:
-        from .bodies import Bodies
-
-        bodies = Bodies.empty(dim, dtype)
+    if bodies is None:  # zero bodies (shapes as jsph.bodies.Bodies.empty, without importing it: layer 0)
+        r, n_or, n_om = (1, 1, 1) if dim == 2 else (3, 4, 3)
+        shapes = {"body_mass": (0,), "body_inertia": (0, r, r), "body_velocity": (0, dim),
+                  "body_angular_velocity": (0, n_om), "body_orientation": (0, n_or)}
+        return {k: jnp.zeros(shapes[k], dtype) for k in BODY_LEAVES}
     return {k: jnp.asarray(getattr(bodies, k[len("body_"):]), dtype) for k in BODY_LEAVES}

@@ -106,13 +106,13 @@ def test_free_body_conserves_momentum_of_fluid_and_body():
     assert np.linalg.norm(body1["velocity"]) > 1e-3 and abs(body1["omega"]) > 1e-4, "the body was pushed"
 
 
-def _buoy_scene(**given):
+def _buoy_scene(mass=50.0, free=(0, 0, 0), **given):
     G = 9.81
     b = SceneBuilder("buoy", given={"dtype": "float64", **given}, dim=2, default_dx=0.02, gravity=(0.0, -G))
     b.material(rho0=1000.0, c0=30.0)
     b.fluid((0.0, 0.0), (1.2, 0.6), density="hydrostatic")
     b.tank((0.0, 0.0), (1.2, 0.9), open_top=True)
-    b.body([(0.4, 0.3), (0.8, 0.3), (0.8, 0.8), (0.4, 0.8)], mass=50.0, free=(0, 0, 0))  # 0.3 m submerged
+    b.body([(0.4, 0.3), (0.8, 0.3), (0.8, 0.8), (0.4, 0.8)], mass=mass, free=free)  # 0.3 m submerged
     return b.build(t_end=0.1, alpha=0.1, delta=0.1, u_ref=1.0)
 
 
@@ -144,15 +144,33 @@ def test_body_probes_read_the_pressure_on_the_body_and_move_with_it():
 
 def test_held_body_feels_archimedes_buoyancy():
     """A body held in still hydrostatic water (free = 0): the vertical fluid force equals rho g times the
-    submerged area (Archimedes) within 2 % (the Adami wall pressure extrapolation over one kernel support at
-    dx = H/30; measured ~0.5 %), and the horizontal force is small."""
+    submerged area (Archimedes) within 1 % (the issue's equilibrium-draft target: for a box the draft error
+    is the force error; the Adami wall pressure extrapolation over one kernel support at dx = H/30 gives
+    0.64 % low), and the horizontal force is small."""
     G = 9.81
     scene = _buoy_scene()  # a 0.4 m wide box, 0.3 m below the free surface
     state, _, _ = _evaluate(scene)
     fx, fy = np.asarray(state.bodies.force[0])
     archimedes = 1000.0 * G * 0.4 * 0.3
-    assert fy == pytest.approx(archimedes, rel=0.02), (fy, archimedes)
+    assert fy == pytest.approx(archimedes, rel=0.01), (fy, archimedes)
     assert abs(fx) < 0.01 * archimedes
+
+
+def test_floating_body_at_the_archimedes_draft_stays_at_rest():
+    """A box 0.4 m wide, free to heave, with the mass of the water its 0.3 m draft displaces (120 kg/m), in
+    still hydrostatic water: it stays at rest. Over 0.2 s (an eighth of its heave period, ~1.5 s with the
+    added mass) a buoyancy error e moves it by at most e g t^2 / 2: < 0.6 % of the draft (1.8 mm) means
+    e < ~1 %, i.e. the equilibrium draft matches Archimedes within 1 % (the issue's target; measured over
+    0.25 s: 0.15 mm, 0.05 % of the draft; the held box's force is 0.64 % low)."""
+    scene = _buoy_scene(mass=1000.0 * 0.4 * 0.3, free=(0, 1, 0), time_step="fixed")
+    n = int(round(0.2 / scene.dt))
+    out = jsph.rollout(scene, n_steps=n)
+    assert int(out.bad) == 0
+    y = np.asarray(out.info.body_position[:, 0, 1])
+    v = np.asarray(out.info.body_velocity[:, 0, 1])
+    y0 = 0.55  # the centroid of the box 0.3 .. 0.8 m
+    assert np.max(np.abs(y - y0)) < 0.006 * 0.3, np.max(np.abs(y - y0))
+    assert np.max(np.abs(v)) < 0.01 * 9.81 * 0.2, np.max(np.abs(v))  # e g t with e = 1 %
 
 
 def test_prescribed_body_moves_at_its_velocity(tmp_path):
@@ -287,6 +305,7 @@ def test_gradient_of_the_wedge_speed_wrt_its_mass_and_entry_velocity_matches_fin
     assert 0 < g_v < 1, "a faster entry is still faster after 40 steps, but the water takes part of it"
 
 
+@pytest.mark.slow  # ~50 s: 15 loss-and-gradient evaluations (also run by experiments/calibrate_body_mass.py)
 def test_twin_calibration_recovers_the_wedge_mass_from_its_velocity_trace():
     """Twin experiment: the vertical velocity of a 94 kg wedge_drop run (every 3rd of 30 steps) is the
     target; ``calibrate`` starts from 130 kg and fits ``body_mass`` by gradient through the rollout.

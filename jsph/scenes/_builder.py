@@ -223,7 +223,8 @@ class SceneBuilder(BodyMixin):
             s = np.full(len(x), w)
         self.tank_box = (lo, hi, bool(open_top), open_axes)
         # tank walls before obstacles, whatever the order
-        self.walls.insert(0, WallPart(x, s, mi, float(s.min(initial=self.dx)), "tank"))
+        nominal = self.dx if spacing is None else float(spacing)  # graded walls: dx (their finest cells)
+        self.walls.insert(0, WallPart(x, s, mi, nominal, "tank"))
         return len(x)
 
     def coarse_wall_spacing(self, lo, hi, *, open_top: bool = True) -> float:

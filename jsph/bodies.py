@@ -22,6 +22,8 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from .checks import spd
+
 
 def rotation_dofs(dim: int) -> tuple[int, int]:
     """(orientation size, angular-velocity size) for 2D or 3D."""
@@ -129,7 +131,7 @@ def inertia_matrix(value, n_rot: int) -> np.ndarray:
     v = np.asarray(value, np.float64)
     m = (np.eye(n_rot) * float(v.ravel()[0]) if v.size == 1 else np.diag(v.ravel()) if v.size == n_rot
          else v.reshape(n_rot, n_rot) if v.size == n_rot * n_rot else None)
-    if m is None or not np.all(np.isfinite(m)) or not np.allclose(m, m.T) or np.any(np.linalg.eigvalsh(m) <= 0):
+    if m is None or not spd(m):
         raise ValueError("inertia: a scalar, the principal moments or a symmetric positive-definite matrix "
                          "(kg m^2, about the centre of mass), per body")
     return m

@@ -134,6 +134,13 @@ def check_unique(items, name: str) -> list:
     return items
 
 
+def spd(m) -> bool:
+    """Every matrix of m [..., r, r] finite, symmetric and positive definite (an inertia tensor)."""
+    m = np.asarray(m, np.float64)
+    return bool(np.all(np.isfinite(m)) and np.allclose(m, np.swapaxes(m, -1, -2))
+                and np.all(np.linalg.eigvalsh(m) > 0))
+
+
 def check_param_values(name: str, value, *, where: str | None = None) -> np.ndarray:
     """A value (scalar or array) for the Params leaf ``name``: real, finite, inside PARAM_RANGES[name].
 
@@ -162,9 +169,8 @@ def check_param_values(name: str, value, *, where: str | None = None) -> np.ndar
     if bad.any():
         fail(label, value if a.ndim == 0 else a[bad].ravel()[0].item(), text)
     if name == "body_inertia" and a.size:
-        r = 1 if a.size % 9 else 3
-        m = a.reshape(-1, r, r)
-        if not np.allclose(m, np.swapaxes(m, 1, 2), rtol=1e-6, atol=0) or np.any(np.linalg.eigvalsh(m) <= 0):
+        r = a.shape[-1] if a.ndim >= 2 else 1  # [B, r, r] (2D: r = 1); a flat list: one moment per body
+        if a.size % (r * r) or not spd(a.reshape(-1, r, r)):
             raise ValidationError(f"{label}: must be symmetric positive definite per body (about the centre of "
                                   f"mass), got {_show(value)}; valid: moments > 0")
     if name == "body_orientation" and a.size and a.size % 4 == 0 and a.ndim >= 1 and a.shape[-1] == 4:

@@ -22,7 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._targets import AbstractTarget
+from ._targets import AbstractTarget, points_within
 
 BODY_QUANTITIES = ("body_velocity", "body_position", "body_force")
 
@@ -69,9 +69,7 @@ class BodySeriesTarget(AbstractTarget):
                    component)
 
     def within(self, t_end: float) -> BodySeriesTarget:
-        keep = np.asarray(self.times) <= t_end * (1 + 1e-9)
-        if not keep.any():
-            raise ValueError(f"--target: no reference point at t <= {t_end:.4g} (first at {np.min(self.times):.4g})")
+        keep = points_within(self.times, t_end)
         return BodySeriesTarget(self.description, np.asarray(self.times)[keep], np.asarray(self.values)[keep],
                                 self.quantity, self.body, self.component)
 

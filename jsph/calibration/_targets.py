@@ -62,6 +62,14 @@ class AnalyticTarget(AbstractTarget):
 QUANTITIES = ("kinetic_energy_ratio", "kinetic_energy", "max_speed_ratio")
 
 
+def points_within(times, t_end: float) -> np.ndarray:
+    """bool mask of the reference times t <= t_end (a rollout cannot be compared beyond its end)."""
+    keep = np.asarray(times) <= t_end * (1 + 1e-9)
+    if not keep.any():
+        raise ValueError(f"--target: no reference point at t <= {t_end:.4g} (first at {np.min(times):.4g})")
+    return keep
+
+
 class SeriesTarget(AbstractTarget):
     """A time series q(t_k) = values_k; q from the rollout's per-step info (linear in time)."""
 
@@ -94,9 +102,7 @@ class SeriesTarget(AbstractTarget):
 
     def within(self, t_end: float) -> SeriesTarget:
         """Only the points with t <= t_end (the rollout cannot be compared beyond its end)."""
-        keep = np.asarray(self.times) <= t_end * (1 + 1e-9)
-        if not keep.any():
-            raise ValueError(f"--target: no reference point at t <= {t_end:.4g} (first at {np.min(self.times):.4g})")
+        keep = points_within(self.times, t_end)
         return SeriesTarget(self.description, np.asarray(self.times)[keep], np.asarray(self.values)[keep],
                             self.quantity, self.n_fluid)
 
@@ -158,25 +164,21 @@ def target_from_spec(spec, scene):
     if not os.path.exists(path) and ":" in spec:
         path, column = spec.rsplit(":", 1)
     nf = scene.scheme.n_fluid
-    if path.endswith((".h5", ".hdf5")) and column is not None:
-        from ._body_target import BODY_QUANTITIES, BodySeriesTarget
-
-        if not os.path.exists(path):
-            raise FileNotFoundError(f"--target: {path} not found")
-        if column not in BODY_QUANTITIES:
-            raise ValueError(f"--target: {spec}: an HDF5 target takes :QUANTITY with QUANTITY one of "
-                             f"{', '.join(BODY_QUANTITIES)} (the first body's history), got {column!r}")
-        from ..io.compat import check_jsph_file
-
-        check_jsph_file(path, {"scene": scene.name}, purpose="--target")
-        return BodySeriesTarget.from_run(path, column)
     if path.endswith((".h5", ".hdf5")):
         from ..io.compat import check_jsph_file
         from ..io.hdf5 import read_diagnostics
 
         if not os.path.exists(path):
             raise FileNotFoundError(f"--target: {path} not found")
+        if column is not None:
+            from ._body_target import BODY_QUANTITIES, BodySeriesTarget
+
+            if column not in BODY_QUANTITIES:
+                raise ValueError(f"--target: {spec}: an HDF5 target takes :QUANTITY with QUANTITY one of "
+                                 f"{', '.join(BODY_QUANTITIES)} (the first body's history), got {column!r}")
         check_jsph_file(path, {"scene": scene.name}, purpose="--target")  # a jsph file of this scene, or why not
+        if column is not None:
+            return BodySeriesTarget.from_run(path, column)
         d = read_diagnostics(path)
         if "kinetic_energy" not in d:
             raise ValueError(f"--target: {path} has no diagnostics/kinetic_energy")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import equinox as eqx
 
 from ..integrator import kick_drift_kick
+from ..memory import check_list_memory
 from ..run.core import run_steps
 from ..run.rollout import start_state
 
@@ -30,8 +31,6 @@ def init_run(scene):
     while int(nbrs.overflow):
         nbrs = search.reallocate(p0.position, h0, nbrs)
         n_realloc += 1
-    from ..memory import check_list_memory
-
     check_list_memory(scene, nbrs, f"running {scene.name}")
     state = _start(scheme, search, scene.stepper, tuple(scene.motions), p0, nbrs, params)
     return state, n_realloc

@@ -23,6 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..compile_cache import enable_compile_cache
+from ..memory import check_list_memory
 from .compile_timer import compile_seconds
 from ..io.compat import check_jsph_file, run_lock
 from ..io.console import ProgressBar, overflow_message, validation_skipped_message
@@ -169,6 +170,7 @@ class _Loop:
             old_k = start.nbrs.max_neighbors
             nb = sc.search.reallocate(start.particles.position, start.particles.h,
                                       eqx.tree_at(lambda s: s.overflow, start.nbrs, new.nbrs.overflow))
+            check_list_memory(sc, nb, f"running {sc.name} after growing its neighbour list")
             start = eqx.tree_at(lambda s: s.nbrs, start, nb)
             self.bar.write(overflow_message(old_k, nb.max_neighbors, float(start.time),
                                             what=describe_overflow(overflow)))

@@ -22,6 +22,7 @@ nav:
       - Your own scene: custom_scene.md
       - Graded models and variable h: variable_h.md
       - Water entry (rigid bodies): water_entry.md
+      - Multiphase (bubbles, surface tension): multiphase.md
       - Neighbour search: nnps.md
       - Gradients, calibration, batches: gradients.md
       - Architecture: architecture.md

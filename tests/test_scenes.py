@@ -27,6 +27,12 @@ COARSE = {
     "wedge_drop": 0.05,
     "wedge_asymmetric": 0.05,
     "capsule_3d": 0.6,
+    "hysing_tc1": 0.05,
+    "hysing_tc2": 0.05,
+    "bubble_2d": 0.05,
+    "bubble_3d": 1 / 12,
+    "double_bubble_3d": 1 / 15,
+    "droplet_2d": 0.05,
 }
 
 

@@ -1,6 +1,7 @@
 """Gradient-based calibration through whole rollouts: ``calibrate``, parameter ranges, targets, history."""
 
 from ._body_target import BodySeriesTarget
+from ._bubble_target import CentroidSeriesTarget
 from ._bounds import DEFAULT_BOUNDS, Bounds, resolve_bounds
 from ._history import plot_history, save_history
 from ._targets import (
@@ -14,6 +15,6 @@ from ._targets import (
 )
 from .calibrate import CalibrationResult, calibrate
 
-__all__ = ["DEFAULT_BOUNDS", "AbstractTarget", "AnalyticTarget", "BodySeriesTarget", "Bounds", "CalibrationResult", "FieldTarget",
+__all__ = ["DEFAULT_BOUNDS", "AbstractTarget", "AnalyticTarget", "BodySeriesTarget", "Bounds", "CalibrationResult", "CentroidSeriesTarget", "FieldTarget",
            "SeriesTarget", "calibrate", "field_target", "fluid_kinetic_energy", "plot_history", "resolve_bounds",
            "save_history", "target_from_spec"]

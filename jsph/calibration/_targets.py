@@ -170,12 +170,18 @@ def target_from_spec(spec, scene):
 
         if not os.path.exists(path):
             raise FileNotFoundError(f"--target: {path} not found")
+        if column == "bubble_centroid":
+            from ._bubble_target import CentroidSeriesTarget
+
+            check_jsph_file(path, {"scene": scene.name}, purpose="--target")
+            return CentroidSeriesTarget.from_run(path, nf)
         if column is not None:
             from ._body_target import BODY_QUANTITIES, BodySeriesTarget
 
             if column not in BODY_QUANTITIES:
                 raise ValueError(f"--target: {spec}: an HDF5 target takes :QUANTITY with QUANTITY one of "
-                                 f"{', '.join(BODY_QUANTITIES)} (the first body's history), got {column!r}")
+                                 f"{', '.join(BODY_QUANTITIES)} (the first body's history) or bubble_centroid, "
+                                 f"got {column!r}")
         check_jsph_file(path, {"scene": scene.name}, purpose="--target")  # a jsph file of this scene, or why not
         if column is not None:
             return BodySeriesTarget.from_run(path, column)

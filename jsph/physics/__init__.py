@@ -5,10 +5,13 @@ from .density_diffusion import DensityDiffusion
 from .energy import EnergyEquation
 from .eos import Tait
 from .modes import HAverage, HMode, WallBC
+from .multiphase import MultiphasePressure, MultiphaseViscosity, PhaseArtificialViscosity, PhaseDensityDiffusion
 from .pressure import PressureGradient
 from .shifting import ParticleShifting
+from .surface_tension import ColourGradient, CurvatureSums
 from .term import AbstractTerm
 from .viscosity import ArtificialViscosity, LaminarViscosity
 
-__all__ = ["AbstractTerm", "ArtificialViscosity", "Continuity", "DensityDiffusion", "EnergyEquation", "HAverage",
-           "HMode", "LaminarViscosity", "ParticleShifting", "PressureGradient", "Tait", "WallBC"]
+__all__ = ["AbstractTerm", "ArtificialViscosity", "ColourGradient", "Continuity", "CurvatureSums", "DensityDiffusion",
+           "EnergyEquation", "HAverage", "HMode", "LaminarViscosity", "MultiphasePressure", "MultiphaseViscosity",
+           "ParticleShifting", "PhaseArtificialViscosity", "PhaseDensityDiffusion", "PressureGradient", "Tait", "WallBC"]

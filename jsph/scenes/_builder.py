@@ -33,11 +33,12 @@ from ._parts import (FluidPart, Material, WallPart, check_corners, coarse_wall_s
                      initial_density, obstacle_particles, overlaps_box)
 from ._scene import COMMON_OPTIONS, Scene, stable_dt
 from ._bodies import BodyMixin
+from ._phases import PhaseMixin
 from ._walls import wall_layers_needed
 from ..state import BODY
 
 
-class SceneBuilder(BodyMixin):
+class SceneBuilder(BodyMixin, PhaseMixin):
     """Collects materials, fluid regions, a tank and obstacles, then ``build()`` returns the Scene.
 
     name         scene name (HDF5 file DIR/NAME.h5, ``scene`` attribute).
@@ -320,8 +321,8 @@ class SceneBuilder(BodyMixin):
 
     def build(self, *, t_end: float, dt: float | None = None, u_ref: float = 0.0, cfl: float | None = None,
               alpha: float = 0.0, beta: float = 0.0, delta: float = 0.0, shifting: float = 0.0,
-              surface_tension: float = 0.0, terms=None, wall_bc: str = "no_slip", motions=(), diagnostics=None,
-              validate=None, analytic_loss=None) -> Scene:
+              surface_tension: float = 0.0, terms=None, stages=None, wall_bc: str = "no_slip", motions=(),
+              diagnostics=None, validate=None, analytic_loss=None) -> Scene:
         """The Scene: particles [fluid | walls], scheme, neighbour search, params, dt.
 
         t_end        default end time (``options["t_end"]`` overrides it when > 0).
@@ -331,6 +332,8 @@ class SceneBuilder(BodyMixin):
         terms        the scene's physics terms in any order (``jsph.physics``: Continuity, DensityDiffusion,
                      PressureGradient, ArtificialViscosity, LaminarViscosity, EnergyEquation, ParticleShifting;
                      default continuity + pressure + artificial viscosity), arranged by ``wcsph_stages``.
+        stages       the scheme's stages instead of ``wcsph_stages(terms)`` (multiphase scenes:
+                     ``jsph.scheme.multiphase_stages(terms, ...)``).
         wall_bc      "no_slip" | "free_slip": the velocity walls show to the viscous terms.
         motions      prescribed motions of wall blocks (``jsph.integrator.PrescribedMotion("obstacle0", ...)``,
                      ``SlidingWall("tank", ...)``); blocks are named "tank", "obstacle0", "obstacle1", ...
@@ -357,7 +360,7 @@ class SceneBuilder(BodyMixin):
             velocity=np.concatenate([f.velocity for f in self.fluids]), wall_bc=wall_bc,
             wall_blocks=[(w.name, len(w.position)) for w in self.walls]
             + [(b.name, len(b.position), BODY) for b in self.bodies],
-            material=material, rho_mass=np.concatenate([f.rho_mass for f in self.fluids]), terms=terms)
+            material=material, rho_mass=np.concatenate([f.rho_mass for f in self.fluids]), terms=terms, stages=stages)
         dt = self.stable_dt(u_ref=u_ref, cfl=cfl) if dt is None else float(dt)
         rigid = None
         if self.bodies:

@@ -35,14 +35,15 @@ def dtype_of(opts: dict):
 
 def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Box, opts: dict, kernel,
              h_ratio: float, velocity=None, material=None, rho_mass=None, terms=None, wall_bc="no_slip",
-             wall_blocks=None):
+             wall_blocks=None, stages=None):
     """Particles ordered [fluid | walls], the scheme and the neighbour search for them.
 
     Masses are rho_mass * spacing^d (Shi et al. 2017: proportional to the particle's own area or
     volume); rho_mass defaults to the initial fluid density ``rho_fluid`` (e.g. hydrostatic) and is
     the wall density ``rho_wall`` for walls. ``material`` [N] (optional): each particle's index into
     the per-material parameters (default 0). ``terms`` (optional): the scene's physics terms, passed
-    to the scheme unchanged."""
+    to the scheme unchanged. ``stages`` (optional): the scheme's stages instead of ``wcsph_stages(terms)``
+    (e.g. ``scheme.multiphase_stages``)."""
 
     dtype = dtype_of(opts)
     nf, nw = len(fluid_x), len(wall_x)
@@ -68,8 +69,9 @@ def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Bo
     p = Particles.create(x, spacing=spacing, density=rho, mass=mass, velocity=vel, h_ratio=h_ratio, kind=kind,
                          material=material, dtype=dtype)
     terms = DEFAULT_TERMS if terms is None else tuple(terms)
-    scheme = Scheme(box=box, layout=layout, stages=wcsph_stages(terms, walls=layout.n - nf > 0,
-                                                                bodies=layout.n_body > 0),
+    if stages is None:
+        stages = wcsph_stages(terms, walls=layout.n - nf > 0, bodies=layout.n_body > 0)
+    scheme = Scheme(box=box, layout=layout, stages=tuple(stages),
                     kernel=kernel, h_mode=opts["h_mode"], h_average=opts["h_average"], wall_bc=wall_bc)
     search = make_search_for(opts["nnps"], box, kappa=kernel.support, h_min=float(h_ratio * spacing.min()),
                              skin_fraction=opts["skin"], pair_h=scheme.pair_h)

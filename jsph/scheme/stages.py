@@ -129,10 +129,32 @@ class EquationOfState(AbstractStage):
 class WallBoundary(AbstractStage):
     """Generalised wall BC (Adami, Hu & Adams 2012, eqs. 22-28) for wall and body rows:
     p_w from the fluid neighbours with (g - a_w), rho_w = EOS^-1(p_w), ghost velocity for viscosity
-    (``Scheme.wall_bc``: no-slip 2 v_w - vtilde, free-slip v_w)."""
+    (``Scheme.wall_bc``: no-slip 2 v_w - vtilde, free-slip v_w).
+
+    ``free_slip``: ((axis, lo, hi), ...) wall regions that are free-slip whatever ``Scheme.wall_bc`` says:
+    wall rows with x_axis < lo or x_axis > hi (the side walls of a tank whose inner box spans [lo, hi] on
+    that axis, their corner blocks included) show the viscous terms the fluid's own average velocity
+    vtilde, so no shear stress acts on the fluid there (Hysing et al. 2009's free-slip side walls)."""
+
+    free_slip: tuple = eqx.field(static=True, default=())
+
+    def __check_init__(self):
+        for region in self.free_slip:
+            if len(region) != 3 or not float(region[1]) < float(region[2]):
+                raise ValueError(f"free_slip: expected (axis, lo, hi) triples with lo < hi, got {region!r}")
 
     def geometry_rows(self):
         return ("boundary",)
+
+    def describe(self) -> str:
+        return "WallBoundary" + (f"(free_slip={list(self.free_slip)})" if self.free_slip else "")
+
+    def _slip_rows(self, x):
+        """[n_rows] bool: rows in a free-slip side region (outside [lo, hi] on its axis)."""
+        slip = jnp.zeros(x.shape[0], bool)
+        for axis, lo, hi in self.free_slip:
+            slip = slip | (x[:, axis] < lo) | (x[:, axis] > hi)
+        return slip
 
     def __call__(self, scheme, ctx: Context, params) -> Context:
         lay = scheme.layout
@@ -147,6 +169,10 @@ class WallBoundary(AbstractStage):
         p_b = params.background_pressure[mat]
         p_w, v_ghost = wall_state(sums, params.gravity, ctx.wall_acceleration, ctx.v[rows],
                                   scheme.wall_bc.value == "no_slip", p_b)
+        if self.free_slip:  # side walls without shear: the ghost velocity is the fluid's own average
+            sw, svw = sums[0], sums[3]
+            vtilde = jnp.where((sw > 0)[:, None], svw / jnp.where(sw > 0, sw, 1.0)[:, None], ctx.v[rows])
+            v_ghost = jnp.where(self._slip_rows(p.position[rows])[:, None], vtilde, v_ghost)
         rho_w = scheme.eos.density(p_w, params.rho0[mat], params.c0[mat], params.gamma[mat], p_b)
         p = eqx.tree_at(lambda q: (q.density, q.pressure), p,
                         (p.density.at[rows].set(rho_w), p.pressure.at[rows].set(p_w)))

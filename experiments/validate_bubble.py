@@ -1,0 +1,213 @@
+"""Rising bubbles (Hysing et al. 2009) against the reference: runs, table and figure.
+
+    taskset -c 1 python experiments/validate_bubble.py run --scene hysing_tc1 --res 10 [--graded 2 --h-mode fixed]
+    python experiments/validate_bubble.py report
+
+``run`` simulates one case (r0/dx = res) into results/validation/bubble/<tag>/ and records its CPU time
+(``time.process_time``: pin the process to one core); ``report`` reads every run there and writes
+docs/tables/validation_bubble.md and docs/figures/validation_bubble_tc1.png: y_c(t), v(t), c(t) against the
+MooNMD level-4 series, the benchmark quantities (c_min, v_max, y_c(3)) with their errors against the
+finest-grid values of Hysing et al. (2009) Table XII (via ``hysing2009_table_values_finest_grid_secondary.csv``),
+the observed convergence order, and the bubble's shape at t = 3 with the reference contour.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from validate_lib import FIGURES, ROOT, RUNS, fitted_order, md_table, write_table  # noqa: E402
+
+REF = os.path.join(ROOT, "..", "shared", "reference", "01_rising_bubble_hysing")
+TC1_TABLE = {"c_min": 0.9013, "t_c_min": 1.9041, "v_max": 0.2417, "t_v_max": 0.9213, "y_c3": 1.0813}  # TP2D
+
+
+def tag_of(a) -> str:
+    t = f"{a.scene}_r{a.res:g}"
+    if a.graded > 1:
+        t += f"_g{a.graded:g}_{a.h_mode}"
+    return t
+
+
+def do_run(a):
+    import h5py
+
+    import jsph
+    from validate_lib import run
+
+    opts = {"dx": 0.25 / a.res}
+    if a.graded > 1:
+        opts.update(graded=a.graded, h_mode=a.h_mode, nnps="adt")
+    if a.t_end:
+        opts["t_end"] = a.t_end
+    scene = jsph.make_scene(a.scene, **opts)
+    t0 = time.process_time()
+    s = run(scene, "bubble", tag_of(a), n_frames=a.frames)
+    cpu = time.process_time() - t0
+    with h5py.File(s.h5_path, "a") as f:
+        f.attrs["validation_cpu"] = json.dumps({"cpu_time": cpu, "n_particles": int(scene.particles.n),
+                                                "n_fluid": int(scene.scheme.n_fluid), "steps": int(s.n_steps),
+                                                "stopped": str(s.stopped), "compile_time": s.compile_time})
+    print(f"  cpu {cpu:.0f} s")
+
+
+def _reference():
+    sys.path.insert(0, os.path.join(ROOT, "..", "shared", "reference"))
+    import refdata
+
+    series = refdata.read(os.path.join(REF, "featflow_MooNMD_L4_tc1_timeseries.csv"))
+    shape = refdata.read(os.path.join(REF, "featflow_MooNMD_L4_tc1_shape_t3.csv"))
+    return {k: np.asarray(v, float) for k, v in series.items()}, {k: np.asarray(v, float) for k, v in shape.items()}
+
+
+def quantities(path):
+    """(t, y_c, v, c, cpu info) of one run."""
+    import h5py
+
+    from jsph.io.hdf5 import read_diagnostics
+
+    d = read_diagnostics(path)
+    with h5py.File(path, "r") as f:
+        info = json.loads(f.attrs.get("validation_cpu", "{}"))
+    return d, info
+
+
+def benchmark_values(d):
+    t, v, y = d["time"], d["bubble_rise_velocity"], d["bubble_centroid"][:, -1]
+    c = d.get("bubble_circularity", np.full(len(t), np.nan))  # 2D only
+    iv, ic = int(np.nanargmax(v)), (int(np.nanargmin(c)) if np.isfinite(c).any() else 0)
+    return {"c_min": c[ic], "t_c_min": t[ic], "v_max": v[iv], "t_v_max": t[iv], "y_c3": float(np.interp(3.0, t, y)),
+            "t_end": t[-1]}
+
+
+def final_shape(path):
+    """Light-phase particle positions of the last frame."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        n = f["time"].shape[0]
+        x = f["particles/position"][n - 1]
+        mat = f["particles/material"][n - 1]
+        kind = f["particles/kind"][n - 1]
+    return x[(mat == 1) & (kind == 0)]
+
+
+def shapes_figure(paths, times=(1.0, 2.0, 3.0)):
+    """Both phases of each run at ``times`` (nearest frames): liquid light blue, light phase red."""
+    import h5py
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(len(paths), len(times), figsize=(3.2 * len(times), 5.6 * len(paths)), squeeze=False)
+    for r, path in enumerate(paths):
+        with h5py.File(path, "r") as f:
+            t = f["time"][:]
+            for c, tt in enumerate(times):
+                k = int(np.argmin(np.abs(t - tt)))
+                x, mat, kind = f["particles/position"][k], f["particles/material"][k], f["particles/kind"][k]
+                fl = kind == 0
+                ax[r, c].scatter(x[fl & (mat == 0), 0], x[fl & (mat == 0), 1], s=0.3, c="#9ecae1", lw=0)
+                ax[r, c].scatter(x[fl & (mat == 1), 0], x[fl & (mat == 1), 1], s=0.6, c="#d62728", lw=0)
+                ax[r, c].scatter(x[~fl, 0], x[~fl, 1], s=0.3, c="0.5", lw=0)
+                ax[r, c].set_aspect("equal")
+                ax[r, c].set_title(f"{os.path.basename(os.path.dirname(path))}  t = {t[k]:.2f}", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(FIGURES, "validation_bubble_shapes.png"), dpi=110)
+
+
+def report(a):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    series, shape = _reference()
+    runs = sorted(glob.glob(os.path.join(RUNS, "bubble", "*", "*.h5")))
+    rows, conv = [], {}
+    fig, ax = plt.subplots(1, 4, figsize=(17, 4))
+    ax[0].plot(series["t"], series["y_centroid"], "k-", lw=2, label="MooNMD L4")
+    ax[1].plot(series["t"], series["v_rise"], "k-", lw=2)
+    ax[2].plot(series["t"], series["circularity"], "k-", lw=2)
+    ax[3].plot(shape["x"], shape["y"], "k.", ms=1.5, label="MooNMD L4, t = 3")
+    for path in runs:
+        tag = os.path.basename(os.path.dirname(path))
+        d, info = quantities(path)
+        q = benchmark_values(d)
+        scene = tag.split("_r")[0]
+        res = float(tag.split("_r")[1].split("_")[0])
+        err = {k: (q[k] - TC1_TABLE[k]) / TC1_TABLE[k] * 100 for k in ("c_min", "v_max", "y_c3")} \
+            if scene == "hysing_tc1" and q["t_end"] >= 2.999 else {}
+        rows.append([tag, info.get("n_fluid", "-"), info.get("steps", "-"), info.get("cpu_time", float("nan")),
+                     q["c_min"], q["t_c_min"], q["v_max"], q["t_v_max"], q["y_c3"] if q["t_end"] >= 2.999 else "-",
+                     err.get("c_min", "-"), err.get("v_max", "-"), err.get("y_c3", "-"),
+                     float(d["bubble_volume"][-1] / d["bubble_volume"][0] - 1) * 100,
+                     float(np.max(np.abs(d["material_mass"] - d["material_mass"][0])))])
+        if err and "_g" not in tag:
+            conv.setdefault(scene, []).append((0.25 / res, err))
+        if scene == "hysing_tc1":
+            lab = tag.replace("hysing_tc1_", "")
+            ax[0].plot(d["time"], d["bubble_centroid"][:, -1], label=lab)
+            ax[1].plot(d["time"], d["bubble_rise_velocity"])
+            ax[2].plot(d["time"], d["bubble_circularity"])
+            if q["t_end"] >= 2.999:
+                xs = final_shape(path)
+                ax[3].plot(xs[:, 0], xs[:, 1], ".", ms=2, label=lab)
+    for k, (name, yl) in enumerate([("centroid y_c", "y_c"), ("rise velocity", "v"), ("circularity", "c"),
+                                    ("shape at t = 3 (light-phase particles)", "y")]):
+        ax[k].set_title(name)
+        ax[k].set_xlabel("t" if k < 3 else "x")
+        ax[k].set_ylabel(yl)
+    ax[3].set_aspect("equal")
+    ax[0].legend(fontsize=7)
+    ax[3].legend(fontsize=7, markerscale=4)
+    fig.tight_layout()
+    os.makedirs(FIGURES, exist_ok=True)
+    fig.savefig(os.path.join(FIGURES, "validation_bubble_tc1.png"), dpi=110)
+    header = ["run", "fluid", "steps", "CPU s", "c_min", "t(c_min)", "v_max", "t(v_max)", "y_c(3)", "c_min err %",
+              "v_max err %", "y_c(3) err %", "bubble volume drift %", "max mass change"]
+    text = ("Hysing et al. (2009) test case 1 (errors against the finest-grid TP2D values c_min 0.9013, v_max "
+            "0.2417, y_c(3) 1.0813; targets at the finest run: y_c(3) 1 %, v_max 3 %, c_min 3 %).\n\n"
+            + md_table(header, rows))
+    for scene, pts in conv.items():
+        if len(pts) >= 2:
+            h = [p[0] for p in pts]
+            text += f"\n\nObserved order ({scene}, uniform, |error| vs dx): " + ", ".join(
+                f"{k} {fitted_order(h, [abs(p[1][k]) for p in pts]):.2f}" for k in ("c_min", "v_max", "y_c3"))
+    write_table("bubble", text, "python experiments/validate_bubble.py report")
+    uniform = [p for p in runs if "_g" not in os.path.basename(os.path.dirname(p))]
+    finest = {}
+    for p in [q for q in uniform if "hysing" in q]:  # the finest uniform 2D run of each scene
+        tag = os.path.basename(os.path.dirname(p))
+        sc, res = tag.split("_r")[0], float(tag.split("_r")[1])
+        if res > finest.get(sc, (0, None))[0]:
+            finest[sc] = (res, p)
+    if finest:
+        shapes_figure([finest[k][1] for k in sorted(finest)])
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("--scene", default="hysing_tc1")
+    r.add_argument("--res", type=float, default=10.0, help="r0 / dx")
+    r.add_argument("--graded", type=float, default=1.0)
+    r.add_argument("--h-mode", default="fixed")
+    r.add_argument("--t-end", type=float, default=0.0)
+    r.add_argument("--frames", type=int, default=150)
+    sub.add_parser("report")
+    a = ap.parse_args(argv)
+    do_run(a) if a.cmd == "run" else report(a)
+
+
+if __name__ == "__main__":
+    main()

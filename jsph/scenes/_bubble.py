@@ -1,0 +1,204 @@
+"""The bubble scenes' common builder: a closed box of liquid (material 0) with light-phase spheres
+(material 1) inside, surface tension, per-material EOS and viscosity (``scheme.multiphase_stages``).
+
+Sound speeds (weakly compressible, Colagrossi & Landrini 2003; Grenier et al. 2009): the liquid's c0 defaults
+to 10 sqrt(g H) (H the box height: density variations of the hydrostatic column ~1 %); the light phase's
+to the value that gives both phases the same Tait stiffness B = rho0 c0^2 / gamma,
+c_light = c0 sqrt(rho_liquid gamma_light / (rho_light gamma_liquid)) (Grenier's 14 vs 198 sqrt(gH) at
+1000:1, the set-up of GPUSPH's Bubble problem, ``../shared/reference/02_bubble_sph_1000``). The light phase
+must be that stiff: as the bubble rises the pressure round it drops by rho g (rise), and its volume grows by
+that over rho_light c_light^2. Initial state: hydrostatic liquid pressure rho g (H - y), the light phase at
+the pressure of its centre plus the Laplace jump sigma (d - 1)/r (a quiet start), densities from each EOS.
+Background pressure (both phases, the same, so the interface is balanced): 0.1 rho_liquid g H by default
+(TC1 at r0/dx = 10: with rho g H the lattice error of the background term held the rise velocity at 0.10 by
+t = 0.5 against the reference 0.20; with 0.1 rho g H, 0.18 at t = 0.58; with none, the top of the box is at
+p ~ 0 and open to the tensile instability).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ._options import Option, positive, preflight, resolve_options
+
+GAMMA_LIQUID, GAMMA_LIGHT = 7.0, 1.4
+
+
+@dataclasses.dataclass(frozen=True)
+class BubbleCase:
+    """A bubble scene's fixed set-up: box [0, size], bubble centres and radius, default physics."""
+
+    name: str
+    dim: int
+    size: tuple
+    centres: tuple
+    radius: float
+    rho: tuple
+    mu: tuple
+    sigma: float
+    g: float
+    t_end: float
+    free_slip_axes: tuple  # side walls (Hysing: free slip on the vertical walls)
+    path_top: float  # top of the refined rise path of graded models
+    resolution: float  # default r0 / dx
+    description: str
+    periodic: bool = False
+
+
+def options_for(case: BubbleCase) -> dict:
+    """The documented options of a bubble scene (defaults from ``case``)."""
+    return {
+        "rho_liquid": Option(float(case.rho[0]), float, "liquid density (material 0) [kg/m^3]", positive, "> 0"),
+        "rho_light": Option(float(case.rho[1]), float, "bubble density (material 1) [kg/m^3]", positive, "> 0"),
+        "mu_liquid": Option(float(case.mu[0]), float, "liquid dynamic viscosity [Pa s]", lambda v: v >= 0, ">= 0"),
+        "mu_light": Option(float(case.mu[1]), float, "bubble dynamic viscosity [Pa s]", lambda v: v >= 0, ">= 0"),
+        "sigma": Option(float(case.sigma), float, "surface tension [N/m] (0 = none)", lambda v: v >= 0, ">= 0"),
+        "g": Option(float(case.g), float, "gravity [m/s^2], downwards", lambda v: v >= 0, ">= 0"),
+        "radius": Option(float(case.radius), float, "bubble radius r0 [m]", positive, "> 0"),
+        "c0": Option(0.0, float, "liquid sound speed (0: 10 sqrt(g H), or 10 sqrt(sigma/(rho r0)) without gravity)",
+                     lambda v: v >= 0, ">= 0"),
+        "c0_light": Option(0.0, float, "bubble sound speed (0: the same Tait stiffness as the liquid)",
+                           lambda v: v >= 0, ">= 0"),
+        "background": Option(-1.0, float, "background pressure of both phases (-1: 0.1 rho_liquid g H, or sigma/r0 "
+                             "without gravity)", lambda v: v >= 0 or v == -1, ">= 0 or -1"),
+        "quiet_start": Option(True, bool, "start the bubble at its Laplace pressure (False: at the liquid's, so the "
+                              "jump must develop)"),
+        "formulation": Option("multiphase", str, "multiphase (Hu & Adams 2006 pressure and viscosity, same-phase "
+                              "delta-SPH) | single (the single-phase terms applied across the interface)",
+                              lambda v: v in ("multiphase", "single"), "multiphase | single"),
+        "viscosity_mean": Option("harmonic", str, "pair viscosity across the interface: harmonic (Hu & Adams 2006) "
+                                 "| arithmetic", lambda v: v in ("harmonic", "arithmetic"), "harmonic | arithmetic"),
+        "delta": Option(0.1, float, "delta-SPH coefficient, within each phase (0 = off)", lambda v: 0 <= v <= 1,
+                        "0..1"),
+        "alpha": Option(0.0, float, "artificial viscosity alpha, within each phase", lambda v: 0 <= v <= 2, "0..2"),
+        "path_top": Option(float(case.path_top), float, "graded models: top of the refined rise path [m]",
+                           positive, "> 0"),
+        "path_width": Option(1.3, float, "graded models: half-width of the refined rise path, in bubble radii "
+                             "(its bottom is 0.4 r0 below the lowest bubble)", lambda v: v >= 1.0, ">= 1"),
+    }
+
+
+def liquid_sound_speed(opts: dict, case: BubbleCase) -> float:
+    H = case.size[-1]
+    if opts["c0"] > 0:
+        return opts["c0"]
+    if opts["g"] > 0:
+        return 10.0 * math.sqrt(opts["g"] * H)
+    return 10.0 * math.sqrt(max(opts["sigma"], 1e-12) / (opts["rho_liquid"] * opts["radius"]))
+
+
+def build_bubble(case: BubbleCase, given: dict):
+    """The Scene of a bubble case with the caller's options."""
+    options = options_for(case)
+    opts = resolve_options(case.name, options, given)
+    r0, dim = opts["radius"], case.dim
+    size = np.asarray(case.size, float)
+    dx = opts["dx"] or r0 / case.resolution
+    preflight(case.name, opts, np.zeros(dim), size, dx, length=2 * r0, minimum=6,
+              tank=None if case.periodic else (np.zeros(dim), size))
+    from ..geometry import BoxSurface
+    from ..scheme import multiphase_stages
+    from ._builder import SceneBuilder
+    from ._bubble_diagnostics import bubble_diagnostics
+    from ._phases import inside_spheres
+
+    g, H = opts["g"], float(size[-1])
+    rho1, rho2 = opts["rho_liquid"], opts["rho_light"]
+    sigma = opts["sigma"]
+    gravity = [0.0] * (dim - 1) + [-g]
+    b = SceneBuilder(case.name, options, given, dim=dim, default_dx=dx, gravity=gravity, description=case.description)
+    c1 = liquid_sound_speed(opts, case)
+    c2 = opts["c0_light"] or c1 * math.sqrt(rho1 * GAMMA_LIGHT / (rho2 * GAMMA_LIQUID))
+    p_b = opts["background"]
+    if p_b < 0:
+        p_b = 0.1 * rho1 * g * H if g > 0 else sigma / r0
+    b.material(rho0=rho1, c0=c1, gamma=GAMMA_LIQUID, nu=opts["mu_liquid"] / rho1, background_pressure=p_b)
+    b.material(rho0=rho2, c0=c2, gamma=GAMMA_LIGHT, nu=opts["mu_light"] / rho2, background_pressure=p_b)
+    centres = np.asarray(case.centres, float).reshape(-1, dim)
+    lo, hi = np.zeros(dim), size
+    liquid_p = lambda x: rho1 * g * (H - x[:, -1])  # noqa: E731
+    if b.graded > 1.0:  # a uniform patch over the rise path, graded outside it
+        half = opts["path_width"] * r0
+        p_lo = np.maximum(np.append(centres.min(axis=0)[:-1] - half, centres[:, -1].min() - 1.4 * r0), 0.0)
+        p_hi = np.minimum(np.append(centres.max(axis=0)[:-1] + half, opts["path_top"]), size)
+        b.fluid(p_lo, p_hi, uniform=True, pressure=liquid_p)
+        roi = BoxSurface(lo=tuple(p_lo), hi=tuple(p_hi), fill="outside")
+        b.fluid(lo, hi, roi=roi, pressure=liquid_p)
+    else:
+        roi = None
+        b.fluid(lo, hi, pressure=liquid_p)
+
+    def light_p(x):  # each particle: the hydrostatic pressure at its bubble's centre + sigma (d - 1)/r0
+        near = np.argmin(np.sum((x[:, None, :] - centres[None]) ** 2, axis=-1), axis=1)
+        if not opts["quiet_start"]:
+            return liquid_p(x)
+        return rho1 * g * (H - centres[near, -1]) + sigma * (dim - 1) / r0
+
+    b.phase(inside_spheres(centres, r0), 1, pressure=light_p)
+    if case.periodic:
+        b.domain(lo, hi, periodic=(True,) * dim)
+        free_slip = ()
+    else:
+        if b.graded > 1.0 and dim == 2:
+            b.tank(lo, hi, open_top=False, fine=[roi])
+        elif b.graded > 1.0:
+            b.tank(lo, hi, open_top=False, spacing=b.coarse_wall_spacing(lo, hi, open_top=False))
+        else:
+            b.tank(lo, hi, open_top=False)
+        free_slip = tuple((a, 0.0, float(size[a])) for a in case.free_slip_axes)
+    terms = scene_terms(opts)
+    stages = multiphase_stages(terms, walls=not case.periodic, surface_tension=True, free_slip=free_slip)
+    nf, dx_min = b.n_fluid, b.dx
+
+    def diagnostics(frame):
+        return bubble_diagnostics(frame, nf, 2, dx_min)
+
+    def validate(path):
+        from ..io.hdf5 import read_diagnostics
+
+        return bubble_summary(read_diagnostics(path), case.name)
+
+    u_ref = math.sqrt(g * 2 * r0) if g > 0 else math.sqrt(sigma / (rho1 * r0))
+    return b.build(t_end=case.t_end, u_ref=u_ref, alpha=opts["alpha"], delta=opts["delta"], surface_tension=sigma,
+                   terms=terms, stages=stages, diagnostics=diagnostics, validate=validate)
+
+
+def scene_terms(opts: dict) -> tuple:
+    """The pair terms of ``formulation``: multiphase (Hu & Adams 2006, same-phase delta-SPH and artificial
+    viscosity) or single (the single-phase terms across the interface: the stability map's naive form)."""
+    from ..scheme import default_multiphase_terms
+
+    if opts["formulation"] == "multiphase":
+        return default_multiphase_terms(delta=opts["delta"] > 0, artificial=opts["alpha"] > 0,
+                                        viscosity_mean=opts["viscosity_mean"])
+    from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, LaminarViscosity, PressureGradient
+
+    return (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),
+            LaminarViscosity(), *([ArtificialViscosity()] if opts["alpha"] > 0 else []))
+
+
+#: Hysing et al. (2009) Table XII finest-grid values of test case 1 (TP2D; ``../shared/reference/
+#: 01_rising_bubble_hysing/hysing2009_table_values_finest_grid_secondary.csv``)
+HYSING_TC1 = {"c_min": 0.9013, "v_max": 0.2417, "y_c3": 1.0813}
+
+
+def bubble_summary(d: dict, name: str) -> dict:
+    """Benchmark quantities of a run's diagnostics: c_min, v_max (with times), y_c at the end (and at t = 3
+    with the relative errors against Hysing's test case 1 when ``name`` is hysing_tc1 and the run got there),
+    bubble volume drift, largest change of a material's mass."""
+    t, v, y = d["time"], d["bubble_rise_velocity"], d["bubble_centroid"][:, -1]
+    iv = int(np.nanargmax(v))
+    out = {"v_max": float(v[iv]), "t_v_max": float(t[iv]), "y_c_end": float(y[-1]), "t_end": float(t[-1]),
+           "volume_drift": float(d["bubble_volume"][-1] / d["bubble_volume"][0] - 1.0),
+           "mass_change": float(np.max(np.abs(d["material_mass"][-1] - d["material_mass"][0])))}
+    if "bubble_circularity" in d and np.isfinite(d["bubble_circularity"]).any():
+        ic = int(np.nanargmin(d["bubble_circularity"]))
+        out.update(c_min=float(d["bubble_circularity"][ic]), t_c_min=float(t[ic]))
+    if name == "hysing_tc1" and t[-1] >= 3.0 - 1e-6:
+        out["y_c3"] = float(np.interp(3.0, t, y))
+        for k, ref in HYSING_TC1.items():
+            out[f"{k}_error"] = (out[k] - ref) / ref
+    return out

@@ -1,0 +1,22 @@
+"""3D rising bubble: the 3D counterpart of Hysing et al.'s test case 1 as set up by Adelsberger et al. (2014,
+"3D incompressible two-phase flow benchmark computations for rising droplets", WCCM XI): box
+[0,1] x [0,1] x [0,2], r0 = 0.25 at (0.5, 0.5, 0.5), rho 1000/100, mu 10/1, sigma 24.5, g 0.98, free-slip
+side walls, no-slip bottom and top, t_end = 3. The paper itself is not in ``../shared/reference`` and none of
+its numbers are used here (no 3D validation is claimed; the set-up is Hysing TC1's extruded, which is what
+that benchmark does). Default dx = r0/5 (~31k fluid particles); ``--graded R`` refines the rise path.
+"""
+
+from __future__ import annotations
+
+from ._bubble import BubbleCase, build_bubble, options_for
+
+CASE = BubbleCase(name="bubble_3d", dim=3, size=(1.0, 1.0, 2.0), centres=((0.5, 0.5, 0.5),), radius=0.25,
+                  rho=(1000.0, 100.0), mu=(10.0, 1.0), sigma=24.5, g=0.98, t_end=3.0, free_slip_axes=(0, 1),
+                  path_top=1.5, resolution=5.0,
+                  description="3D rising bubble, Hysing TC1 numbers in a 1 x 1 x 2 box (Adelsberger et al. 2014)")
+DESCRIPTION = CASE.description
+OPTIONS = options_for(CASE)
+
+
+def build(**given):
+    return build_bubble(CASE, given)

@@ -1,0 +1,69 @@
+"""The multiphase stage order (two or more materials, density ratios up to 1000:1):
+
+  1. density stage: continuity (volume form, Shi et al. 2017 = Colagrossi & Landrini 2003) and
+     same-phase delta-SPH                                                        -> PairStage
+  2. rho^{n+1} = rho^n + dt D; 3. p = EOS(rho) per material (own rho0, c0, gamma, background pressure)
+  4. walls (Adami et al. 2012; free-slip side regions as Hysing et al. 2009 ask)  -> WallBoundary
+  5. colour gradient n_i (Adami, Hu & Adams 2010)                               -> PairStage "colour"
+  6. curvature sums of the unit normals (reproducing divergence)                -> PairStage "curvature"
+  7. continuum surface force sigma kappa n / rho                                -> SurfaceForce
+  8. forces: Hu & Adams (2006) pressure and viscosity, same-phase artificial viscosity -> PairStage
+  9. + g                                                                         -> BodyForce
+
+Stages 5-7 are present only when the scene has surface tension. Single-phase scenes keep
+``wcsph_stages`` unchanged.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+
+from ..physics.surface_tension import COLOUR_GRADIENT, CURVATURE_SUMS, ColourGradient, CurvatureSums, curvature
+from .context import Context
+from .stages import AbstractStage, BodyForce, DensityUpdate, EquationOfState, PairStage, WallBoundary
+
+
+class SurfaceForce(AbstractStage):
+    """dv_i/dt += sigma kappa_i n_i / rho_i on the fluid rows (CSF, Brackbill et al. 1992; n and kappa from
+    the colour and curvature stages, ``physics/surface_tension.py``; sigma = ``params.surface_tension``)."""
+
+    eps: float = eqx.field(static=True, default=0.01)
+
+    def __call__(self, scheme, ctx: Context, params) -> Context:
+        f = scheme.layout.fluid
+        p = ctx.particles
+        n = ctx.aux[COLOUR_GRADIENT][f]
+        kappa = curvature(ctx.aux[CURVATURE_SUMS][f], n, p.h[f], scheme.dim, self.eps)
+        acc = params.surface_tension * (kappa / p.density[f])[:, None] * n
+        return ctx.replace(derivatives=ctx.derivatives.add("acceleration", acc))
+
+
+def multiphase_stages(terms, *, walls: bool = True, surface_tension: bool = True, free_slip=(),
+                      eps: float = 0.01) -> tuple:
+    """The stages above for ``terms`` (density-rate terms first, the rest in the force stage)."""
+    terms = tuple(terms)
+    density = tuple(t for t in terms if t.produces == "density_rate")
+    forces = tuple(t for t in terms if t.produces != "density_rate")
+    stages = [PairStage("density", density), DensityUpdate(), EquationOfState()]
+    if walls:
+        stages.append(WallBoundary(free_slip=tuple(free_slip)))
+    if surface_tension:
+        stages += [PairStage("colour", (ColourGradient(),)), PairStage("curvature", (CurvatureSums(eps=eps),)),
+                   SurfaceForce(eps=eps)]
+    stages += [PairStage("forces", forces), BodyForce()]
+    return tuple(stages)
+
+
+def default_multiphase_terms(*, delta: bool = True, artificial: bool = False,
+                             viscosity_mean: str = "harmonic") -> tuple:
+    """Continuity, same-phase delta-SPH (optional), Hu & Adams pressure and viscosity, same-phase
+    artificial viscosity (optional)."""
+    from ..physics import Continuity
+    from ..physics.multiphase import (MultiphasePressure, MultiphaseViscosity, PhaseArtificialViscosity,
+                                      PhaseDensityDiffusion)
+
+    return (Continuity(), *([PhaseDensityDiffusion()] if delta else []), MultiphasePressure(),
+            MultiphaseViscosity(mean=viscosity_mean), *([PhaseArtificialViscosity()] if artificial else []))
+
+
+__all__ = ["SurfaceForce", "default_multiphase_terms", "multiphase_stages"]

@@ -1,0 +1,177 @@
+"""Multiphase: Hu & Adams (2006) pair forms with two materials, CSF surface tension (Adami et al. 2010),
+per-material conservation, the Laplace pressure jump, gradients through a bubble rollout, a short TC1 run."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from conftest import run_quiet
+
+import jsph
+from jsph.physics.multiphase import multiphase_pressure, multiphase_viscosity
+from jsph.physics.pairs import PairGeometry
+from jsph.physics.view import ParticleView
+from jsph.kernels import CubicSpline
+
+
+def _view(rng, material, dim=2):
+    rho = np.where(material == 0, 1000.0, 1.0) * rng.uniform(0.95, 1.05)
+    dx = rng.uniform(0.01, 0.03)
+    return ParticleView(rho=jnp.float64(rho), p=jnp.float64(rng.uniform(0, 2000)), v=jnp.asarray(rng.normal(size=dim)),
+                        v_visc=jnp.asarray(rng.normal(size=dim)), m=jnp.float64(rho * dx**dim), c=jnp.float64(10.0),
+                        mu=jnp.float64(10.0 if material == 0 else 0.1), rho0=jnp.float64(rho), fluid=jnp.float64(1.0),
+                        material=jnp.int32(material), h=jnp.float64(1.23 * dx), w_dx=jnp.float64(1.0))
+
+
+def _geom(xi, xj, hi, hj, sign=1.0):
+    k = CubicSpline()
+    dx = jnp.asarray(xi - xj)
+    r = jnp.linalg.norm(dx)
+    h = 0.5 * (hi + hj)
+    return PairGeometry(j=jnp.int32(0), mask=jnp.bool_(True), dx=dx, r=r, h=h, w=k.w(r, h, 2),
+                        grad_w=k.grad_w(dx, r, h, 2))
+
+
+@pytest.mark.parametrize("mats", [(0, 1), (1, 0), (0, 0), (1, 1)])
+def test_multiphase_pair_forces_are_antisymmetric_with_two_materials(mats):
+    """m_i a_ij = -m_j a_ji for the pressure and viscosity pair values, water-air at ~1000:1, different
+    spacings and h (variable h: h_ij is symmetric): linear momentum is conserved pair by pair (float64,
+    round-off only)."""
+    rng = np.random.default_rng(7 + mats[0] * 2 + mats[1])
+    for _ in range(5):
+        pi, pj = _view(rng, mats[0]), _view(rng, mats[1])
+        xi, xj = rng.uniform(0, 0.01, 2), rng.uniform(0, 0.01, 2)
+        gij = _geom(xi, xj, pi.h, pj.h)
+        gji = _geom(xj, xi, pj.h, pi.h)
+        for f in (multiphase_pressure, multiphase_viscosity):
+            fij = pi.m * f(pi, pj, gij)
+            fji = pj.m * f(pj, pi, gji)
+            scale = float(jnp.max(jnp.abs(fij))) + 1e-300
+            np.testing.assert_allclose(np.asarray(fij + fji) / scale, 0.0, atol=1e-12)
+
+
+def _droplet(**kw):
+    return jsph.make_scene("droplet_2d", dtype="float64", time_step="fixed", **kw)
+
+
+def test_closed_box_conserves_momentum_and_mass_per_material_at_1000_to_1():
+    """Periodic box, no gravity, water with an air droplet (1000:1), random initial velocities, float64, fixed
+    dt, 60 steps, sigma = 0: the Hu & Adams terms are antisymmetric, so total momentum stays at its initial
+    value to round-off (1e-10 of sum m |v|); masses never change (bit-exact per material)."""
+    scene = _droplet(rho_light=1.0, sigma=0.0, background=1.0, c0=2.0, c0_light=20.0)
+    rng = np.random.default_rng(0)
+    nf = scene.scheme.n_fluid
+    v = np.asarray(scene.particles.velocity).copy()
+    v[:nf] = 0.01 * rng.normal(size=v[:nf].shape)
+    import equinox as eqx
+
+    p0 = eqx.tree_at(lambda q: q.velocity, scene.particles, jnp.asarray(v))
+    out = jsph.make_rollout(scene, 60)(scene.params, p0)
+    assert bool(out.ok)
+    m = np.asarray(p0.mass)[:nf]
+    mom0 = np.sum(m[:, None] * v[:nf], axis=0)
+    mom1 = np.sum(m[:, None] * np.asarray(out.final.velocity)[:nf], axis=0)
+    scale = np.sum(m * np.linalg.norm(v[:nf], axis=1))
+    assert np.all(np.abs(mom1 - mom0) < 1e-10 * scale), (mom0, mom1, scale)
+    mat = np.asarray(p0.material)[:nf]
+    for k in (0, 1):
+        assert np.sum(np.asarray(out.final.mass)[:nf][mat == k]) == np.sum(m[mat == k])
+    assert not np.allclose(np.asarray(out.final.velocity)[:nf], v[:nf]), "the flow evolved"
+
+
+def test_laplace_pressure_jump_develops_from_a_uniform_start(outdir):
+    """Static droplet r0 = 0.25, sigma = 1, 1000/1000, started at uniform pressure (quiet_start=False): the CSF
+    with the reproducing-divergence curvature builds the jump sigma/r0 = 4 by itself. Mean of the measured
+    jump over t in [1, 2] s (it oscillates with the capillary/acoustic modes, period ~0.4 s, mu = 2 damps
+    them) within 10 % of theory at r0/dx = 10 (the staircase circle of the lattice and the ~2h-thick CSF
+    band; Adami et al. 2010 report a few % at this resolution); spurious velocity below 0.1 sqrt(sigma /
+    (rho r0))."""
+    scene = jsph.make_scene("droplet_2d", quiet_start=False, c0=2.0, c0_light=2.0, mu_liquid=2.0, mu_light=2.0,
+                            t_end=2.0)
+    s = run_quiet(scene, outdir, n_frames=20)
+    assert s.stopped is None
+    from jsph.io.hdf5 import read_diagnostics
+
+    d = read_diagnostics(s.h5_path)
+    late = d["time"] >= 1.0
+    jump = float(np.mean(d["laplace_jump"][late]))
+    assert jump == pytest.approx(4.0, rel=0.10), jump
+    assert float(np.max(d["max_speed"][late])) < 0.1 * np.sqrt(1.0 / (1000 * 0.25))
+
+
+def test_gradients_of_the_bubble_centroid_wrt_surface_tension_and_viscosity_match_finite_differences():
+    """d(y_c after 30 steps)/d(sigma) and /d(mu_liquid) through the rollout, hysing_tc1 at r0/dx = 5, float64,
+    fixed dt, against central differences (relative step 1e-4: truncation ~1e-8 of the derivative): 1e-4."""
+    scene = jsph.make_scene("hysing_tc1", dx=0.05, dtype="float64", time_step="fixed")
+    fn = jsph.make_rollout(scene, 30)
+    nf = scene.scheme.n_fluid
+    light = np.asarray(scene.particles.material)[:nf] == 1
+    import equinox as eqx
+
+    def yc(sigma, mu):
+        p = eqx.tree_at(lambda q: (q.surface_tension, q.viscosity), scene.params,
+                        (sigma, scene.params.viscosity.at[0].set(mu)))
+        f = fn(p).final
+        vol = f.mass[:nf] / f.density[:nf]
+        return jnp.sum(jnp.where(light, vol * f.position[:nf, 1], 0.0)) / jnp.sum(jnp.where(light, vol, 0.0))
+
+    s0, m0 = jnp.float64(24.5), jnp.float64(10.0)
+    g_s, g_m = (float(g) for g in jax.grad(yc, argnums=(0, 1))(s0, m0))
+    fd_s = (float(yc(s0 * (1 + 1e-4), m0)) - float(yc(s0 * (1 - 1e-4), m0))) / (2e-4 * 24.5)
+    fd_m = (float(yc(s0, m0 * (1 + 1e-4))) - float(yc(s0, m0 * (1 - 1e-4)))) / (2e-4 * 10.0)
+    assert g_s == pytest.approx(fd_s, rel=1e-4, abs=1e-12), (g_s, fd_s)
+    assert g_m == pytest.approx(fd_m, rel=1e-4, abs=1e-12), (g_m, fd_m)
+    assert g_m < 0, "a more viscous liquid slows the rise"
+
+
+def test_short_tc1_run_rises_like_the_reference(outdir):
+    """hysing_tc1 at r0/dx = 8 to t = 0.3: the bubble accelerates as the MooNMD series does; rise velocity at
+    t = 0.3 within 20 % of the reference 0.134 (the coarse run is slower: measured at r0/dx = 10 -13 %,
+    see docs/tables/validation_bubble.md), centroid above its start, mass per material unchanged."""
+    scene = jsph.make_scene("hysing_tc1", dx=0.25 / 8, t_end=0.3)
+    s = run_quiet(scene, outdir, n_frames=6)
+    assert s.stopped is None
+    from jsph.io.hdf5 import read_diagnostics
+
+    d = read_diagnostics(s.h5_path)
+    assert d["bubble_rise_velocity"][-1] == pytest.approx(0.134, rel=0.2)
+    assert d["bubble_centroid"][-1, 1] > 0.51
+    assert abs(d["bubble_centroid"][-1, 0] - 0.5) < 1e-3, "symmetric"
+    np.testing.assert_array_equal(d["material_mass"][-1], d["material_mass"][0])
+    assert 0.99 < d["bubble_circularity"][-1] <= 1.0
+    from jsph.calibration import CentroidSeriesTarget
+    from jsph.calibration._targets import target_from_spec
+
+    tgt = target_from_spec(s.h5_path + ":bubble_centroid", scene)  # the CLI's --target run.h5:bubble_centroid
+    assert isinstance(tgt, CentroidSeriesTarget) and len(tgt.times) == len(d["time"])
+    np.testing.assert_allclose(tgt.values, d["bubble_centroid"][:, 1])
+
+
+@pytest.mark.slow  # ~6 min: 12 loss-and-gradient evaluations (experiments/calibrate_bubble_sigma.py runs it too)
+def test_twin_calibration_recovers_sigma_from_a_centroid_series():
+    """Twin experiment: y_c(t) of a hysing_tc1 run (r0/dx = 5, float64, fixed dt, 400 steps, sigma = 24.5) is the
+    target; calibrate starts from sigma = 12. Measured: 24.32 (-0.7 %) after 12 iterations; 2 % allows the
+    optimiser's last steps (the loss is ~1e-8 there)."""
+    from jsph.calibration import CentroidSeriesTarget
+    from jsph.calibration._bubble_target import light_centroid
+
+    scene = jsph.make_scene("hysing_tc1", dx=0.05, dtype="float64", time_step="fixed")
+    out = jsph.rollout(scene, n_steps=400, save_every=20)
+    nf = scene.scheme.n_fluid
+    target = CentroidSeriesTarget("twin", np.asarray(out.frames.time), np.asarray(light_centroid(out.frames, nf)),
+                                  nf, 20)
+    res = jsph.calibrate(scene.with_params(surface_tension=12.0), {"surface_tension": (2.0, 200.0)}, target,
+                         n_steps=400, iterations=12, learning_rate=0.3, progress=False, checkpoint_every=20)
+    assert float(np.ravel(res.values["surface_tension"])[0]) == pytest.approx(24.5, rel=0.02)
+
+
+def test_naive_single_phase_form_fails_where_the_multiphase_form_holds(outdir):
+    """The stability map's key cell: TC1 (10:1) with the single-phase terms across the interface (delta-SPH
+    diffusing the 10:1 density jump) stops on the blow-up check within 0.1 s; the multiphase form runs."""
+    bad = jsph.make_scene("hysing_tc1", dx=0.05, formulation="single", t_end=0.1)
+    s = run_quiet(bad, outdir, n_frames=2)
+    assert s.stopped is not None
+    good = jsph.make_scene("hysing_tc1", dx=0.05, t_end=0.1)
+    assert run_quiet(good, outdir, n_frames=2).stopped is None

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import glob
-import json
 import os
 import resource
 import sys
@@ -35,6 +34,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from validate_bubble import quantities as _run_info  # noqa: E402
 from validate_lib import FIGURES, ROOT, RUNS, md_table  # noqa: E402
 
 TABLES = os.path.join(ROOT, "docs", "tables")
@@ -49,17 +49,6 @@ def _write(name, text, command):
         f.write(f"<!-- written by `{command}`; do not edit by hand -->\n{text.rstrip()}\n\nCommand: `{command}` "
                 f"({environment()}).\n")
     print(f"wrote docs/tables/{name}.md")
-
-
-def _run_info(path):
-    import h5py
-
-    from jsph.io.hdf5 import read_diagnostics
-
-    d = read_diagnostics(path)
-    with h5py.File(path, "r") as f:
-        info = json.loads(f.attrs.get("validation_cpu", "{}"))
-    return d, info
 
 
 def speed_accuracy(a):

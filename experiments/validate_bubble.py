@@ -68,7 +68,7 @@ def _reference():
 
 
 def quantities(path):
-    """(t, y_c, v, c, cpu info) of one run."""
+    """(diagnostics, recorded CPU info) of one run (``run`` stores the info as the attribute validation_cpu)."""
     import h5py
 
     from jsph.io.hdf5 import read_diagnostics

@@ -87,18 +87,6 @@ def benchmark_values(d):
             "t_end": t[-1]}
 
 
-def final_shape(path):
-    """Light-phase particle positions of the last frame."""
-    import h5py
-
-    with h5py.File(path, "r") as f:
-        n = f["time"].shape[0]
-        x = f["particles/position"][n - 1]
-        mat = f["particles/material"][n - 1]
-        kind = f["particles/kind"][n - 1]
-    return x[(mat == 1) & (kind == 0)]
-
-
 def shapes_figure(paths, times=(1.0, 2.0, 3.0)):
     """Both phases of each run at ``times`` (nearest frames): liquid light blue, light phase red."""
     import h5py
@@ -122,6 +110,26 @@ def shapes_figure(paths, times=(1.0, 2.0, 3.0)):
                 ax[r, c].set_title(f"{os.path.basename(os.path.dirname(path))}  t = {t[k]:.2f}", fontsize=8)
     fig.tight_layout()
     fig.savefig(os.path.join(FIGURES, "validation_bubble_shapes.png"), dpi=110)
+
+
+def final_contour(path):
+    """The 0.5 lines of the Shepard colour field of the last frame (the circularity's contour)."""
+    import contourpy
+    import h5py
+
+    from jsph.scenes._bubble_diagnostics import colour_field
+
+    with h5py.File(path, "r") as f:
+        n = f["time"].shape[0]
+        x, m, rho, h, mat, kind = (f["particles"][k][n - 1] for k in ("position", "mass", "density", "h",
+                                                                       "material", "kind"))
+    fl = kind == 0
+    x, vol, h, c = x[fl].astype(float), (m / rho)[fl].astype(float), h[fl].astype(float), (mat[fl] >= 1) * 1.0
+    lo, hi = x[c > 0].min(axis=0) - 3 * h.max(), x[c > 0].max(axis=0) + 3 * h.max()
+    step = 0.5 * float(h.min()) / 1.23
+    gx, gy = np.meshgrid(np.arange(lo[0], hi[0], step), np.arange(lo[1], hi[1], step))
+    field = colour_field(x, vol, c, h, gx, gy)
+    return contourpy.contour_generator(gx, gy, field).lines(0.5)
 
 
 def report(a):
@@ -159,16 +167,17 @@ def report(a):
             ax[1].plot(d["time"], d["bubble_rise_velocity"])
             ax[2].plot(d["time"], d["bubble_circularity"])
             if q["t_end"] >= 2.999:
-                xs = final_shape(path)
-                ax[3].plot(xs[:, 0], xs[:, 1], ".", ms=2, label=lab)
+                for line in final_contour(path):
+                    ax[3].plot(line[:, 0], line[:, 1], "-", lw=1.2, label=lab)
+                    lab = None
     for k, (name, yl) in enumerate([("centroid y_c", "y_c"), ("rise velocity", "v"), ("circularity", "c"),
-                                    ("shape at t = 3 (light-phase particles)", "y")]):
+                                    ("interface at t = 3 (0.5 colour contour)", "y")]):
         ax[k].set_title(name)
         ax[k].set_xlabel("t" if k < 3 else "x")
         ax[k].set_ylabel(yl)
     ax[3].set_aspect("equal")
     ax[0].legend(fontsize=7)
-    ax[3].legend(fontsize=7, markerscale=4)
+    ax[3].legend(fontsize=7)
     fig.tight_layout()
     os.makedirs(FIGURES, exist_ok=True)
     fig.savefig(os.path.join(FIGURES, "validation_bubble_tc1.png"), dpi=110)

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from ._bubble import BubbleCase, build_bubble, options_for
 
+DESCRIPTION = "3D rising bubble, Hysing TC1 numbers in a 1 x 1 x 2 box (Adelsberger et al. 2014)"
 CASE = BubbleCase(name="bubble_3d", dim=3, size=(1.0, 1.0, 2.0), centres=((0.5, 0.5, 0.5),), radius=0.25,
                   rho=(1000.0, 100.0), mu=(10.0, 1.0), sigma=24.5, g=0.98, t_end=3.0, free_slip_axes=(0, 1),
                   path_top=1.5, resolution=5.0,
-                  description="3D rising bubble, Hysing TC1 numbers in a 1 x 1 x 2 box (Adelsberger et al. 2014)")
-DESCRIPTION = CASE.description
+                  description=DESCRIPTION)
 OPTIONS = options_for(CASE)
 
 

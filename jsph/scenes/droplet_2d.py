@@ -11,11 +11,11 @@ import numpy as np
 
 from ._bubble import BubbleCase, build_bubble, options_for
 
+DESCRIPTION = "2D static droplet in a periodic box: Laplace pressure jump sigma/r0, spurious currents"
 CASE = BubbleCase(name="droplet_2d", dim=2, size=(1.0, 1.0), centres=((0.5, 0.5),), radius=0.25,
                   rho=(1000.0, 1000.0), mu=(0.1, 0.1), sigma=1.0, g=0.0, t_end=0.5, free_slip_axes=(),
                   path_top=1.0, resolution=10.0, periodic=True,
-                  description="2D static droplet in a periodic box: Laplace pressure jump sigma/r0, spurious currents")
-DESCRIPTION = CASE.description
+                  description=DESCRIPTION)
 OPTIONS = options_for(CASE)
 
 

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 from ._bubble import BubbleCase, build_bubble, options_for
 
+DESCRIPTION = "2D rising bubble, Hysing et al. (2009) test case 1 (1000/100, sigma 24.5)"
 CASE = BubbleCase(name="hysing_tc1", dim=2, size=(1.0, 2.0), centres=((0.5, 0.5),), radius=0.25,
                   rho=(1000.0, 100.0), mu=(10.0, 1.0), sigma=24.5, g=0.98, t_end=3.0, free_slip_axes=(0,),
                   path_top=1.4, resolution=10.0,
-                  description="2D rising bubble, Hysing et al. (2009) test case 1 (1000/100, sigma 24.5)")
-DESCRIPTION = CASE.description
+                  description=DESCRIPTION)
 OPTIONS = options_for(CASE)
 
 

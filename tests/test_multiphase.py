@@ -149,7 +149,7 @@ def test_short_tc1_run_rises_like_the_reference(outdir):
     np.testing.assert_allclose(tgt.values, d["bubble_centroid"][:, 1])
 
 
-@pytest.mark.slow  # ~6 min: 12 loss-and-gradient evaluations (experiments/calibrate_bubble_sigma.py runs it too)
+@pytest.mark.slow  # ~4 min: 12 loss-and-gradient evaluations (experiments/calibrate_bubble_sigma.py runs it too)
 def test_twin_calibration_recovers_sigma_from_a_centroid_series():
     """Twin experiment: y_c(t) of a hysing_tc1 run (r0/dx = 5, float64, fixed dt, 400 steps, sigma = 24.5) is the
     target; calibrate starts from sigma = 12. Measured: 24.32 (-0.7 %) after 12 iterations; 2 % allows the

@@ -26,16 +26,11 @@ def colour_field(x, volume, colour, h, grid_x, grid_y):
     from scipy.spatial import cKDTree
 
     pts = np.stack([grid_x.ravel(), grid_y.ravel()], axis=1)
-    tree = cKDTree(x)
-    reach = 2.0 * float(h.max())
-    num = np.zeros(len(pts))
-    den = np.zeros(len(pts))
-    for k, nb in enumerate(tree.query_ball_point(pts, reach)):
-        if nb:
-            nb = np.asarray(nb)
-            r = np.linalg.norm(x[nb] - pts[k], axis=1)
-            w = volume[nb] * _cubic(r / h[nb])
-            num[k], den[k] = np.sum(w * colour[nb]), np.sum(w)
+    # every (grid point, particle) pair closer than 2 h_max, as one sparse matrix (no per-point Python loop)
+    pairs = cKDTree(pts).sparse_distance_matrix(cKDTree(x), 2.0 * float(h.max()), output_type="coo_matrix")
+    w = volume[pairs.col] * _cubic(pairs.data / h[pairs.col])
+    num = np.bincount(pairs.row, w * colour[pairs.col], minlength=len(pts))
+    den = np.bincount(pairs.row, w, minlength=len(pts))
     return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0).reshape(grid_x.shape)
 
 

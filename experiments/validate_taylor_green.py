@@ -3,6 +3,8 @@
     python experiments/validate_taylor_green.py                 # dx = 1/25, 1/50, 1/100 to t = 1 (~5-10 min)
     python experiments/validate_taylor_green.py --quick         # dx = 1/20, 1/30, 1/40 to t = 0.5
     python experiments/validate_taylor_green.py --sensitivity   # what the error depends on (dx = 1/40, ~5 min)
+    python experiments/validate_taylor_green.py --compare       # + the former and the plain-shift schemes
+                                                                #   side by side, error vs CPU time (~15 min)
 
 Reference: ``../shared/reference/05_analytic/taylor_green_2d_Re100_decay.csv`` (exact decay of
 max|u| / U). Scene defaults (``jsph/scenes/taylor_green.py``): c0 = 10 U, background pressure
@@ -29,13 +31,25 @@ RE = 100.0
 B = -8 * math.pi**2 / RE
 
 
-def one(dx: float, t_end: float, dtype: str, n_frames: int):
+#: the schemes compared by --compare (scene options); "consistent" is the scene's default
+SCHEMES = {
+    "former (p_b = rho U^2, plain shift, no delta)": {"background_pressure": 1.0, "ale": False, "delta": 0.0},
+    "plain shift, p_b = 0, delta 0.1": {"background_pressure": 0.0, "ale": False, "delta": 0.1},
+    "consistent shift (ALE), p_b = 0, delta 0.1": {},
+}
+
+
+def one(dx: float, t_end: float, dtype: str, n_frames: int, tag: str = "", **options):
+    import time
+
     import jsph
     from jsph.io.hdf5 import read_diagnostics, read_frame
     from jsph.scenes.taylor_green import exact_velocity
 
-    scene = jsph.make_scene("taylor_green", dx=dx, t_end=t_end, dtype=dtype)
-    s = vl.run(scene, "taylor_green", f"n{round(1 / dx)}_{dtype}", n_frames=n_frames)
+    scene = jsph.make_scene("taylor_green", dx=dx, t_end=t_end, dtype=dtype, **options)
+    t0 = time.process_time()
+    s = vl.run(scene, "taylor_green", f"n{round(1 / dx)}_{dtype}{tag}", n_frames=n_frames)
+    cpu = time.process_time() - t0
     d = read_diagnostics(s.h5_path)
     fr = read_frame(s.h5_path, -1)
     u, v = exact_velocity(fr["position"], fr["time"], RE)
@@ -53,7 +67,47 @@ def one(dx: float, t_end: float, dtype: str, n_frames: int):
         "val": val,
         "rate": s.particle_steps_per_s,
         "stopped": s.stopped,
+        "cpu": cpu,
     }
+
+
+def compare(ns, t_end, dtype, command):
+    """The schemes of SCHEMES side by side at each resolution: errors at t_end and CPU time (this process)."""
+    rows, res = [], {}
+    for k, (label, options) in enumerate(SCHEMES.items()):
+        res[label] = [one(1.0 / n, t_end, dtype, n_frames=40, tag=f"_s{k}", **options) for n in ns]
+        for r in res[label]:
+            v = r["val"]
+            rows.append([label, f"1/{round(1 / r['dx'])}", r["steps"], r["cpu"], v["umax_rel_error_final"],
+                         v["amplitude_rel_error_final"], v["decay_rate_rel_error"], r["l2"]])
+            print(" | ".join(vl.fmt(c) for c in rows[-1]), flush=True)
+    text = "\n".join([
+        f"### Taylor-Green, Re = 100, {dtype}, t = {t_end:g}: schemes side by side",
+        "",
+        "CPU = process time of the whole run (compilation included) on this machine; errors against exp(b t).",
+        "",
+        vl.md_table(["scheme", "dx", "steps", "CPU s", f"u_max err t={t_end:g}", f"A err t={t_end:g}",
+                     "decay-rate err", "L2 vel err"], rows),
+    ])
+    vl.write_table("taylor_green_schemes", text, command.strip())
+    plt = vl.pyplot()
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2), dpi=110)
+    for label, rr in res.items():
+        cpu = [r["cpu"] for r in rr]
+        ax[0].loglog(cpu, [max(r["val"]["amplitude_rel_error_final"], 1e-5) for r in rr], "o-", label=label)
+        ax[1].loglog([r["dx"] for r in rr], [max(r["val"]["decay_rate_rel_error"], 1e-5) for r in rr], "o-",
+                     label=label)
+    ax[0].set_xlabel("CPU time [s] (one core)")
+    ax[0].set_ylabel(f"mode-amplitude error at t = {t_end:g}")
+    ax[0].set_title("accuracy against cost (dx = " + ", ".join(f"1/{n}" for n in ns) + ")")
+    ax[1].set_xlabel("dx")
+    ax[1].set_ylabel("decay-rate error")
+    ax[1].set_title("convergence")
+    for a in ax:
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(vl.figure_path("taylor_green_schemes"))
+    print("wrote", vl.figure_path("taylor_green_schemes"))
 
 
 def sensitivity(command: str):
@@ -65,13 +119,16 @@ def sensitivity(command: str):
 
     base = scene()
     variants = [
-        ("default (shifting C = U dt / h, p_b = rho U^2, c0 = 10 U, float32)", base),
+        ("default (consistent shift Ma = U / c0, p_b = 0, delta 0.1, c0 = 10 U, float32)", base),
         ("shifting x0.25", base.with_params(shifting=base.params.shifting * 0.25)),
         ("shifting x0.5", base.with_params(shifting=base.params.shifting * 0.5)),
         ("shifting x2", base.with_params(shifting=base.params.shifting * 2)),
         ("shifting x4", base.with_params(shifting=base.params.shifting * 4)),
         ("no shifting", scene(shifting=False)),
-        ("background pressure x4", base.with_params(background_pressure=base.params.background_pressure * 4)),
+        ("background pressure rho U^2", scene(background_pressure=1.0)),
+        ("background pressure 0.25 rho U^2", scene(background_pressure=0.25)),
+        ("plain shift (no ALE corrections)", scene(ale=False)),
+        ("no delta-SPH", scene(delta=0.0)),
         ("c0 = 20 U", scene(c0=20.0)),
         ("float64", None),  # built last: needs JAX's 64-bit mode, which the library never switches on itself
     ]
@@ -102,6 +159,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="dx = 1/20, 1/30, 1/40 to t = 0.5")
     ap.add_argument("--sensitivity", action="store_true", help="variants at dx = 1/40 (a second table)")
+    ap.add_argument("--compare", action="store_true", help="the schemes of SCHEMES side by side (another table)")
     ap.add_argument("--n", type=int, nargs="+", default=None, help="particles per side (default 25 50 100)")
     ap.add_argument("--t-end", type=float, default=None)
     ap.add_argument("--dtype", default="float32")
@@ -113,6 +171,8 @@ def main(argv=None):
     )
     if args.sensitivity:
         return sensitivity(command)
+    if args.compare:
+        return compare(ns, t_end, args.dtype, command)
     if args.dtype == "float64":  # the library never switches JAX's 64-bit mode on by itself
         import jax
 

@@ -99,8 +99,10 @@ SHARDED = textwrap.dedent("""
     a = jsph.run_batch(s, pb, 8, mesh=True, compiler_options=opts)
     b = jsph.run_batch(s, pb, 8, compiler_options=opts)
     assert a.final.position.shape[0] == 3
+    # the sharded program may sum in another order: float64 round-off of 8 steps of pair sums of O(1)
+    # values, O(1e-14) absolute (2.2e-14 measured on one of 768 velocities with the consistent shift)
     for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)):
-        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-12, atol=1e-13)
     print("sharded over", len(a.final.position.sharding.device_set), "devices: equal")
 """)
 

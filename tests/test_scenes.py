@@ -21,6 +21,7 @@ COARSE = {
     "dam_break": 0.05715 / 8,
     "dam_break_3d": 0.1,
     "taylor_green": 1 / 12,
+    "cavity": 1 / 12,
     "poiseuille": 1e-3 / 10,
     "hydrostatic": 0.1,
     "wedge_entry": 0.05,

@@ -1,9 +1,12 @@
 """Validation at small resolution against ``../shared/reference`` (analytic solutions, experiments).
 
 Each tolerance has a criterion that does not come from the code's own output:
-* Taylor-Green: half the effect of the smallest viscosity error the test must detect (x 1.4: the
-  decay rate +40 % -> 0.20; the mode amplitude at t = 0.5, exp(-0.4 * 8 pi^2 t / Re) - 1 = -15 %
-  -> 0.08; the max speed, noisier (one particle), 0.12); negative control: viscosity x 1.5 fails.
+* Taylor-Green: half the effect of the smallest viscosity error the test must detect (x 1.2, measured
+  at dx = 1/20: decay rate +18.5 % -> 0.09; mode amplitude at t = 0.5 -7.2 % -> 0.036; the max speed,
+  noisier (one particle), 0.12); negative control: viscosity x 1.2 fails.
+* lid-driven cavity: at dx = 1/25, t = 8 the centre-line RMS errors against Ghia's Re = 100 table are
+  2.3 % / 2.7 % of U (measured; 3.5 % allowed: the coarse run's boundary layer under the lid); the
+  same profiles against Ghia's Re = 400 table must fail (the check tells the Reynolds number apart).
 * Poiseuille: 2 % of u_max, below the 5-10 % effect of viscosity x 1.5 on the start-up profile
   at the three reference times; negative control: viscosity x 1.5 fails.
 * hydrostatic: starts from the wrong (uniform-density) state; tolerances = half a 2 % weight error;
@@ -30,10 +33,10 @@ from jsph.io.hdf5 import read_diagnostics
 pytestmark = needs_reference
 
 # ---------------------------------------------------------------- Taylor-Green (Re = 100)
-#: dx = 1/20, t = 0.5: measured u_max error 7.5 % (noisy: one particle's speed), mode amplitude 4.2 %
-#: low at t = 0.5, fitted decay rate 9.6 % too fast (dissipation of the particle disorder, see
-#: docs/validation.md); viscosity x1.5 gives 15-20 % / 60 %.
-TGV = {"dx": 1 / 20, "t_end": 0.5, "umax_max": 0.12, "amp_max": 0.08, "rate": 0.20}
+#: dx = 1/20, t = 0.5 (consistent shifting, no background pressure, delta 0.1): measured u_max error 4.8 %
+#: (noisy: one particle's speed), mode amplitude 0.9 % at most, fitted decay rate 0.03 %; viscosity x1.2:
+#: 7.2 % / 18.5 % (the former scheme, p_b = rho U^2 and the plain shift: 4.2 % / 9.6 % at x1.0)
+TGV = {"dx": 1 / 20, "t_end": 0.5, "umax_max": 0.12, "amp_max": 0.036, "rate": 0.09}
 
 
 def _tgv_errors(outdir, viscosity_factor=1.0):
@@ -60,10 +63,34 @@ def test_taylor_green_decay(tmp_path):
     assert v["umax_rel_error_max"] < TGV["umax_max"], v
     assert v["amplitude_rel_error_max"] < TGV["amp_max"], v
     assert v["decay_rate_rel_error"] < TGV["rate"], v
-    # and the wrong viscosity (x1.5) fails the same tolerances
-    broken = _tgv_errors(str(tmp_path / "broken"), 1.5)
-    print("TGV dx=1/20, viscosity x1.5:", broken)
+    # and the wrong viscosity (x1.2) fails the same tolerances
+    broken = _tgv_errors(str(tmp_path / "broken"), 1.2)
+    print("TGV dx=1/20, viscosity x1.2:", broken)
     assert not _tgv_passes(broken)
+
+
+# ---------------------------------------------------------------- lid-driven cavity (Ghia et al. 1982)
+#: dx = 1/25, t = 8: measured RMS errors u 2.25 %, v 2.66 % of U (max 6.0 % / 3.9 %); dx = 1/50, t = 20:
+#: 0.9 % / 1.4 % (docs/validation.md)
+CAVITY = {"n": 25, "t_end": 8.0, "rms": 0.035}
+
+
+def test_cavity_centrelines_match_ghia(tmp_path):
+    from jsph.io.hdf5 import read_frame
+    from jsph.scenes.cavity import centreline_errors
+
+    scene = jsph.make_scene("cavity", dx=1 / CAVITY["n"], t_end=CAVITY["t_end"])
+    s = run_quiet(scene, str(tmp_path), n_frames=4)
+    assert s.stopped is None
+    v = s.validation
+    print("\ncavity Re = 100, dx = 1/25:", v)
+    assert v["t_final"] >= CAVITY["t_end"] - 1e-6
+    assert v["u_centreline_rms_error"] < CAVITY["rms"], v
+    assert v["v_centreline_rms_error"] < CAVITY["rms"], v
+    # the same flow against the Re = 400 table: the measure separates Reynolds numbers
+    wrong = centreline_errors(read_frame(s.h5_path, -1), scene.scheme.n_fluid, 400.0, scene.scheme.kernel)
+    print("the same run against Ghia's Re = 400:", wrong)
+    assert max(wrong["u_centreline_rms_error"], wrong["v_centreline_rms_error"]) > CAVITY["rms"], wrong
 
 
 # ---------------------------------------------------------------- Poiseuille start-up (Morris et al. 1997)

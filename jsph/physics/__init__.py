@@ -1,5 +1,6 @@
 """Physics: pair terms (one per file, each an ``AbstractTerm``), pair geometry, EOS, smoothing length, modes."""
 
+from .ale import ALEDensity, ALEVelocity, ShiftingVelocity
 from .continuity import Continuity
 from .density_diffusion import DensityDiffusion
 from .energy import EnergyEquation
@@ -12,6 +13,7 @@ from .surface_tension import ColourGradient, CurvatureSums
 from .term import AbstractTerm
 from .viscosity import ArtificialViscosity, LaminarViscosity
 
-__all__ = ["AbstractTerm", "ArtificialViscosity", "ColourGradient", "Continuity", "CurvatureSums", "DensityDiffusion",
-           "EnergyEquation", "HAverage", "HMode", "LaminarViscosity", "MultiphasePressure", "MultiphaseViscosity",
-           "ParticleShifting", "PhaseArtificialViscosity", "PhaseDensityDiffusion", "PressureGradient", "Tait", "WallBC"]
+__all__ = ["ALEDensity", "ALEVelocity", "AbstractTerm", "ArtificialViscosity", "ColourGradient", "Continuity",
+           "CurvatureSums", "DensityDiffusion", "EnergyEquation", "HAverage", "HMode", "LaminarViscosity",
+           "MultiphasePressure", "MultiphaseViscosity", "ParticleShifting", "PhaseArtificialViscosity",
+           "PhaseDensityDiffusion", "PressureGradient", "ShiftingVelocity", "Tait", "WallBC"]

@@ -228,6 +228,23 @@ class SceneBuilder(BodyMixin, PhaseMixin):
         self.walls.insert(0, WallPart(x, s, mi, nominal, "tank"))
         return len(x)
 
+    def lid(self, lo, hi, *, material: int = 0) -> int:
+        """The lid of an open-topped tank [lo, hi] as its own wall block "lid" (``layers`` rows above hi across
+        the tank's full width, corners included), so that a motion can slide it (``SlidingWall("lid", u)``):
+        tank + lid = the closed tank. Uniform at dx; returns the number of lid particles."""
+        if self.tank_box is None or not self.tank_box[2]:
+            raise ValueError("lid: build an open-topped tank first (tank(lo, hi, open_top=True))")
+        t_lo, t_hi = self.tank_box[0], self.tank_box[1]
+        lo, hi = check_corners("lid", lo, hi, self.dim)
+        if np.any(np.abs(lo - t_lo) > 1e-9) or np.any(np.abs(hi - t_hi) > 1e-9):
+            raise ValueError(f"lid: box {lo.tolist()}-{hi.tolist()} is not the tank's {t_lo.tolist()}-{t_hi.tolist()}")
+        pad = self.layers * self.dx
+        box_lo, box_hi = lo - pad, hi + pad
+        box_lo[-1] = hi[-1]
+        g = obstacle_particles(box_lo, box_hi, self.dx, None)
+        self.walls.append(WallPart(g.position, g.spacing, self._material_index(material), self.dx, "lid"))
+        return len(g.position)
+
     def coarse_wall_spacing(self, lo, hi, *, open_top: bool = True) -> float:
         """The largest uniform wall spacing that matches the fluid along every face of the tank [lo, hi]:
         the smallest spacing of the fluid particles within 2 of their spacings of a wall face (dx for a

@@ -1,8 +1,14 @@
 """2D Taylor-Green vortex in the periodic unit box, Re = U L / nu = 100.
 
 u = -U e^{bt} cos(2 pi x) sin(2 pi y), v = U e^{bt} sin(2 pi x) cos(2 pi y), b = -8 pi^2 / Re;
-initial pressure p = -(rho U^2/4)(cos 4 pi x + cos 4 pi y) through the EOS (Tait, gamma = 7)
-with a background pressure p_b that keeps p > 0 (tensile-instability control).
+initial pressure p = -(rho U^2/4)(cos 4 pi x + cos 4 pi y) through the EOS (Tait, gamma = 7).
+Scheme (defaults): continuity + delta-SPH (0.1), pressure gradient, Morris laminar viscosity and
+consistent particle shifting (the shift as a transport velocity with its ALE corrections, Sun et al.
+2019, ``physics/ale.py``) with NO background pressure: a background pressure p_b in the momentum
+equation is a zero-order error force p_b sum_j (V_i^2 + V_j^2) grad W on disordered particles that
+turns the vortex's kinetic energy into noise (the decay was 5-6 % too fast at every resolution with
+p_b = rho U^2); the shift, not p_b, keeps the distribution regular. ``background_pressure=1 ale=false
+delta=0`` is the former scheme.
 Validation: max|u|(t) against U exp(-8 pi^2 t / Re) (``../shared/reference/05_analytic/
 taylor_green_2d_Re100_decay.csv``). Default dx = 1/50 (2500 particles), t_end = 0.5.
 """
@@ -24,10 +30,13 @@ DESCRIPTION = "2D periodic Taylor-Green vortex, Re = 100; u_max decay vs exp(-8 
 OPTIONS = {
     "re": Option(100.0, float, "Reynolds number U L / nu", lambda v: 1 <= v <= 1e4, "1..1e4"),
     "c0": Option(10.0, float, "sound speed (U = 1)", lambda v: v >= 2, ">= 2"),
-    "background_pressure": Option(1.0, float, "background pressure / (rho0 c0^2 / gamma) ... in units of rho U^2",
+    "background_pressure": Option(0.0, float, "background pressure / (rho0 c0^2 / gamma) ... in units of rho U^2",
                                   lambda v: v >= 0, ">= 0"),
     "shifting": Option(True, bool, "particle shifting (Sun et al. 2017)"),
+    "ale": Option(True, bool, "consistent shifting: the shift as a transport velocity with its ALE corrections "
+                  "(Sun et al. 2019; physics/ale.py); false: the plain displacement after each step"),
     "alpha": Option(0.0, float, "artificial viscosity alpha", lambda v: 0 <= v <= 2, "0..2"),
+    "delta": Option(0.1, float, "delta-SPH density diffusion coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
 }
 
 GAMMA = 7.0
@@ -37,7 +46,8 @@ def build(**given) -> Scene:
     opts = resolve_options("taylor_green", OPTIONS, given)
     preflight("taylor_green", opts, [0.0, 0.0], [1.0, 1.0], opts["dx"] or 1.0 / 50, length=1.0,
               minimum=10)  # before the solver loads
-    from ..physics import ArtificialViscosity, Continuity, LaminarViscosity, ParticleShifting, PressureGradient
+    from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, LaminarViscosity, ParticleShifting, PressureGradient
+    from ..physics.ale import ale_shifting_terms
     from ._analytic import KineticEnergyDecay
     from ._builder import SceneBuilder
 
@@ -65,10 +75,12 @@ def build(**given) -> Scene:
 
         return decay_errors(read_diagnostics(path), re)
 
+    shift = (ale_shifting_terms() if opts["ale"] else (ParticleShifting(),)) if opts["shifting"] else ()
     loss = KineticEnergyDecay("kinetic-energy decay vs exp(-16 pi^2 t/Re)", b.n_fluid, float(re))
     return b.build(t_end=0.5, dt=dt, alpha=opts["alpha"], shifting=U / c0,
-                   terms=(Continuity(), PressureGradient(), *([ArtificialViscosity()] if opts["alpha"] > 0 else []),
-                          LaminarViscosity(), *([ParticleShifting()] if opts["shifting"] else [])),
+                   delta=opts["delta"],
+                   terms=(Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(), *([ArtificialViscosity()] if opts["alpha"] > 0 else []),
+                          LaminarViscosity(), *shift),
                    diagnostics=diagnostics, validate=validate, analytic_loss=loss)
 
 

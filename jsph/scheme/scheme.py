@@ -69,8 +69,9 @@ class Scheme(eqx.Module):
         return [t for s in self.stages for t in getattr(s, "terms", ())]
 
     def produces(self, name: str) -> bool:
-        """True if some term produces ``name`` (e.g. 'shift', 'energy_rate')."""
-        return any(t.produces == name for t in self.terms())
+        """True if some term or stage produces ``name`` (e.g. 'shift', 'energy_rate')."""
+        return (any(t.produces == name for t in self.terms())
+                or any(name in getattr(s, "sets", ()) for s in self.stages))
 
     def describe(self) -> list[str]:
         """One line per stage (``jsph options``, HDF5 attrs)."""

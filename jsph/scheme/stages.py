@@ -6,11 +6,13 @@ EquationOfState   p = EOS(rho) on the fluid rows, per material
 WallBoundary      Adami, Hu & Adams (2012) pressure, density and ghost velocity of wall/body rows
 BodyLoads         force of the fluid on every body particle (the reaction of the momentum terms)
 BodyForce         + g on the fluid acceleration
+ShiftDisplacement shift = dt du (the consistent-shifting transport velocity, ``physics/ale.py``)
 """
 
 from __future__ import annotations
 
 import abc
+from typing import ClassVar
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -226,3 +228,19 @@ class BodyForce(AbstractStage):
 
     def __call__(self, scheme, ctx: Context, params) -> Context:
         return ctx.replace(derivatives=ctx.derivatives.add("acceleration", params.gravity))
+
+
+class ShiftDisplacement(AbstractStage):
+    """Derivatives.shift = dt du_i on the fluid rows: the step's displacement by the transport velocity du
+    (aux ``shift_velocity`` of ``physics.ale.ShiftingVelocity``), applied by the integrator after the step;
+    zero at initialisation (dt is None)."""
+
+    sets: ClassVar[tuple[str, ...]] = ("shift",)
+
+    def __call__(self, scheme, ctx: Context, params) -> Context:
+        from ..physics.ale import SHIFT_VELOCITY
+
+        if ctx.dt is None:
+            return ctx
+        du = ctx.aux[SHIFT_VELOCITY][scheme.layout.fluid]
+        return ctx.replace(derivatives=ctx.derivatives.add("shift", ctx.dt * du))

@@ -1,5 +1,7 @@
 """The standard weakly-compressible stage order (Shi et al. 2017 equations with variable h):
 
+  0. transport stage: the shifting velocity du (consistent shifting only,
+     ``physics/ale.py``; an auxiliary field the later terms read)             -> PairStage
   1. density stage: the pair terms producing d rho/dt (continuity, delta-SPH)   -> PairStage
   2. rho^{n+1} = rho^n + dt D (fluid)                                            -> DensityUpdate
   3. p = EOS(rho) per material (fluid)                                           -> EquationOfState
@@ -7,6 +9,7 @@
   5. force stage: every other pair term (pressure, viscosities, energy, shift)  -> PairStage
   6. force of the fluid on the rigid bodies (scenes with bodies)                 -> BodyLoads
   7. + g                                                                         -> BodyForce
+  8. shift = dt du (consistent shifting only)                                   -> ShiftDisplacement
 
 Forces see the density and pressure of step 2-3 (the semi-implicit KDK order of the seed's
 scheme): the density update lives in the stage list, not in the integrator, so this is the one
@@ -18,7 +21,8 @@ from __future__ import annotations
 from ..physics.continuity import Continuity
 from ..physics.pressure import PressureGradient
 from ..physics.viscosity import ArtificialViscosity
-from .stages import BodyForce, BodyLoads, DensityUpdate, EquationOfState, PairStage, WallBoundary
+from ..physics.ale import SHIFT_VELOCITY
+from .stages import BodyForce, BodyLoads, DensityUpdate, EquationOfState, PairStage, ShiftDisplacement, WallBoundary
 
 #: the terms of a scene that lists none: continuity, pressure gradient, Monaghan viscosity
 DEFAULT_TERMS = (Continuity(), PressureGradient(), ArtificialViscosity())
@@ -28,13 +32,18 @@ def wcsph_stages(terms=DEFAULT_TERMS, *, walls: bool = True, bodies: bool = Fals
     """The standard stages for ``terms`` (density-rate terms first, everything else in the force stage;
     ``bodies``: the loads on rigid bodies from the momentum terms)."""
     terms = tuple(terms)
+    transport = tuple(t for t in terms if t.produces == SHIFT_VELOCITY)
     density = tuple(t for t in terms if t.produces == "density_rate")
-    forces = tuple(t for t in terms if t.produces != "density_rate")
-    stages = [PairStage("density", density), DensityUpdate(), EquationOfState()]
+    forces = tuple(t for t in terms if t.produces not in ("density_rate", SHIFT_VELOCITY))
+    stages = [PairStage("transport", transport)] if transport else []
+    stages += [PairStage("density", density), DensityUpdate(), EquationOfState()]
     if walls:
         stages.append(WallBoundary())
     stages.append(PairStage("forces", forces))
     if bodies:
-        stages.append(BodyLoads(tuple(t for t in forces if t.produces == "acceleration" and t.neighbours == "all")))
+        stages.append(BodyLoads(tuple(t for t in forces if t.produces == "acceleration" and t.neighbours == "all"
+                                      and getattr(t, "is_force", True))))
     stages.append(BodyForce())
+    if transport:
+        stages.append(ShiftDisplacement())
     return tuple(stages)

@@ -1,0 +1,109 @@
+"""2D lid-driven cavity: the unit square, a lid sliding at U = 1, Re = U L / nu (Ghia et al. 1982).
+
+Walls are Adami et al. (2012) dummy particles on all four sides; the lid is its own wall block
+("lid", the top layers across the full width, corners included) that stays in place and moves
+tangentially (``SlidingWall``): the no-slip ghost velocity 2 u_lid - vtilde drives the flow. Scheme:
+continuity + delta-SPH, pressure gradient, Morris laminar viscosity, consistent particle shifting
+(``physics/ale.py``, Sun et al. 2019) with no background pressure (a background pressure in the
+momentum equation is a zero-order error force on disordered particles; the shift keeps the
+distribution regular instead). Tait EOS, c0 = 10 U.
+Validation: u(0.5, y) and v(x, 0.5) (Shepard-normalised kernel interpolation of the last frame) against
+Ghia et al. (1982), ``../shared/reference/05_analytic/ghia1982_ldc_*_centreline.csv``; error in units of U.
+Default dx = 1/50, t_end = 20 (Re = 100 is steady to < 0.5 % of U by t ~ 15; Re = 1000 needs dx <= 1/100
+and t ~ 50).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ._options import Option, preflight, resolve_options
+
+if TYPE_CHECKING:
+    from ._scene import Scene
+
+DESCRIPTION = "2D lid-driven cavity (Re = 100 / 1000); centre-line velocities vs Ghia et al. (1982)"
+
+OPTIONS = {
+    "re": Option(100.0, float, "Reynolds number U L / nu", lambda v: 1 <= v <= 1e4, "1..1e4"),
+    "c0": Option(10.0, float, "sound speed (U = 1)", lambda v: v >= 2, ">= 2"),
+    "background_pressure": Option(0.0, float, "background pressure in units of rho U^2", lambda v: v >= 0, ">= 0"),
+    "delta": Option(0.1, float, "delta-SPH coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
+    "ale": Option(True, bool, "consistent shifting (Sun et al. 2019); false: the plain shift after each step"),
+}
+
+GAMMA = 7.0
+U, L, RHO0 = 1.0, 1.0, 1.0
+GHIA_U = "05_analytic/ghia1982_ldc_u_vertical_centreline.csv"
+GHIA_V = "05_analytic/ghia1982_ldc_v_horizontal_centreline.csv"
+
+
+def build(**given) -> Scene:
+    opts = resolve_options("cavity", OPTIONS, given)
+    preflight("cavity", opts, [0.0, 0.0], [L, L], opts["dx"] or L / 50, length=L, minimum=10)
+    from ..integrator.motion import SlidingWall
+    from ..physics import Continuity, DensityDiffusion, LaminarViscosity, ParticleShifting, PressureGradient
+    from ..physics.ale import ale_shifting_terms
+    from ._builder import SceneBuilder
+
+    b = SceneBuilder("cavity", OPTIONS, given, dim=2, default_dx=L / 50, description=DESCRIPTION)
+    b.dx = L / int(round(L / b.dx))
+    layers = b.layers
+    nu = U * L / opts["re"]
+    b.material(rho0=RHO0, c0=opts["c0"], gamma=GAMMA, nu=nu, background_pressure=opts["background_pressure"] * U**2)
+    b.fluid([0.0, 0.0], [L, L], mass="reference")
+    b.tank([0.0, 0.0], [L, L], open_top=True)
+    b.lid([0.0, 0.0], [L, L])
+    b.domain([-2 * layers * b.dx, -2 * layers * b.dx], [L + 2 * layers * b.dx, L + 2 * layers * b.dx])
+    dt = b.stable_dt(u_ref=U)
+    nf = b.n_fluid
+    re = opts["re"]
+
+    def diagnostics(frame):
+        v = frame["velocity"][:nf]
+        return {"max_speed": float(np.max(np.linalg.norm(v, axis=1))),
+                "kinetic_energy": float(0.5 * np.sum(frame["mass"][:nf] * np.sum(v * v, 1)))}
+
+    def validate(path):
+        from ..io.hdf5 import read_frame
+
+        return centreline_errors(read_frame(path, -1), nf, re, b.kernel)
+
+    shift = ale_shifting_terms() if opts["ale"] else (ParticleShifting(),)
+    terms = (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),
+             LaminarViscosity(), *shift)
+    return b.build(t_end=20.0, dt=dt, delta=opts["delta"], shifting=U / opts["c0"], terms=terms,
+                   motions=(SlidingWall("lid", (U, 0.0)),), diagnostics=diagnostics, validate=validate)
+
+
+def interpolate(frame, nf: int, points, kernel):
+    """Shepard-normalised kernel interpolation of the fluid velocity at ``points`` [P, 2] (each particle's h)."""
+    import jax.numpy as jnp
+
+    x, v, m, rho, h = (np.asarray(frame[k])[:nf] for k in ("position", "velocity", "mass", "density", "h"))
+    r = np.linalg.norm(points[:, None, :] - x[None], axis=-1)
+    w = np.asarray(kernel.w(jnp.asarray(r), jnp.asarray(h[None, :]), 2)) * (m / rho)[None]
+    return (w @ v) / np.maximum(w.sum(1), 1e-300)[:, None]
+
+
+def centreline_errors(frame, nf: int, re: float, kernel) -> dict:
+    """u(0.5, y) and v(x, 0.5) against Ghia et al. (1982) at ``re`` (100, 400, 1000, ...): max and RMS error / U."""
+    from ..reference import read
+
+    col = f"Re{int(round(re))}"
+    gu, gv = read(GHIA_U), read(GHIA_V)
+    if col not in gu:
+        return {}
+    yu = gu["y"]
+    xv = gv["x"]
+    inner_u = (yu > 0) & (yu < 1)  # the wall values are boundary conditions, not results
+    inner_v = (xv > 0) & (xv < 1)
+    u = interpolate(frame, nf, np.stack([np.full(inner_u.sum(), 0.5), yu[inner_u]], 1), kernel)[:, 0]
+    v = interpolate(frame, nf, np.stack([xv[inner_v], np.full(inner_v.sum(), 0.5)], 1), kernel)[:, 1]
+    eu, ev = (u - gu[col][inner_u]) / U, (v - gv[col][inner_v]) / U
+    return {"t_final": float(frame["time"]), "u_centreline_max_error": float(np.abs(eu).max()),
+            "v_centreline_max_error": float(np.abs(ev).max()),
+            "u_centreline_rms_error": float(np.sqrt(np.mean(eu**2))),
+            "v_centreline_rms_error": float(np.sqrt(np.mean(ev**2)))}

@@ -73,8 +73,8 @@ def main(argv=None):
     text = "\n".join([
         f"### Lid-driven cavity, Re = {args.re:g}, t = {t_end:g}: centre lines against Ghia et al. (1982)",
         "",
-        "Errors in units of the lid speed U at Ghia's interior points (15 on each line). CPU: process time of"
-        " the run (compilation included). 'KE change' = |E(t_end) - E(3/4 t_end)| / E(t_end) (steadiness).",
+        ("Errors in units of the lid speed U at Ghia's interior points (15 on each line). CPU: process time of"
+         " the run (compilation included). 'KE change' = |E(t_end) - E(3/4 t_end)| / E(t_end) (steadiness)."),
         "",
         vl.md_table(["dx", "particles", "steps", "CPU s", "u(0.5, y) max err", "u rms err", "v(x, 0.5) max err",
                      "v rms err", "KE change"], rows + ([orders] if len(rows) > 2 else [])),

@@ -6,8 +6,9 @@
   interior particles, M = -sum_j x_ij (x) grad_i W_ij V_j the lattice's first moment (1e-9: round-off), and
   M is the identity to 1 % (the lattice sum of the cubic spline at h = 1.23 dx: 0.3 % measured), i.e. the
   corrections are du . grad rho and (grad u) du to that accuracy;
-* the integrator moves a particle by dt (v + du) and the step's shift equals dt du of the evaluation;
-* consistent shifting changes the Taylor-Green decay towards the exact one (dx = 1/20: pinned below).
+* the integrator drifts a particle by dt v^{n+1/2} and then shifts it by dt du evaluated at the drifted positions;
+* the momentum the consistent shift adds is exactly that of its velocity correction (the rest cancels).
+(The accuracy it buys is pinned by tests/test_validation.py: Taylor-Green and the lid-driven cavity.)
 """
 
 from __future__ import annotations
@@ -16,18 +17,14 @@ import math
 
 import jax.numpy as jnp
 import numpy as np
-import pytest
-from conftest import needs_reference, run_quiet
 
-import jsph
 from jsph.geometry import lattice
-from jsph.kernels import CubicSpline
+from jsph.layout import Layout
 from jsph.neighbors import AllPairs
 from jsph.params import Params
 from jsph.physics import Continuity, LaminarViscosity, PressureGradient
 from jsph.physics.ale import SHIFT_VELOCITY, ale_shifting_terms
 from jsph.scheme import Scheme, wcsph_stages
-from jsph.layout import Layout
 from jsph.space import Box
 from jsph.state import Particles
 
@@ -130,6 +127,7 @@ def test_ale_corrections_are_exact_for_linear_fields():
     """On a lattice the shift is ~0; prescribe du through the aux field instead and check the corrections."""
     from jsph.physics.ale import ALEDensity, ALEVelocity
     from jsph.scheme import PairStage
+    from jsph.scheme.stages import AbstractStage
 
     n_side, h_ratio = 16, 1.23
     dx = 1.0 / n_side
@@ -142,12 +140,7 @@ def test_ale_corrections_are_exact_for_linear_fields():
     box = Box([-1, -1], [2, 2])
     n = len(x)
 
-    class Prescribed(PairStage):
-        pass
-
-    import equinox as eqx
-
-    class SetShift(jsph.scheme.stages.AbstractStage):
+    class SetShift(AbstractStage):
         value: jnp.ndarray
 
         def __call__(self, scheme, ctx, params):
@@ -169,7 +162,6 @@ def test_ale_corrections_are_exact_for_linear_fields():
                                atol=1e-9)
     np.testing.assert_allclose(np.asarray(d.acceleration)[inner], (du @ moment @ grad_u.T)[inner], rtol=1e-9,
                                atol=1e-9)
-    del eqx, Prescribed
 
 
 def test_step_moves_by_v_plus_du():
@@ -177,7 +169,7 @@ def test_step_moves_by_v_plus_du():
     h_ratio = 1.23
     box = Box([0, 0], [1, 1], periodic=(True, True))
     scheme = _scheme(len(x), box)
-    p, (_, d0), params, nbrs = _evaluate(scheme, x, v, rho, m, spacing, h_ratio, 1e-3)
+    p, _, params, _ = _evaluate(scheme, x, v, rho, m, spacing, h_ratio, 1e-3)
     search = AllPairs(box, kappa=2.0)
     from jsph.integrator import kick_drift_kick
 
@@ -199,7 +191,6 @@ def test_step_moves_by_v_plus_du():
     moved = np.asarray(s1.particles.position) - x_half
     moved -= np.round(moved)
     np.testing.assert_allclose(moved, dt * ctx_du, rtol=1e-8, atol=1e-14)
-    del d0, nbrs
 
 
 def _shift_velocity(scheme, p, nbrs, params):

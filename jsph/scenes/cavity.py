@@ -49,7 +49,7 @@ def build(**given) -> Scene:
     from ._builder import SceneBuilder
 
     b = SceneBuilder("cavity", OPTIONS, given, dim=2, default_dx=L / 50, description=DESCRIPTION)
-    b.dx = L / int(round(L / b.dx))
+    b.dx = L / round(L / b.dx)
     layers = b.layers
     nu = U * L / opts["re"]
     b.material(rho0=RHO0, c0=opts["c0"], gamma=GAMMA, nu=nu, background_pressure=opts["background_pressure"] * U**2)
@@ -92,7 +92,7 @@ def centreline_errors(frame, nf: int, re: float, kernel) -> dict:
     """u(0.5, y) and v(x, 0.5) against Ghia et al. (1982) at ``re`` (100, 400, 1000, ...): max and RMS error / U."""
     from ..reference import read
 
-    col = f"Re{int(round(re))}"
+    col = f"Re{round(re)}"
     gu, gv = read(GHIA_U), read(GHIA_V)
     if col not in gu:
         return {}

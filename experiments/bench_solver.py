@@ -44,6 +44,10 @@ def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
 
     scene_name = {"tgv": "taylor_green", "db": "dam_break"}[case]
     opts = {"dx": dx, "dtype": dtype}
+    if case == "tgv":  # the benchmark's fixed workload: the TGV scheme of the earlier tables and of the peers'
+        # comparison (background pressure, plain shift, no delta-SPH), not the scene's newer default
+        # (consistent shift + delta-SPH: docs/validation.md; its cost is measured in docs/benchmarks.md)
+        opts.update(background_pressure=1.0, ale=False, delta=0.0)
     sc = jsph.make_scene(scene_name, time_step="fixed", **opts)  # the same steps as the peers' fixed dt
     st, _ = init_run(sc)
     no_stop = jnp.asarray(jnp.inf, st.time.dtype)

@@ -30,7 +30,7 @@ from ..params import Params
 from ..space import Box
 from ._common import assemble, finish_scene, fluid_fill, kernel_and_ratio, resolve_options
 from ._parts import (FluidPart, Material, WallPart, check_corners, coarse_wall_spacing, fit_tank_walls, graded_walls,
-                     initial_density, obstacle_particles, overlaps_box)
+                     initial_density, lid_particles, obstacle_particles, overlaps_box)
 from ._scene import COMMON_OPTIONS, Scene, stable_dt
 from ._bodies import BodyMixin
 from ._phases import PhaseMixin
@@ -110,15 +110,14 @@ class SceneBuilder(BodyMixin, PhaseMixin):
         return int(sum(len(w.position) for w in self.walls))
 
     def rows(self, block: str) -> slice:
-        """Rows of a block of the final particle order: "fluid", "walls" (all), "tank", "obstacle<i>"
+        """Rows of a block of the final particle order: "fluid", "walls" (all), "tank", "lid", "obstacle<i>"
         (the i-th obstacle added), e.g. ``frame["pressure"][b.rows("obstacle0")]`` in diagnostics."""
         nf = self.n_fluid
         if block == "fluid":
             return slice(0, nf)
         if block == "walls":
             return slice(nf, nf + self.n_wall)
-        has_tank = self.tank_box is not None
-        names = (["tank"] if has_tank else []) + [f"obstacle{i}" for i in range(len(self.obstacles))]
+        names = [w.name for w in self.walls]  # tank first, then lid and obstacles in the order added
         if block not in names:
             raise ValueError(f"block: {block!r} is not a block of scene {self.name!r}; valid: fluid, walls, "
                              f"{', '.join(names)}")
@@ -229,21 +228,10 @@ class SceneBuilder(BodyMixin, PhaseMixin):
         return len(x)
 
     def lid(self, lo, hi, *, material: int = 0) -> int:
-        """The lid of an open-topped tank [lo, hi] as its own wall block "lid" (``layers`` rows above hi across
-        the tank's full width, corners included), so that a motion can slide it (``SlidingWall("lid", u)``):
-        tank + lid = the closed tank. Uniform at dx; returns the number of lid particles."""
-        if self.tank_box is None or not self.tank_box[2]:
-            raise ValueError("lid: build an open-topped tank first (tank(lo, hi, open_top=True))")
-        t_lo, t_hi = self.tank_box[0], self.tank_box[1]
-        lo, hi = check_corners("lid", lo, hi, self.dim)
-        if np.any(np.abs(lo - t_lo) > 1e-9) or np.any(np.abs(hi - t_hi) > 1e-9):
-            raise ValueError(f"lid: box {lo.tolist()}-{hi.tolist()} is not the tank's {t_lo.tolist()}-{t_hi.tolist()}")
-        pad = self.layers * self.dx
-        box_lo, box_hi = lo - pad, hi + pad
-        box_lo[-1] = hi[-1]
-        g = obstacle_particles(box_lo, box_hi, self.dx, None)
-        self.walls.append(WallPart(g.position, g.spacing, self._material_index(material), self.dx, "lid"))
-        return len(g.position)
+        """The lid of the open tank [lo, hi] as wall block "lid" (tank + lid = the closed tank); returns its size."""
+        x = lid_particles(self.tank_box, lo, hi, self.dx, self.layers, self.dim)
+        self.walls.append(WallPart(x, np.full(len(x), self.dx), self._material_index(material), self.dx, "lid"))
+        return len(x)
 
     def coarse_wall_spacing(self, lo, hi, *, open_top: bool = True) -> float:
         """The largest uniform wall spacing that matches the fluid along every face of the tank [lo, hi]:

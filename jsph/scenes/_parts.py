@@ -145,6 +145,20 @@ def graded_walls(lo, hi, dx: float, layers: int, fine, law: dict, *, open_top: b
     return graded_tank_walls(lo, hi, spacing, layers, dx_min=dx, open_top=open_top)
 
 
+def lid_particles(tank_box, lo, hi, dx: float, layers: int, dim: int) -> np.ndarray:
+    """Wall particles of the lid of the open-topped tank ``tank_box`` = (lo, hi, open_top, open_axes) built by
+    ``SceneBuilder.tank``: ``layers`` rows of spacing dx above hi, from lo - layers dx to hi + layers dx."""
+    if tank_box is None or not tank_box[2]:
+        raise ValueError("lid: build an open-topped tank first (tank(lo, hi, open_top=True))")
+    lo, hi = check_corners("lid", lo, hi, dim)
+    if np.any(np.abs(lo - tank_box[0]) > 1e-9) or np.any(np.abs(hi - tank_box[1]) > 1e-9):
+        raise ValueError(f"lid: box {lo.tolist()}-{hi.tolist()} is not the tank's "
+                         f"{tank_box[0].tolist()}-{tank_box[1].tolist()}")
+    box_lo, box_hi = lo - layers * dx, hi + layers * dx
+    box_lo[-1] = hi[-1]
+    return obstacle_particles(box_lo, box_hi, dx, None).position
+
+
 def obstacle_particles(lo, hi, spacing: float, law: dict | None) -> GradedSet:
     """A solid rectangular obstacle of wall particles: a lattice of ``spacing``, or (``law`` given,
     a graded model) graded from ``spacing`` at every face to the model's ratio inside."""

@@ -14,8 +14,8 @@ d/dt|_{u + du} = D/Dt + du . grad (no term is dropped):
 
 (first-order-consistent difference gradients, V_j = m_j / rho_j). Without them a shifted particle
 carries its velocity and density to a place where the flow has other values: an error of order
-du . grad u per unit time that does not shrink with dx (the Taylor-Green decay error of the plain
-shift). Masses stay constant (as Sun et al. 2019), so total momentum is conserved to the order of
+du . grad u per unit time (on the Taylor-Green vortex it is small next to the error of a background
+pressure: docs/validation.md compares both). Masses stay constant (as Sun et al. 2019), so total momentum is conserved to the order of
 the correction only; positions take x += dt du after the step (``ShiftDisplacement``).
 """
 

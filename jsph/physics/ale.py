@@ -62,8 +62,7 @@ class ALEVelocity(AbstractTerm):
 
     produces: ClassVar[str] = "acceleration"
     neighbours: ClassVar[str] = "all"
-    #: not a force between particles: it exerts no reaction on a rigid body (left out of BodyLoads)
-    is_force: ClassVar[bool] = False
+    is_force: ClassVar[bool] = False  # not a force between particles: left out of BodyLoads
 
     def pair(self, pi, pj, g, params):
         return (pj.v - pi.v) * (jnp.dot(pi.aux[SHIFT_VELOCITY], g.grad_w) * pj.m / pj.rho)

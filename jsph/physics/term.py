@@ -19,6 +19,7 @@ The rows a term acts on are those of its stage (``scheme.stages.PairStage.rows``
 from __future__ import annotations
 
 import abc
+from typing import ClassVar
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -31,6 +32,8 @@ class AbstractTerm(eqx.Module):
 
     produces: eqx.AbstractClassVar[str]
     neighbours: eqx.AbstractClassVar[str]
+    #: False for a correction that is not a force between particles (it exerts no reaction on a rigid body)
+    is_force: ClassVar[bool] = True
 
     @abc.abstractmethod
     def pair(self, pi, pj, g, params):

@@ -71,7 +71,7 @@ class Scheme(eqx.Module):
     def produces(self, name: str) -> bool:
         """True if some term or stage produces ``name`` (e.g. 'shift', 'energy_rate')."""
         return (any(t.produces == name for t in self.terms())
-                or any(name in getattr(s, "sets", ()) for s in self.stages))
+                or any(name in s.sets for s in self.stages))
 
     def describe(self) -> list[str]:
         """One line per stage (``jsph options``, HDF5 attrs)."""

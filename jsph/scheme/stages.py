@@ -17,6 +17,7 @@ from typing import ClassVar
 import equinox as eqx
 import jax.numpy as jnp
 
+from ..physics.ale import SHIFT_VELOCITY
 from ..physics.pairs import gather, pair_sum
 from ..physics.term import AbstractTerm, total
 from ..physics.walls import wall_state, wall_sums
@@ -24,7 +25,10 @@ from .context import DERIVATIVE_FIELDS, Context
 
 
 class AbstractStage(eqx.Module):
-    """One step of a right-hand-side evaluation: ``stage(scheme, ctx, params) -> ctx``."""
+    """One step of a right-hand-side evaluation: ``stage(scheme, ctx, params) -> ctx``; ``sets``: the
+    Derivatives fields it writes itself (beyond those of its pair terms; ``Scheme.produces``)."""
+
+    sets: ClassVar[tuple[str, ...]] = ()
 
     @abc.abstractmethod
     def __call__(self, scheme, ctx: Context, params) -> Context:
@@ -238,8 +242,6 @@ class ShiftDisplacement(AbstractStage):
     sets: ClassVar[tuple[str, ...]] = ("shift",)
 
     def __call__(self, scheme, ctx: Context, params) -> Context:
-        from ..physics.ale import SHIFT_VELOCITY
-
         if ctx.dt is None:
             return ctx
         du = ctx.aux[SHIFT_VELOCITY][scheme.layout.fluid]

@@ -42,7 +42,7 @@ def wcsph_stages(terms=DEFAULT_TERMS, *, walls: bool = True, bodies: bool = Fals
     stages.append(PairStage("forces", forces))
     if bodies:
         stages.append(BodyLoads(tuple(t for t in forces if t.produces == "acceleration" and t.neighbours == "all"
-                                      and getattr(t, "is_force", True))))
+                                      and t.is_force)))
     stages.append(BodyForce())
     if transport:
         stages.append(ShiftDisplacement())

@@ -27,7 +27,7 @@ _EXPORTS = {
     "SlidingWall": "integrator",
     "Frame": "run.rollout", "Rollout": "run.rollout", "make_rollout": "run.rollout", "rollout": "run.rollout",
     "RolloutError": "run.flags", "SimulationError": "run.flags",
-    "run_batch": "run.batch", "sweep": "run.batch", "grid": "run.batch",
+    "run_batch": "run.batch", "sweep": "run.batch", "grid": "run.batch", "settle": "run.settle",
     "simulate": "driver", "RunSummary": "driver",
     "make_scene": "scenes", "SCENES": "scenes", "register_scene": "scenes", "scene_options": "scenes",
     "scene_names": "scenes", "SceneBuilder": "scenes", "Material": "scenes", "GradedReachWarning": "scenes",

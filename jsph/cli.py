@@ -146,6 +146,16 @@ def _literal(path: str, name: str):
 
 
 # ---------------------------------------------------------------- case files -> scenes
+def _has_option(name: str, option: str) -> bool:
+    """Whether the built-in or registered scene ``name`` documents ``option`` (False for unknown names)."""
+    from .scenes import scene_options
+
+    try:
+        return option in scene_options(name)
+    except (KeyError, ValueError):
+        return False
+
+
 def scene_from_case(case: dict):
     """The scene a (checked) case dict describes: built-in name or user file, options, then params."""
     from .scenes import make_scene
@@ -157,6 +167,9 @@ def scene_from_case(case: dict):
         jax.config.update("jax_enable_x64", True)
     if sc.get("path") and not os.path.isfile(sc["path"]):
         raise UsageError(f"scene.path: file {sc['path']!r} not found")
+    if not sc.get("path") and options.get("quiet_start", True) is not False and _has_option(sc["name"], "quiet_start"):
+        print(f"note: quiet start: relaxing {sc['name']}'s initial state onto the scheme's equilibrium "
+              "(jsph.run.settle; --set quiet_start=false skips it)", flush=True)
     scene = make_scene(sc.get("path") or sc["name"], **options)  # a path: the file's scene(**options)
     params = case.get("params", {})
     if params:
@@ -348,7 +361,9 @@ def _main(args) -> int:
                 print(f"{k:20s} {o.type.__name__:6s} default {o.default!r:12s} {' '.join(o.help.split())}")
             from .scenes import make_scene
 
-            print("stages and terms at the default options: " + "; ".join(make_scene(args.scene).scheme.describe()))
+            quiet = {"quiet_start": False} if _has_option(args.scene, "quiet_start") else {}  # the scheme only
+            print("stages and terms at the default options: "
+                  + "; ".join(make_scene(args.scene, **quiet).scheme.describe()))
             return 0
         if args.cmd == "calibrate":
             from .checks import check_unique

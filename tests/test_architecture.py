@@ -144,7 +144,7 @@ def test_bad_stage_definitions_are_one_line_errors():
 
 def _accelerated(a_wall):
     """The hydrostatic tank with its walls accelerating at ``a_wall`` (d = a t^2 / 2, u = a t)."""
-    scene = jsph.make_scene("hydrostatic", dx=0.1, dtype="float64", time_step="fixed")
+    scene = jsph.make_scene("hydrostatic", dx=0.1, dtype="float64", time_step="fixed", quiet_start=False)
     a = tuple(float(c) for c in a_wall)
 
     def trajectory(t):

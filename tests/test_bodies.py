@@ -139,7 +139,7 @@ def test_body_probes_read_the_pressure_on_the_body_and_move_with_it():
     X0 = np.asarray(state.bodies.position[0])
     np.testing.assert_allclose(X0 + off[0], [0.6, 0.3], atol=1e-12)
     with pytest.raises(ValueError, match="body_probes"):
-        ProbeSampler(jsph.make_scene("hydrostatic", dx=0.1, body_probes="0.5,0.5"))
+        ProbeSampler(jsph.make_scene("hydrostatic", dx=0.1, body_probes="0.5,0.5", quiet_start=False))
 
 
 def test_held_body_feels_archimedes_buoyancy():

@@ -206,7 +206,7 @@ def test_graded_reach_warning_names_ratio_and_remedies():
     """hydrostatic --graded 4: the 1 m tank is 15 dx from its walls, growth 1.1 needs ~36 dx to reach
     4 dx; the warning gives the reached ratio, why and what to change, and the options record it."""
     with pytest.warns(GradedReachWarning) as rec:
-        sc = make_scene("hydrostatic", graded=4.0)
+        sc = make_scene("hydrostatic", graded=4.0, quiet_start=False)
     msg = str(rec[0].message)
     assert "\n" not in msg
     reached = sc.options["graded_reached"]
@@ -218,14 +218,14 @@ def test_graded_reach_warning_names_ratio_and_remedies():
     g = float(re.search(r"set growth = ([0-9.]+)", msg).group(1))
     with warnings.catch_warnings():
         warnings.simplefilter("error", GradedReachWarning)
-        sc2 = make_scene("hydrostatic", graded=4.0, growth=g)
+        sc2 = make_scene("hydrostatic", graded=4.0, growth=g, quiet_start=False)
     assert sc2.options["graded_reached"] >= 0.95 * 4.0
 
 
 def test_graded_reach_no_warning_when_reached():
     with warnings.catch_warnings():
         warnings.simplefilter("error", GradedReachWarning)
-        sc = make_scene("hydrostatic", graded=2.0, growth=1.2)
+        sc = make_scene("hydrostatic", graded=2.0, growth=1.2, quiet_start=False)
     assert sc.options["graded_reached"] >= 1.9
 
 
@@ -412,7 +412,7 @@ def test_analytic_losses_match_their_formulas():
     assert got == pytest.approx(np.mean((np.asarray(ke, np.float64) / exact - 1) ** 2), rel=1e-4)
     assert "kinetic-energy decay" in tg.analytic_loss.description and nf == p0.n
 
-    hs = make_scene("hydrostatic", dx=0.1)
+    hs = make_scene("hydrostatic", dx=0.1, quiet_start=False)
     nf = _kinds(hs)[0]
     y = np.asarray(hs.particles.position, np.float64)[:nf, 1]
     pr = 1000 * 9.81 * (1.0 - y) * (1 + 0.01 * np.sin(7 * y))

@@ -183,7 +183,7 @@ def test_options_into_closed_pipe_is_quiet():
 
 @pytest.fixture(scope="module")
 def scene():
-    return jsph.make_scene("hydrostatic", dx=0.125, t_end=0.002)
+    return jsph.make_scene("hydrostatic", dx=0.125, t_end=0.002, quiet_start=False)
 
 
 LEAD = "needs the jsph.checks call in the lead's file (docs/reliability.md, wiring)"

@@ -39,7 +39,7 @@ def test_equal_levels_equal_the_scalar_ratio(mode):
 
 
 def test_scene_option_and_errors():
-    sc = jsph.make_scene("hydrostatic", graded=3.0, h_ratio_coarse=1.5)
+    sc = jsph.make_scene("hydrostatic", graded=3.0, h_ratio_coarse=1.5, quiet_start=False)
     nf = sc.scheme.n_fluid
     ratio = np.asarray(sc.particles.h / sc.particles.spacing)[:nf]
     sp = np.asarray(sc.particles.spacing)[:nf]
@@ -60,7 +60,8 @@ def test_scene_option_and_errors():
 def graded():
     """Graded hydrostatic tank (ratio 3), float64, two h levels, jittered start (off the kinks of
     Monaghan's viscosity switch, see tests/test_grad.py)."""
-    sc = jsph.make_scene("hydrostatic", graded=3.0, dx=1 / 10, h_ratio_coarse=1.23, dtype="float64")
+    sc = jsph.make_scene("hydrostatic", graded=3.0, dx=1 / 10, h_ratio_coarse=1.23, dtype="float64",
+                          quiet_start=False)
     nf = sc.scheme.n_fluid
     rng = np.random.default_rng(0)
     p0 = sc.particles

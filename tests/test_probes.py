@@ -84,14 +84,15 @@ def test_hydrostatic_wall_probes_and_probe_rate(tmp_path):
     * t = 0: the initial hydrostatic pressure varies along the wall only, where the cut support
       is symmetric, so the probe is exact up to the float32 pressure resolution (the EOS reads p
       from rho: c0^2 * eps * rho0 = 0.24 Pa = 2.4e-5 rho0 g H; bound 5e-5);
-    * over 0.3 s: the start-up acoustic oscillation of the tank (issue 12: up to 3 %; measured
-      2.5 % at H/20 and 1.8 % at H/40) bounds each sample by 4 % of rho0 g H; its time mean is the
+    * over 0.3 s: the start-up acoustic oscillation of the tank without the quiet start (issue 12: up to
+      3 %; measured 2.5 % at H/20 and 1.8 % at H/40 with the uncorrected gradient) bounds each sample by
+      4 % of rho0 g H; its time mean is the
       profile's bias (measured 0.53 / 0.26 / 0.08 % at both H/20 and H/40), bounded by 1 %."""
     from jsph.io.hdf5 import read_diagnostics, read_probes
 
     ys = np.asarray([0.2, 0.5, 0.8])
     scene = jsph.make_scene("hydrostatic", dx=1 / 20, t_end=0.3, probes=";".join(f"0,{y}" for y in ys),
-                            probe_dt=0.01)
+                            probe_dt=0.01, quiet_start=False)  # t = 0 is then the analytic field
     s = jsph.simulate(scene, out=str(tmp_path), n_frames=2, progress=False, png=False)
     pr = read_probes(s.h5_path)
     np.testing.assert_array_equal(pr["points"], [[0.0, y] for y in ys])

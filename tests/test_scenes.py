@@ -23,6 +23,7 @@ COARSE = {
     "taylor_green": 1 / 12,
     "cavity": 1 / 12,
     "poiseuille": 1e-3 / 10,
+    "couette": 1e-3 / 10,
     "hydrostatic": 0.1,
     "wedge_entry": 0.05,
     "wedge_drop": 0.05,

@@ -160,7 +160,7 @@ def _hydrostatic_average(outdir, gravity_factor=1.0):
     import h5py
     import jax.numpy as jnp
 
-    scene = jsph.make_scene("hydrostatic", dx=HYD["dx"], t_end=HYD["t_end"])
+    scene = jsph.make_scene("hydrostatic", dx=HYD["dx"], t_end=HYD["t_end"], quiet_start=False)  # replaced below
     nf = scene.scheme.n_fluid
     p = scene.particles
     rho = np.asarray(p.density).copy()

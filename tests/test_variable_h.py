@@ -310,7 +310,7 @@ def test_uniform_scene_same_for_every_h_mode_and_average():
     (float64, 15 steps of a walled hydrostatic tank: walls, EOS, delta-SPH, artificial viscosity).
     Not asserted bitwise: the two averages compile to differently fused code, so the runs agree to
     ``tol["jit"]`` (1e-12; measured 4e-14 in pressure relative to rho0 g H)."""
-    kw = {"dx": 1 / 12, "graded": 1.0, "dtype": "float64", "t_end": 0.05}
+    kw = {"dx": 1 / 12, "graded": 1.0, "dtype": "float64", "t_end": 0.05, "quiet_start": False}
     # physical scales of the tank (H = 1 m, rho0 = 1000, g = 9.81): errors relative to these
     g, rho0 = 9.81, 1000.0
     scale = {"position": 1.0, "velocity": np.sqrt(g), "density": rho0, "pressure": rho0 * g, "h": 1.0}

@@ -5,15 +5,17 @@ from .continuity import Continuity
 from .density_diffusion import DensityDiffusion
 from .energy import EnergyEquation
 from .eos import Tait
+from .free_surface import KernelGradient, PositionMoment
 from .modes import HAverage, HMode, WallBC
 from .multiphase import MultiphasePressure, MultiphaseViscosity, PhaseArtificialViscosity, PhaseDensityDiffusion
-from .pressure import PressureGradient
+from .pressure import CorrectedPressureGradient, PressureGradient
 from .shifting import ParticleShifting
 from .surface_tension import ColourGradient, CurvatureSums
 from .term import AbstractTerm
 from .viscosity import ArtificialViscosity, LaminarViscosity
 
 __all__ = ["ALEDensity", "ALEVelocity", "AbstractTerm", "ArtificialViscosity", "ColourGradient", "Continuity",
-           "CurvatureSums", "DensityDiffusion", "EnergyEquation", "HAverage", "HMode", "LaminarViscosity",
+           "CorrectedPressureGradient",
+           "CurvatureSums", "DensityDiffusion", "EnergyEquation", "HAverage", "HMode", "KernelGradient", "LaminarViscosity",
            "MultiphasePressure", "MultiphaseViscosity", "ParticleShifting", "PhaseArtificialViscosity",
-           "PhaseDensityDiffusion", "PressureGradient", "ShiftingVelocity", "Tait", "WallBC"]
+           "PhaseDensityDiffusion", "PositionMoment", "PressureGradient", "ShiftingVelocity", "Tait", "WallBC"]

@@ -68,6 +68,10 @@ class ALEVelocity(AbstractTerm):
         return (pj.v - pi.v) * (jnp.dot(pi.aux[SHIFT_VELOCITY], g.grad_w) * pj.m / pj.rho)
 
 
-def ale_shifting_terms() -> tuple:
-    """The three terms of consistent shifting (the transport velocity and both corrections)."""
-    return (ShiftingVelocity(), ALEDensity(), ALEVelocity())
+def ale_shifting_terms(free_surface: bool = False) -> tuple:
+    """The three terms of consistent shifting (the transport velocity and both corrections); ``free_surface``:
+    with the two sums of the delta+-SPH free-surface rule (``physics/free_surface.py``: du tangential in the
+    surface layers, zero on splashes), for scenes with a free surface."""
+    from .free_surface import free_surface_terms
+
+    return (ShiftingVelocity(), *(free_surface_terms() if free_surface else ()), ALEDensity(), ALEVelocity())

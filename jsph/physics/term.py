@@ -34,6 +34,8 @@ class AbstractTerm(eqx.Module):
     neighbours: eqx.AbstractClassVar[str]
     #: False for a correction that is not a force between particles (it exerts no reaction on a rigid body)
     is_force: ClassVar[bool] = True
+    #: auxiliary fields the term reads that an earlier stage must make (``scheme.wcsph.wcsph_stages`` adds it)
+    reads: ClassVar[tuple[str, ...]] = ()
 
     @abc.abstractmethod
     def pair(self, pi, pj, g, params):

@@ -25,7 +25,7 @@ COMMON = {
     "beta": Option(30.0, float, "deadrise angle [deg]", lambda v: 5 <= v <= 60, "5..60"),
     "depth": Option(1.1, float, "water depth D [m]", positive, "> 0"),
     "tank_width": Option(2.5, float, "tank width W [m] (the wedge enters at its centre)", positive, "> 0"),
-    "c0_factor": Option(12.0, float, "c0 = factor * max(V, sqrt(g D))", lambda v: v >= 5, ">= 5"),
+    "c0_factor": Option(12.0, float, "c0 = factor * max(V, sqrt(g D))", lambda v: 5 <= v <= 1e4, "5 <= c0_factor <= 1e4"),
     "alpha": Option(0.02, float, "artificial viscosity alpha", lambda v: 0 <= v <= 2, "0..2"),
     "delta": Option(0.1, float, "delta-SPH coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
 }

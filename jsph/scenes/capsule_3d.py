@@ -53,7 +53,7 @@ OPTIONS = {
                  "-30..30"),
     "pool": Option(10.0, float, "pool width and length [m]", lambda v: v >= 6, ">= 6"),
     "depth": Option(5.0, float, "water depth [m]", lambda v: v >= 2, ">= 2"),
-    "c0_factor": Option(12.0, float, "c0 = factor * entry speed", lambda v: v >= 5, ">= 5"),
+    "c0_factor": Option(12.0, float, "c0 = factor * entry speed", lambda v: 5 <= v <= 1e4, "5 <= c0_factor <= 1e4"),
     "alpha": Option(0.02, float, "artificial viscosity alpha", lambda v: 0 <= v <= 2, "0..2"),
     "delta": Option(0.1, float, "delta-SPH coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
 }

@@ -4,7 +4,10 @@ Column [0, a] x [0, H], H = height * a (default 2a), at the left wall of a tank 
 (L = tank_length * a, default 5a; tank_height default 1.5), walls of dummy particles (Adami et al. 2012,
 no-slip), Tait EOS (gamma = 7), c0 = c0_factor * sqrt(2 g H), artificial viscosity alpha = 0.02,
 delta-SPH 0.1, g = 9.81. Initial density is hydrostatic (no pressure shock). Pressure sensors are the
-common ``probes`` option (points on the walls, e.g. the downstream wall x = L).
+common ``probes`` option (points on the walls, e.g. the downstream wall x = L). ``shifting="consistent"``
+adds the consistent particle shift (Sun et al. 2019) with the delta+-SPH free-surface rule (Sun et al. 2017):
+a regular particle distribution instead of the pairing of the unshifted scheme (docs/validation.md,
+"Stability over schemes"); off by default (the validated front and P1 figures are without it).
 Validation (height = 2 only): surge front Z/a against T = t sqrt(2 g / a) for T <= 3
 (``../shared/reference/03_dam_break/martin_moyce_1952_surge_front_a2.25in_n2_2.csv``, a = 2.25 in = 0.05715 m).
 Default dx = a/25, t_end = 3.2 / sqrt(2 g / a).
@@ -27,6 +30,22 @@ the fine particles are
     spacing, h and mass, and the wall is ``layers`` of its own spacing deep (``graded_tank_walls``).
 A run to T <= 2.6 (``experiments/cost_accuracy.py``) never has fluid past x = 3.4a, so it sets
 fine_floor = 4; the tank itself (5a x 3a) is the same for every model.
+
+Obstacle (``obstacle`` = 'x0,y0,x1,y1', units of a; '' = none): a solid rectangle of wall particles
+at dx (block "obstacle0", rows after the tank), corners rounded to the particle grid; it must lie in
+the tank, clear of the column (x0 >= 1 or y0 >= height), >= 2 dx on every edge. Diagnostic
+``obstacle_penetrated``: fluid particles more than dx/2 inside it. Probes on its faces give the load.
+No published 2D obstacle data are in ../shared/reference (docs/validation.md: what is checked).
+Wet bed (``wet_bed`` = d/a, 0 = dry): still water [a, L] x [0, d] (whole rows of dx, >= 2, d < H;
+minus the obstacle), hydrostatic under its own surface y = d. The dry-bed front is then meaningless
+(the bed reaches the far wall); the diagnostic is ``bore_x_over_a``: the foremost x where the depth
+(fluid volume per bin of 4 dx, per unit length) exceeds d + (h_m - d)/2, halfway up the bore of
+Stoker's (1957) shallow-water solution (``_stoker.py``); ``validate`` then compares its speed with
+Stoker's for 4 <= t sqrt(g/H) <= the reflection or the far wall, where the bore h_m - d is >= 2 dx
+high (else None: the level would sit in the bins' noise) (``experiments/validate_dam_break_wet.py``:
+``--set a=0.6 --set height=0.5 --set wet_bed=0.125 --set tank_length=6.75``, d/H = 0.25).
+Graded models (graded > 1) refine the dry-bed surge only: with an obstacle or a bed they are refused.
+With obstacle '' and wet_bed 0 the scene is the one above, bit for bit.
 """
 
 from __future__ import annotations
@@ -37,6 +56,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..geometry import BoxSurface
+from . import _dam_break_extras as extras
+from ._dam_break_extras import box_ok
 from ._options import Option, positive, preflight, resolve_options
 
 if TYPE_CHECKING:
@@ -51,14 +72,22 @@ OPTIONS = {
     "tank_length": Option(5.0, float, "tank length in units of a", lambda v: v >= 1.5, ">= 1.5"),
     "tank_height": Option(1.5, float, "tank wall height in units of the column height", lambda v: 1 <= v <= 10,
                           "1 <= tank_height <= 10"),
-    "c0_factor": Option(10.0, float, "c0 = factor * sqrt(2 g 2a)", lambda v: v >= 2, ">= 2"),
+    "c0_factor": Option(10.0, float, "c0 = factor * sqrt(2 g H)", lambda v: 2 <= v <= 1e4, "2 <= c0_factor <= 1e4"),
     "alpha": Option(0.02, float, "artificial viscosity alpha", lambda v: 0 <= v <= 2, "0..2"),
     "delta": Option(0.1, float, "delta-SPH coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
+    "shifting": Option("none", str, "particle regularisation: none | consistent (the consistent shift of Sun et al. "
+                       "2019 with the delta+-SPH free-surface rule, Ma = 1 / c0_factor; physics/free_surface.py)",
+                       lambda v: v in ("none", "consistent"), "none | consistent"),
     "fine_faces": Option("+x,-y", str, "graded model: column faces kept at dx_min (comma-separated of "
                          "+x,-x,+y,-y, or 'all')", lambda v: _faces(v) is not None,
                          "'all' or a comma-separated subset of +x,-x,+y,-y"),
     "fine_floor": Option(0.0, float, "graded model: the floor wall is at dx_min for x <= fine_floor * a "
                          "(0 = the whole floor)", lambda v: v == 0 or v >= 1, "0 or >= 1"),
+    "obstacle": Option("", str, "rectangle 'x0,y0,x1,y1' of wall particles standing in the tank, units of a "
+                       "('' = none; e.g. '3,0,3.4,0.5')", box_ok,
+                       "'' or 'x0,y0,x1,y1' with x0 < x1, y0 < y1 (units of a)"),
+    "wet_bed": Option(0.0, float, "depth d of still water on the floor downstream of the column, units of a "
+                      "(0 = dry bed; d < height)", lambda v: 0 <= v < 10, "0 <= wet_bed < height"),
 }
 
 
@@ -83,7 +112,8 @@ def build(**given) -> Scene:
     a = opts["a"]
     dx = opts["dx"] or a / 25
     H = opts["height"] * a
-    preflight("dam_break", opts, [0.0, 0.0], [a, H], dx, length=min(a, H), minimum=6,  # before the solver loads
+    bed = min(opts["wet_bed"] / opts["height"], 1.0) * (opts["tank_length"] - 1.0) * a  # the bed's area / H
+    preflight("dam_break", opts, [0.0, 0.0], [a + bed, H], dx, length=min(a, H), minimum=6,  # before the solver
               tank=([0.0, 0.0], [opts["tank_length"] * a, opts["tank_height"] * H]))
     from ._builder import SceneBuilder
 
@@ -91,33 +121,54 @@ def build(**given) -> Scene:
     n_a = int(round(a / dx))
     b.dx = dx = a / n_a  # the column width is a whole number of particles
     L = round(opts["tank_length"] * n_a) * dx
+    extras.check_graded(opts)
+    box = extras.obstacle_box(opts, a, dx, L, H)
+    d = extras.bed_depth(opts, a, dx, H)
     c0 = opts["c0_factor"] * math.sqrt(2 * G * H)
     faces = _faces(opts["fine_faces"])
     b.material(rho0=RHO0, c0=c0, gamma=GAMMA)
     b.fluid([0.0, 0.0], [a, H], density="hydrostatic", roi=BoxSurface(faces=faces, fill="inside"))
+    if d > 0:  # still water under its own free surface y = d
+        b.fluid([a, 0.0], [L, d], density="hydrostatic")
     b.tank([0.0, 0.0], [L, opts["tank_height"] * H], open_top=True, fine=_fine_walls(opts, L, H, faces))
+    if box is not None:
+        b.obstacle(*box, spacing=dx)
     pad = b.layers * float(b.walls[0].spacing.max())
     b.domain([-pad - 0.2 * a, -pad - 0.2 * a], [L + pad + 0.2 * a, max(4.0, opts["tank_height"] + 1.0) * H])
     t_scale = math.sqrt(2 * G / a)
     nf = b.n_fluid
+    level = extras.bore_level(d, H) if d > 0 else None
 
     def diagnostics(frame):
         x = frame["position"][:nf]
-        on_floor = x[:, 1] < 3 * dx
-        front = float(x[on_floor, 0].max() + 0.5 * dx) if on_floor.any() else float("nan")
-        return {"front_Z_over_a": front / a, "T": frame["time"] * t_scale,
-                "column_height_over_a": float(x[x[:, 0] < 2 * dx, 1].max(initial=0.0) + 0.5 * dx) / a}
+        out = {"T": frame["time"] * t_scale,
+               "column_height_over_a": float(x[x[:, 0] < 2 * dx, 1].max(initial=0.0) + 0.5 * dx) / a}
+        if d > 0:
+            vol = frame["mass"][:nf] / frame["density"][:nf]
+            out["bore_x_over_a"] = extras.bore_front(x, vol, L=L, dx=dx, level=level) / a
+        else:
+            on_floor = x[:, 1] < 3 * dx
+            out["front_Z_over_a"] = float(x[on_floor, 0].max() + 0.5 * dx) / a if on_floor.any() else float("nan")
+        if box is not None:
+            out["obstacle_penetrated"] = float(extras.penetrated(x, *box, dx))
+        return out
 
     def validate(path):
         from ..io.hdf5 import read_diagnostics
 
-        if opts["height"] != 2.0:  # Martin & Moyce measured the n^2 = 2 column only
+        if d > 0:  # Stoker (1957): the bore speed after the collapse, where the bore is >= 2 dx high
+            if not extras.bore_resolved(d, H, dx):
+                return None
+            dg = read_diagnostics(path)
+            return extras.bore_speed_error(dg["time"], dg["bore_x_over_a"] * a, a=a, H=H, d=d, L=L, g=G)
+        if opts["height"] != 2.0 or box is not None:  # Martin & Moyce measured the n^2 = 2 column, no obstacle
             return None
-        d = read_diagnostics(path)
-        return surge_front_error(d["T"], d["front_Z_over_a"], t_max=3.0)
+        dg = read_diagnostics(path)
+        return surge_front_error(dg["T"], dg["front_Z_over_a"], t_max=3.0)
 
+    shift = 1.0 / opts["c0_factor"] if opts["shifting"] == "consistent" else 0.0  # Ma = U_ref / c0
     return b.build(t_end=3.2 / t_scale, alpha=opts["alpha"], delta=opts["delta"], u_ref=math.sqrt(2 * G * H),
-                   terms=_terms(opts), diagnostics=diagnostics,
+                   shifting=shift, terms=_terms(opts), diagnostics=diagnostics,
                    validate=validate)
 
 
@@ -177,8 +228,11 @@ def surge_front_error(T_sim, Z_sim, *, t_max: float = 3.0) -> dict:
 
 
 def _terms(opts: dict) -> tuple:
-    """Continuity (+ delta-SPH when delta > 0), pressure gradient, Monaghan viscosity."""
+    """Continuity (+ delta-SPH when delta > 0), pressure gradient, Monaghan viscosity (+ the consistent shift
+    with the free-surface rule when ``shifting`` is "consistent")."""
     from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, PressureGradient
+    from ..physics.ale import ale_shifting_terms
 
+    shift = ale_shifting_terms(free_surface=True) if opts["shifting"] == "consistent" else ()
     return (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),
-            ArtificialViscosity())
+            ArtificialViscosity(), *shift)

@@ -1,9 +1,15 @@
 """2D hydrostatic tank: water of depth H at rest in a tank of width W with Adami walls.
 
-Validation: after settling, p(y) against p = rho0 g (H - y) (``../shared/reference/05_analytic/
-hydrostatic_tank_profile.csv``; Adami, Hu & Adams 2012). Initial density is the exact Tait
-hydrostatic state, so there is no initial pressure shock.
-Options: depth H [m], width W [m], c0_factor (c0 = factor * sqrt(2 g H)), alpha, delta.
+Validation: p(y) against p = rho0 g (H - y) (``../shared/reference/05_analytic/
+hydrostatic_tank_profile.csv``; Adami, Hu & Adams 2012). The particles are laid out with the Tait
+density of p = rho0 g (H - y); with ``quiet_start`` (default) that state is then relaxed onto the discrete
+equilibrium of the scheme (``jsph.run.settle``: the scheme with a velocity damping for 20 / omega, omega =
+c0 pi / (2 H)), so the run starts at rest in balance instead of falling onto it and ringing.
+The pressure term is kernel-gradient corrected by default (``gradient_correction``: L_i = M_i^-1 inside the
+fluid, Bonet & Lok 1999), which removes the 0.32 % lattice-moment error of the uncorrected gradient at
+h = 1.23 dx: the profile then has the slope of the weakly compressible column (docs/validation.md).
+Options: depth H [m], width W [m], c0_factor (c0 = factor * sqrt(2 g H)), alpha, delta, gradient_correction,
+quiet_start.
 Default dx = H/30, t_end = 1 s (about 2 periods of the slowest sloshing mode are damped).
 """
 
@@ -25,9 +31,13 @@ DESCRIPTION = "2D water column at rest in a walled tank; pressure profile vs rho
 OPTIONS = {
     "depth": Option(1.0, float, "water depth H [m]", positive, "> 0"),
     "width": Option(1.0, float, "tank width W [m]", positive, "> 0"),
-    "c0_factor": Option(10.0, float, "c0 = factor * sqrt(2 g H)", lambda v: v >= 2, ">= 2"),
+    "c0_factor": Option(10.0, float, "c0 = factor * sqrt(2 g H)", lambda v: 2 <= v <= 1e4, "2 <= c0_factor <= 1e4"),
     "alpha": Option(0.05, float, "artificial viscosity alpha", lambda v: 0 <= v <= 2, "0..2"),
     "delta": Option(0.1, float, "delta-SPH coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
+    "gradient_correction": Option(True, bool, "kernel-gradient correction of the pressure term (Bonet & Lok 1999, "
+                                  "physics.pressure.CorrectedPressureGradient; false: the seed's uncorrected form)"),
+    "quiet_start": Option(True, bool, "relax the initial state onto the scheme's discrete equilibrium "
+                          "(jsph.run.settle; false: start from the Tait state of p = rho0 g (H - y))"),
 }
 
 G = 9.81
@@ -71,6 +81,10 @@ def build(**given) -> Scene:
     scene = b.build(t_end=1.0, alpha=opts["alpha"], delta=opts["delta"], u_ref=0.0,
                     terms=_terms(opts), diagnostics=diagnostics,
                     validate=validate)
+    if opts["quiet_start"]:
+        from ..run.settle import settle
+
+        scene = settle(scene)
     loss = HydrostaticPressure.create("final pressure vs rho0 g (H - y)", scene.particles, nf,
                                       depth=H, g=G, rho0=RHO0, dx=dx)
     return dataclasses.replace(scene, analytic_loss=loss)
@@ -94,8 +108,15 @@ def pressure_profile(y, p, H, bins=10):
 
 
 def _terms(opts: dict) -> tuple:
-    """Continuity (+ delta-SPH when delta > 0), pressure gradient, Monaghan viscosity."""
-    from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, PressureGradient
+    """Continuity (+ delta-SPH when delta > 0), pressure gradient (kernel-gradient corrected by default),
+    Monaghan viscosity."""
+    from ..physics import (
+        ArtificialViscosity,
+        Continuity,
+        CorrectedPressureGradient,
+        DensityDiffusion,
+        PressureGradient,
+    )
 
-    return (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),
-            ArtificialViscosity())
+    pressure = CorrectedPressureGradient() if opts["gradient_correction"] else PressureGradient()
+    return (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), pressure, ArtificialViscosity())

@@ -25,7 +25,7 @@ DESCRIPTION = "2D start-up Poiseuille flow (Morris et al. 1997); u(y,t) vs serie
 
 OPTIONS = {
     "length": Option(0.25, float, "periodic channel length in units of L", lambda v: v > 0, "> 0"),
-    "c0_factor": Option(10.0, float, "c0 = factor * u_max", lambda v: v >= 2, ">= 2"),
+    "c0_factor": Option(10.0, float, "c0 = factor * u_max", lambda v: 2 <= v <= 1e4, "2 <= c0_factor <= 1e4"),
 }
 
 NU, L, F, RHO0, GAMMA = 1e-6, 1e-3, 2e-4, 1000.0, 7.0

@@ -2,10 +2,12 @@
 
 from .context import Context, Derivatives
 from .scheme import Scheme
-from .stages import AbstractStage, BodyForce, BodyLoads, DensityUpdate, EquationOfState, PairStage, WallBoundary
+from .stages import (AbstractStage, BodyForce, BodyLoads, DensityUpdate, EquationOfState, PairStage, VelocityDamping,
+                     WallBoundary)
 from .multiphase import SurfaceForce, default_multiphase_terms, multiphase_stages
 from .wcsph import DEFAULT_TERMS, wcsph_stages
 
 __all__ = ["AbstractStage", "BodyForce", "BodyLoads", "Context", "DEFAULT_TERMS", "DensityUpdate", "Derivatives",
            "EquationOfState", "PairStage", "Scheme", "SurfaceForce", "WallBoundary", "default_multiphase_terms",
-           "multiphase_stages", "wcsph_stages"]
+           "multiphase_stages", "VelocityDamping",
+           "wcsph_stages"]

@@ -6,7 +6,10 @@ EquationOfState   p = EOS(rho) on the fluid rows, per material
 WallBoundary      Adami, Hu & Adams (2012) pressure, density and ghost velocity of wall/body rows
 BodyLoads         force of the fluid on every body particle (the reaction of the momentum terms)
 BodyForce         + g on the fluid acceleration
+VelocityDamping   - rate v on the fluid acceleration (the relaxation of a quiet start, ``run/settle.py``)
 ShiftDisplacement shift = dt du (the consistent-shifting transport velocity, ``physics/ale.py``)
+FreeSurfaceShift  du after the free-surface rule of delta+-SPH (``physics/free_surface.py``)
+GradientCorrection  L_i = M_i^-1 (inside the fluid) for the corrected pressure gradient
 """
 
 from __future__ import annotations
@@ -18,6 +21,8 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from ..physics.ale import SHIFT_VELOCITY
+from ..physics.free_surface import (GRADIENT_CORRECTION, KERNEL_GRADIENT, SURFACE_MOMENT, free_surface_shift,
+                                    gradient_correction)
 from ..physics.pairs import gather, pair_sum
 from ..physics.term import AbstractTerm, total
 from ..physics.walls import wall_state, wall_sums
@@ -232,6 +237,40 @@ class BodyForce(AbstractStage):
 
     def __call__(self, scheme, ctx: Context, params) -> Context:
         return ctx.replace(derivatives=ctx.derivatives.add("acceleration", params.gravity))
+
+
+class VelocityDamping(AbstractStage):
+    """dv/dt -= rate v on the fluid rows (v: the KDK half-step velocity the pair terms see).
+
+    Not physics: the relaxation force of a quiet start (``run.settle``), which damps the fluid onto the
+    discrete equilibrium of the scheme (dynamic relaxation, e.g. Otter 1966; the damped start of
+    DualSPHysics). ``rate`` [1/s] is static."""
+
+    rate: float = eqx.field(static=True)
+
+    def __call__(self, scheme, ctx: Context, params) -> Context:
+        v = ctx.v[scheme.layout.fluid]
+        return ctx.replace(derivatives=ctx.derivatives.add("acceleration", -self.rate * v))
+
+
+class FreeSurfaceShift(AbstractStage):
+    """du_i (aux ``shift_velocity``) of the fluid rows after the free-surface rule of Sun et al. (2017): zero on
+    splashes, tangential in the surface layers (``physics/free_surface.py``; reads the transport stage's
+    ``surface_moment`` and ``kernel_gradient``)."""
+
+    def __call__(self, scheme, ctx: Context, params) -> Context:
+        f = scheme.layout.fluid
+        du = ctx.aux[SHIFT_VELOCITY]
+        new, _ = free_surface_shift(du[f], ctx.aux[SURFACE_MOMENT][f], ctx.aux[KERNEL_GRADIENT][f])
+        return ctx.replace(aux={**ctx.aux, SHIFT_VELOCITY: du.at[f].set(new)})
+
+
+class GradientCorrection(AbstractStage):
+    """aux ``gradient_correction`` [N, d, d] = L_i from the ``surface_moment`` of an earlier stage
+    (``physics.free_surface.gradient_correction``: M_i^-1 inside the fluid, I elsewhere)."""
+
+    def __call__(self, scheme, ctx: Context, params) -> Context:
+        return ctx.replace(aux={**ctx.aux, GRADIENT_CORRECTION: gradient_correction(ctx.aux[SURFACE_MOMENT])})
 
 
 class ShiftDisplacement(AbstractStage):

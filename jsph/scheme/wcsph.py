@@ -1,7 +1,10 @@
 """The standard weakly-compressible stage order (Shi et al. 2017 equations with variable h):
 
+  -. moment stage over all rows: M_i for the kernel-gradient correction L_i (terms that read it:
+     ``physics.pressure.CorrectedPressureGradient``)                          -> PairStage, GradientCorrection
   0. transport stage: the shifting velocity du (consistent shifting only,
      ``physics/ale.py``; an auxiliary field the later terms read)             -> PairStage
+     [free surface: du's free-surface rule (``physics/free_surface.py``)]      -> FreeSurfaceShift
   1. density stage: the pair terms producing d rho/dt (continuity, delta-SPH)   -> PairStage
   2. rho^{n+1} = rho^n + dt D (fluid)                                            -> DensityUpdate
   3. p = EOS(rho) per material (fluid)                                           -> EquationOfState
@@ -22,7 +25,9 @@ from ..physics.continuity import Continuity
 from ..physics.pressure import PressureGradient
 from ..physics.viscosity import ArtificialViscosity
 from ..physics.ale import SHIFT_VELOCITY
-from .stages import BodyForce, BodyLoads, DensityUpdate, EquationOfState, PairStage, ShiftDisplacement, WallBoundary
+from ..physics.free_surface import GRADIENT_CORRECTION, KERNEL_GRADIENT, SURFACE_MOMENT, PositionMoment
+from .stages import (BodyForce, BodyLoads, DensityUpdate, EquationOfState, FreeSurfaceShift, GradientCorrection,
+                     PairStage, ShiftDisplacement, WallBoundary)
 
 #: the terms of a scene that lists none: continuity, pressure gradient, Monaghan viscosity
 DEFAULT_TERMS = (Continuity(), PressureGradient(), ArtificialViscosity())
@@ -32,10 +37,18 @@ def wcsph_stages(terms=DEFAULT_TERMS, *, walls: bool = True, bodies: bool = Fals
     """The standard stages for ``terms`` (density-rate terms first, everything else in the force stage;
     ``bodies``: the loads on rigid bodies from the momentum terms)."""
     terms = tuple(terms)
-    transport = tuple(t for t in terms if t.produces == SHIFT_VELOCITY)
+    transport_fields = (SHIFT_VELOCITY, SURFACE_MOMENT, KERNEL_GRADIENT)
+    corrected = any(GRADIENT_CORRECTION in t.reads for t in terms)
+    free_surface_rule = any(t.produces == KERNEL_GRADIENT for t in terms)  # physics.free_surface's shift rule
+    # with the correction, M comes from its own stage over all rows (walls get their own L), computed once
+    transport = tuple(t for t in terms if t.produces in transport_fields
+                      and not (corrected and t.produces == SURFACE_MOMENT))
     density = tuple(t for t in terms if t.produces == "density_rate")
-    forces = tuple(t for t in terms if t.produces not in ("density_rate", SHIFT_VELOCITY))
-    stages = [PairStage("transport", transport)] if transport else []
+    forces = tuple(t for t in terms if t.produces not in ("density_rate", *transport_fields))
+    stages = [PairStage("moment", (PositionMoment(),), rows="all"), GradientCorrection()] if corrected else []
+    stages += [PairStage("transport", transport)] if transport else []
+    if free_surface_rule and any(t.produces == SHIFT_VELOCITY for t in transport):
+        stages.append(FreeSurfaceShift())
     stages += [PairStage("density", density), DensityUpdate(), EquationOfState()]
     if walls:
         stages.append(WallBoundary())
@@ -44,6 +57,6 @@ def wcsph_stages(terms=DEFAULT_TERMS, *, walls: bool = True, bodies: bool = Fals
         stages.append(BodyLoads(tuple(t for t in forces if t.produces == "acceleration" and t.neighbours == "all"
                                       and t.is_force)))
     stages.append(BodyForce())
-    if transport:
+    if any(t.produces == SHIFT_VELOCITY for t in transport):
         stages.append(ShiftDisplacement())
     return tuple(stages)

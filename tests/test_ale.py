@@ -13,10 +13,10 @@
 
 from __future__ import annotations
 
-import math
-
 import jax.numpy as jnp
 import numpy as np
+from _cubic import cubic_grad as _grad
+from _cubic import cubic_w as _w
 
 from jsph.geometry import lattice
 from jsph.layout import Layout
@@ -47,22 +47,6 @@ def _periodic(n=12, jitter=0.2, seed=0):
 def _scheme(n, box):
     terms = (Continuity(), PressureGradient(), LaminarViscosity(), *ale_shifting_terms())
     return Scheme(box=box, layout=Layout.from_counts(n, 0), stages=wcsph_stages(terms, walls=False))
-
-
-def _w(r, h):
-    q = r / h
-    s = 10 / (7 * math.pi * h * h)
-    return s * np.where(q < 1, 1 - 1.5 * q**2 + 0.75 * q**3, np.where(q < 2, 0.25 * (2 - q) ** 3, 0.0))
-
-
-def _grad(xij, h):
-    r = np.linalg.norm(xij)
-    if r == 0:
-        return np.zeros(2)
-    q = r / h
-    s = 10 / (7 * math.pi * h * h)
-    dw = s / h * (-3 * q + 2.25 * q**2 if q < 1 else (-0.75 * (2 - q) ** 2 if q < 2 else 0.0))
-    return dw * xij / r
 
 
 def _reference(x, v, rho, m, h, h_ratio):

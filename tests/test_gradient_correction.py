@@ -11,10 +11,9 @@
 
 from __future__ import annotations
 
-import math
-
 import jax.numpy as jnp
 import numpy as np
+from _cubic import cubic_grad as _grad
 
 from jsph.geometry import lattice
 from jsph.layout import Layout
@@ -27,16 +26,6 @@ from jsph.space import Box
 from jsph.state import Particles
 
 H_RATIO = 1.23
-
-
-def _grad(xij, h):
-    r = np.linalg.norm(xij)
-    if r == 0:
-        return np.zeros(2)
-    q = r / h
-    s = 10 / (7 * math.pi * h * h)
-    dw = s / h * (-3 * q + 2.25 * q**2 if q < 1 else (-0.75 * (2 - q) ** 2 if q < 2 else 0.0))
-    return dw * xij / r
 
 
 def _reference(x, rho, m, p, h):

@@ -146,14 +146,16 @@ def _literal(path: str, name: str):
 
 
 # ---------------------------------------------------------------- case files -> scenes
-def _has_option(name: str, option: str) -> bool:
-    """Whether the built-in or registered scene ``name`` documents ``option`` (False for unknown names)."""
+def _has_option(name: str, option: str, mentions: str = "") -> bool:
+    """Whether the built-in or registered scene ``name`` documents ``option`` (with ``mentions`` in its help text;
+    False for unknown names)."""
     from .scenes import scene_options
 
     try:
-        return option in scene_options(name)
+        spec = scene_options(name)
     except (KeyError, ValueError):
         return False
+    return option in spec and mentions in spec[option].help
 
 
 def scene_from_case(case: dict):
@@ -167,7 +169,8 @@ def scene_from_case(case: dict):
         jax.config.update("jax_enable_x64", True)
     if sc.get("path") and not os.path.isfile(sc["path"]):
         raise UsageError(f"scene.path: file {sc['path']!r} not found")
-    if not sc.get("path") and options.get("quiet_start", True) is not False and _has_option(sc["name"], "quiet_start"):
+    settles = not sc.get("path") and _has_option(sc["name"], "quiet_start", "jsph.run.settle")
+    if settles and options.get("quiet_start", True) is not False:
         print(f"note: quiet start: relaxing {sc['name']}'s initial state onto the scheme's equilibrium "
               "(jsph.run.settle; --set quiet_start=false skips it)", flush=True)
     scene = make_scene(sc.get("path") or sc["name"], **options)  # a path: the file's scene(**options)

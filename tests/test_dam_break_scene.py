@@ -30,7 +30,7 @@ WET = {"a": 0.6, "height": 0.5, "wet_bed": 0.125}  # 2H x H column, H = 0.3 m, b
     ({"obstacle": "4,0,6,0.5"}, "obstacle: '4,0,6,0.5' is not inside the tank; valid: 0 <= x0 < x1 <= 5"),
     ({"obstacle": "3,0,3.05,0.5"}, ("obstacle: '3,0,3.05,0.5' is 1 particles across at dx = 0.04 a; "
                                     "valid: every edge >= 2 dx = 0.08 a")),
-    ({"wet_bed": -0.1}, "wet_bed: -0.1 is out of range; valid: 0 <= wet_bed < height"),
+    ({"wet_bed": -0.1}, "wet_bed: -0.1 is out of range; valid: 0 <= wet_bed < 10 (and < height)"),
     ({"wet_bed": 2.5}, "wet_bed: 2.5 is 62.5 rows of particles at dx = 0.04 a; valid: 2 dx = 0.08 <= wet_bed"),
     ({"wet_bed": 0.05}, "wet_bed: 0.05 is 1.25 rows"),
     ({"graded": 3.0, "obstacle": "3,0,3.4,0.5"}, "graded: 3.0 is out of range with obstacle set; valid: graded = 1"),

@@ -84,3 +84,12 @@ def test_settle_like_needs_the_same_fluid_rows():
     shifted = dataclasses.replace(a, particles=moved)
     with pytest.raises(ValueError, match="like: the relaxing scene's fluid starts elsewhere"):
         settle(a, like=shifted)
+
+
+def test_settle_needs_a_scene_at_rest():
+    """Prescribed wall motions (the Couette plate) or a moving fluid (Taylor-Green) are refused in one line: the
+    relaxation would shear or stir the fluid and copy back a state that does not belong to the scene's t = 0."""
+    with pytest.raises(ValueError, match="scene: settle needs still walls, 'couette'"):
+        settle(jsph.make_scene("couette", dx=1e-4))
+    with pytest.raises(ValueError, match="scene: settle needs a fluid at rest, 'taylor_green'"):
+        settle(jsph.make_scene("taylor_green", dx=0.1))

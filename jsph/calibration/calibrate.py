@@ -269,7 +269,8 @@ def _optimise(problem, optimizer, z, names, bnd, iterations, tol, callback, prog
 
 def _check_active(scene, names):
     """A fitted parameter must be read by some term of the scene (else its gradient is identically 0)."""
-    from ..physics import ArtificialViscosity, DensityDiffusion, EnergyEquation, LaminarViscosity, ParticleShifting
+    from ..physics import (ArtificialViscosity, DensityDiffusion, EnergyEquation, LaminarViscosity, ParticleShifting,
+                           ShiftingVelocity)
 
     kinds = {type(t) for t in scene.scheme.terms()}
     body = [k for k in names if k.startswith("body_")]
@@ -282,7 +283,7 @@ def _check_active(scene, names):
         raise ValueError("--param viscosity: this scene has no laminar viscosity term")
     if "delta" in names and DensityDiffusion not in kinds:
         raise ValueError("--param delta: this scene was built without delta-SPH (delta = 0); set delta > 0")
-    if "shifting" in names and ParticleShifting not in kinds:
+    if "shifting" in names and not kinds & {ParticleShifting, ShiftingVelocity}:
         raise ValueError("--param shifting: this scene does not use particle shifting")
 
 

@@ -18,6 +18,10 @@ wall is not "surface"). The normal is the direction of the kernel-sum (concentra
 n_i = - g_i / |g_i| with g_i = sum_j V_j grad_i W_ij, as in Lind, Xu, Stansby & Rogers (2012, JCP 231);
 Sun et al. use the renormalised gradient of lambda, which needs a second neighbour pass; both point along
 the outward normal of a surface. lambda enters only through comparisons (no gradient flows through it).
+Simplification: the rule acts on lambda alone; Sun et al. also project particles within a support of a surface
+particle whose own lambda exceeds 0.75 (a second neighbour pass). Measured on the dam break, lambda alone keeps
+the fluid packed (mean nearest-neighbour distance 0.97 dx, no swelling: docs/validation.md, "Stability over
+schemes").
 """
 
 from __future__ import annotations
@@ -76,7 +80,10 @@ def surface_lambda(moment):
     p = jnp.sqrt((diag + 2.0 * off) / 6.0)
     safe = jnp.where(p > 0, p, 1.0)
     b = (a - q[..., None, None] * jnp.eye(3, dtype=a.dtype)) / safe[..., None, None]
-    phi = jnp.arccos(jnp.clip(0.5 * jnp.linalg.det(b), -1.0, 1.0)) / 3.0
+    det = (b[..., 0, 0] * (b[..., 1, 1] * b[..., 2, 2] - b[..., 1, 2] * b[..., 2, 1])
+           - b[..., 0, 1] * (b[..., 1, 0] * b[..., 2, 2] - b[..., 1, 2] * b[..., 2, 0])
+           + b[..., 0, 2] * (b[..., 1, 0] * b[..., 2, 1] - b[..., 1, 1] * b[..., 2, 0]))
+    phi = jnp.arccos(jnp.clip(0.5 * det, -1.0, 1.0)) / 3.0
     return jnp.where(p > 0, q + 2.0 * p * jnp.cos(phi + 2.0 * jnp.pi / 3.0), q)
 
 

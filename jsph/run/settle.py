@@ -39,6 +39,7 @@ def settle(scene, *, duration: float | None = None, rate: float | None = None, l
     omega = c0 pi / (2 L), L the fluid's extent along gravity); like  the scene to relax in (default
     ``scene``): same fluid rows (count, masses, materials), e.g. the same fluid held by an extra wall.
     """
+    from ..integrator import FixedStep
     from ..scheme.stages import VelocityDamping
     from .rollout import rollout
 
@@ -46,6 +47,7 @@ def settle(scene, *, duration: float | None = None, rate: float | None = None, l
     nf = scene.scheme.n_fluid
     if like is not None:
         _check_like(scene, like)
+    _check_at_rest(host)
     omega = _slowest_acoustic(host)
     rate = omega if rate is None else float(rate)
     duration = 20.0 / omega if duration is None else float(duration)
@@ -59,7 +61,8 @@ def settle(scene, *, duration: float | None = None, rate: float | None = None, l
                          f"valid: rate <= {0.5 / dt:.4g}")
     damped = eqx.tree_at(lambda s: s.stages, host.scheme, host.scheme.stages + (VelocityDamping(rate),))
     relax = dataclasses.replace(host, scheme=damped)
-    out = rollout(relax, n_steps=max(1, int(math.ceil(duration / dt))))  # raises RolloutError on a bad flag
+    # the scene's reference step, fixed: the relaxation lasts ``duration`` and rate * dt is what was checked
+    out = rollout(relax, n_steps=max(1, math.ceil(duration / dt)), time_step=FixedStep(dt))  # RolloutError if bad
     fin, p = out.final, scene.particles
     rows = slice(0, nf)
     new = eqx.tree_at(
@@ -86,6 +89,17 @@ def _slowest_acoustic(scene) -> float:
         extent = float(np.max(x.max(axis=0) - x.min(axis=0))) + spacing
     c0 = float(np.max(np.asarray(scene.params.c0)))
     return c0 * math.pi / (2.0 * extent)
+
+
+def _check_at_rest(scene):
+    """A quiet start relaxes a fluid at rest among still walls: no prescribed motions, no rigid bodies."""
+    if scene.motions:
+        raise ValueError(f"scene: settle needs still walls, {scene.name!r} has prescribed motions or rigid bodies; "
+                         "valid: a scene at rest (relax a copy without them and pass it as like=)")
+    nf = scene.scheme.n_fluid
+    if bool(jnp.any(scene.particles.velocity[:nf] != 0)):
+        raise ValueError(f"scene: settle needs a fluid at rest, {scene.name!r} starts moving; valid: zero initial "
+                         "fluid velocity")
 
 
 def _check_like(scene, like):

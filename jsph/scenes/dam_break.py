@@ -87,7 +87,7 @@ OPTIONS = {
                        "('' = none; e.g. '3,0,3.4,0.5')", box_ok,
                        "'' or 'x0,y0,x1,y1' with x0 < x1, y0 < y1 (units of a)"),
     "wet_bed": Option(0.0, float, "depth d of still water on the floor downstream of the column, units of a "
-                      "(0 = dry bed; d < height)", lambda v: 0 <= v < 10, "0 <= wet_bed < height"),
+                      "(0 = dry bed; d < height)", lambda v: 0 <= v < 10, "0 <= wet_bed < 10 (and < height)"),
 }
 
 
@@ -157,7 +157,7 @@ def build(**given) -> Scene:
         from ..io.hdf5 import read_diagnostics
 
         if d > 0:  # Stoker (1957): the bore speed after the collapse, where the bore is >= 2 dx high
-            if not extras.bore_resolved(d, H, dx):
+            if box is not None or not extras.bore_resolved(d, H, dx):  # Stoker has no obstacle in the channel
                 return None
             dg = read_diagnostics(path)
             return extras.bore_speed_error(dg["time"], dg["bore_x_over_a"] * a, a=a, H=H, d=d, L=L, g=G)

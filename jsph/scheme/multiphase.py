@@ -42,6 +42,10 @@ def multiphase_stages(terms, *, walls: bool = True, surface_tension: bool = True
                       eps: float = 0.01) -> tuple:
     """The stages above for ``terms`` (density-rate terms first, the rest in the force stage)."""
     terms = tuple(terms)
+    for t in terms:
+        if t.reads:
+            raise ValueError(f"terms: {t.name} reads {', '.join(t.reads)}, which multiphase_stages does not make; "
+                             "valid: terms without such fields (e.g. PressureGradient for CorrectedPressureGradient)")
     density = tuple(t for t in terms if t.produces == "density_rate")
     forces = tuple(t for t in terms if t.produces != "density_rate")
     stages = [PairStage("density", density), DensityUpdate(), EquationOfState()]

@@ -39,7 +39,9 @@ def wcsph_stages(terms=DEFAULT_TERMS, *, walls: bool = True, bodies: bool = Fals
     terms = tuple(terms)
     transport_fields = (SHIFT_VELOCITY, SURFACE_MOMENT, KERNEL_GRADIENT)
     corrected = any(GRADIENT_CORRECTION in t.reads for t in terms)
-    free_surface_rule = any(t.produces == KERNEL_GRADIENT for t in terms)  # physics.free_surface's shift rule
+    # physics.free_surface's shift rule needs both of its sums (the moment may come from the correction's stage)
+    free_surface_rule = (any(t.produces == KERNEL_GRADIENT for t in terms)
+                         and (corrected or any(t.produces == SURFACE_MOMENT for t in terms)))
     # with the correction, M comes from its own stage over all rows (walls get their own L), computed once
     transport = tuple(t for t in terms if t.produces in transport_fields
                       and not (corrected and t.produces == SURFACE_MOMENT))

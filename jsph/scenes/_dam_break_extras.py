@@ -37,12 +37,6 @@ def parse_box(text: str):
     return x0, y0, x1, y1
 
 
-def box_ok(text: str) -> bool:
-    try:
-        parse_box(text)
-    except ValueError:
-        return False
-    return True
 
 
 def obstacle_box(opts: dict, a: float, dx: float, L: float, H: float):

@@ -15,14 +15,22 @@ import numpy as np
 
 from ..checks import ValidationError, finite_number
 
+def accepts(parse):
+    """An Option check from a parser: True where ``parse(value)`` does not raise ValueError."""
+    def ok(value) -> bool:
+        try:
+            parse(value)
+        except ValueError:
+            return False
+        return True
+
+    return ok
+
+
 def _points_ok(text: str) -> bool:
     from ..checks import parse_points
 
-    try:
-        parse_points(text)
-    except ValueError:
-        return False
-    return True
+    return accepts(parse_points)(text)
 
 
 #: the neighbour searches (``jsph.neighbors.METHODS``; the same names, checked by tests/test_layers.py)

@@ -57,8 +57,8 @@ import numpy as np
 
 from ..geometry import BoxSurface
 from . import _dam_break_extras as extras
-from ._dam_break_extras import box_ok
-from ._options import Option, positive, preflight, resolve_options
+from ._dam_break_extras import parse_box
+from ._options import Option, accepts, positive, preflight, resolve_options
 
 if TYPE_CHECKING:
     from ._scene import Scene
@@ -84,7 +84,7 @@ OPTIONS = {
     "fine_floor": Option(0.0, float, "graded model: the floor wall is at dx_min for x <= fine_floor * a "
                          "(0 = the whole floor)", lambda v: v == 0 or v >= 1, "0 or >= 1"),
     "obstacle": Option("", str, "rectangle 'x0,y0,x1,y1' of wall particles standing in the tank, units of a "
-                       "('' = none; e.g. '3,0,3.4,0.5')", box_ok,
+                       "('' = none; e.g. '3,0,3.4,0.5')", accepts(parse_box),
                        "'' or 'x0,y0,x1,y1' with x0 < x1, y0 < y1 (units of a)"),
     "wet_bed": Option(0.0, float, "depth d of still water on the floor downstream of the column, units of a "
                       "(0 = dry bed; d < height)", lambda v: 0 <= v < 10, "0 <= wet_bed < 10 (and < height)"),

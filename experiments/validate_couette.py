@@ -6,14 +6,15 @@
 
 nu = 1e-6 m^2/s, L = 1e-3 m, top plate sliding at v0 = 2.5e-5 m/s from t = 0 (Re = 0.025; the v0 of
 Morris et al. was not verified, see ``jsph/scenes/couette.py``), Adami no-slip walls, Morris laminar
-viscosity, c0 = 10 v0. Reference profiles: ``../shared/reference/05_analytic/
+viscosity (the scene's default: Laplacian-corrected, ``physics.viscous_correction``; and the plain operator,
+``viscous_correction=false``, side by side), c0 = 10 v0. Reference profiles: ``../shared/reference/05_analytic/
 couette_startup_morris1997_params.csv`` (series, 20000 terms) at t = 0.0225, 0.045, 0.1125, 0.225, 1 s.
 The scene's series (``series``) is first checked against the CSV. Frames are written every 0.0025 s, so a
 frame lands on each reference time; the SPH error there is max_i |u_i - u(y_i, t)| / v0 and the RMS over
 the fluid particles. A second error column scores the same frames against the series with the
-viscosity nu_eff = c nu that the Morris operator has on the lattice at h = 1.23 dx (c = 0.9865, the
-Poiseuille section of docs/validation.md): if that removes the error, the error is the operator's; and
-the viscosity factor nu_SPH / nu whose series fits each start-up frame best (least squares).
+viscosity nu_eff = c nu that the plain Morris operator has on the lattice at h = 1.23 dx (c = 0.9865 = d / tr B,
+``physics/viscous_correction.py``): if that removes the plain operator's error, the error is the operator's;
+and the viscosity factor nu_SPH / nu whose series fits each start-up frame best (least squares).
 Writes docs/tables/validation_couette.md and docs/figures/validation_couette.png.
 """
 
@@ -28,8 +29,10 @@ import validate_lib as vl
 T_REF = (0.0225, 0.045, 0.1125, 0.225, 1.0)
 FRAME_DT = 0.0025  # every reference time is a whole number of frames
 NU_EFF = (
-    0.9865  # discrete Laplacian of y^2 / 2 on the lattice at h = 1.23 dx (docs/validation.md, Poiseuille)
+    0.9865  # the plain Morris operator's Laplacian of y^2 / 2 on the lattice at h = 1.23 dx (tr B / d)
 )
+#: the two viscous operators: scene option viscous_correction
+OPERATORS = (("corrected", True), ("plain", False))
 
 
 def _series_nu(C, y, t, factor):
@@ -53,6 +56,35 @@ def _fitted_nu(C, y, u, t) -> float:
     return float(r.x)
 
 
+def _frame_errors(C, path, nf) -> dict:
+    """Per reference time: the frame's errors against the series (nu and nu_eff), signed mean, worst y, fit."""
+    import h5py
+
+    per_t = {}
+    with h5py.File(path, "r") as f:
+        times = f["time"][:]
+        for t in T_REF:
+            if t > times[-1] * (1 + 1e-6):  # float32 frame times
+                continue
+            k = int(np.argmin(np.abs(times - t)))
+            y = f["particles/position"][k][:nf, 1]
+            u = f["particles/velocity"][k][:nf, 0]
+            e = (u - C.series(y, float(times[k]))) / C.V0
+            e_eff = (u - _series_nu(C, y, float(times[k]), NU_EFF)) / C.V0
+            per_t[t] = {
+                "t_frame": float(times[k]),
+                "max": float(np.abs(e).max()),
+                "rms": float(np.sqrt(np.mean(e**2))),
+                "max_eff": float(np.abs(e_eff).max()),
+                "signed": float(e.mean()),
+                "y_worst": float(y[np.argmax(np.abs(e))] / C.L),
+                "nu_fit": _fitted_nu(C, y, u, float(times[k])),
+                "y": y,
+                "u": u,
+            }
+    return per_t
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
@@ -62,8 +94,6 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=None)
     ap.add_argument("--reuse", action="store_true", help="rebuild table and figure from the last runs' files")
     args = ap.parse_args(argv)
-    import h5py
-
     import jsph
     from jsph.reference import read
     from jsph.scenes import couette as C
@@ -83,105 +113,84 @@ def main(argv=None):
 
     results = []
     for n in ns:
-        scene = jsph.make_scene("couette", dx=C.L / n, t_end=t_end)
-        if args.reuse:
-            s = vl.previous_run(scene, "couette", f"n{n}")
-        else:
-            s = vl.run(scene, "couette", f"n{n}", n_frames=round(t_end / FRAME_DT))
-        nf = scene.scheme.n_fluid
-        per_t = {}
-        with h5py.File(s.h5_path, "r") as f:
-            times = f["time"][:]
-            for t in T_REF:
-                if t > times[-1] * (1 + 1e-6):  # float32 frame times
-                    continue
-                k = int(np.argmin(np.abs(times - t)))
-                y = f["particles/position"][k][:nf, 1]
-                u = f["particles/velocity"][k][:nf, 0]
-                e = (u - C.series(y, float(times[k]))) / C.V0
-                e_eff = (u - _series_nu(C, y, float(times[k]), NU_EFF)) / C.V0
-                per_t[t] = {
-                    "t_frame": float(times[k]),
-                    "max": float(np.abs(e).max()),
-                    "rms": float(np.sqrt(np.mean(e**2))),
-                    "max_eff": float(np.abs(e_eff).max()),
-                    "signed": float(e.mean()),
-                    "y_worst": float(y[np.argmax(np.abs(e))] / C.L),
-                    "nu_fit": _fitted_nu(C, y, u, float(times[k])),
-                    "y": y,
-                    "u": u,
-                }
-        results.append(
-            {"n": n, "dx": C.L / n, "particles": scene.particles.n, "steps": s.n_steps, "per_t": per_t}
-        )
-        print(f"  L/{n}: frames at " + ", ".join(f"{q['t_frame']:.6g}" for q in per_t.values()))
+        for op, corrected in OPERATORS:
+            scene = jsph.make_scene("couette", dx=C.L / n, t_end=t_end, viscous_correction=corrected)
+            tag = f"n{n}" if corrected else f"n{n}_{op}"
+            if args.reuse:
+                s = vl.previous_run(scene, "couette", tag)
+            else:
+                s = vl.run(scene, "couette", tag, n_frames=round(t_end / FRAME_DT))
+            results.append({"n": n, "op": op, "dx": C.L / n, "particles": scene.particles.n, "steps": s.n_steps,
+                            "per_t": _frame_errors(C, s.h5_path, scene.scheme.n_fluid)})
+            print(f"  L/{n} {op}: frames at " + ", ".join(f"{q['t_frame']:.6g}" for q in results[-1]["per_t"].values()))
 
     ts = [t for t in T_REF if t <= t_end + 1e-9]
     header = (
-        ["dx", "particles", "steps"] + [f"max err t={t:g}" for t in ts] + [f"rms err t={t:g}" for t in ts]
+        ["dx", "viscosity", "particles", "steps"] + [f"max err t={t:g}" for t in ts] + [f"rms err t={t:g}" for t in ts]
     )
-    rows = [
-        [f"L/{r['n']}", r["particles"], r["steps"]]
-        + [r["per_t"][t]["max"] for t in ts]
-        + [r["per_t"][t]["rms"] for t in ts]
-        for r in results
-    ]
-    if len(results) > 1:
-        dxs = [r["dx"] for r in results]
-        rows.append(
-            ["order (fit)", "", ""]
-            + [vl.fitted_order(dxs, [row[3 + i] for row in rows]) for i in range(len(header) - 3)]
-        )
-    # what the lattice viscosity alone does: series(nu_eff) - series(nu) on a fine grid of y
+    rows = []
+    for op, _ in OPERATORS:
+        mine = [r for r in results if r["op"] == op]
+        block = [
+            [f"L/{r['n']}", op, r["particles"], r["steps"]]
+            + [r["per_t"][t]["max"] for t in ts]
+            + [r["per_t"][t]["rms"] for t in ts]
+            for r in mine
+        ]
+        if len(mine) > 1:
+            dxs = [r["dx"] for r in mine]
+            block.append(
+                ["order (fit)", op, "", ""]
+                + [vl.fitted_order(dxs, [row[4 + i] for row in block]) for i in range(len(header) - 4)]
+            )
+        rows += block
+    # what the plain operator's lattice viscosity alone does: series(nu_eff) - series(nu) on a fine grid of y
     y_fine = np.linspace(0.0, C.L, 2001)
     floor = {t: (_series_nu(C, y_fine, t, NU_EFF) - C.series(y_fine, t)) / C.V0 for t in ts}
     rows.append(
-        [f"{NU_EFF} nu alone", "", ""]
+        [f"{NU_EFF} nu alone", "", "", ""]
         + [float(np.abs(floor[t]).max()) for t in ts]
         + [float(np.sqrt(np.mean(floor[t] ** 2))) for t in ts]
     )
     t_start = [t for t in ts if t < 0.5]
     header2 = (
-        ["dx"]
+        ["dx", "viscosity"]
         + [f"max err (nu_eff) t={t:g}" for t in ts]
         + [f"mean signed err t={t:g}" for t in ts]
         + [f"fitted nu/nu t={t:g}" for t in t_start]
         + [f"y/L of max err t={t:g}" for t in ts]
     )
     rows2 = [
-        [f"L/{r['n']}"]
+        [f"L/{r['n']}", r["op"]]
         + [r["per_t"][t]["max_eff"] for t in ts]
         + [r["per_t"][t]["signed"] for t in ts]
         + [r["per_t"][t]["nu_fit"] for t in t_start]
         + [r["per_t"][t]["y_worst"] for t in ts]
         for r in results
     ]
-    if len(results) > 1:  # the order of the errors left once the lattice viscosity is accounted for
-        rows2.append(
-            ["order (fit)"]
-            + [vl.fitted_order(dxs, [r["per_t"][t]["max_eff"] for r in results]) for t in ts]
-            + [""] * (len(header2) - 1 - len(ts))
-        )
     text = "\n".join(
         [
             "### Start-up Couette flow (Morris et al. 1997)",
             "",
             (
                 "Errors |u_SPH - u_series| / v0 over all fluid particles (v0 = 2.5e-5 m/s, the top plate's speed), in "
-                f"the frame at each reference time (frames every {FRAME_DT:g} s; the series at the frame's own time)."
+                f"the frame at each reference time (frames every {FRAME_DT:g} s; the series at the frame's own time). "
+                "viscosity: `corrected` = the scene's default (Laplacian-corrected Morris operator, "
+                "`physics.viscous_correction`), `plain` = `viscous_correction=false` (Morris et al. 1997 as published)."
             ),
             "",
             vl.md_table(header, rows),
             "",
             (
                 f"Last row: |series(nu_eff) - series(nu)| / v0 over 0 <= y <= L with nu_eff = {NU_EFF} nu, the error "
-                "a scheme with the Morris operator's lattice viscosity would have at any dx (RMS over a uniform y grid)."
+                "a scheme with the plain Morris operator's lattice viscosity (tr B / d at h = 1.23 dx) would have at "
+                "any dx (RMS over a uniform y grid)."
             ),
             "",
             (
-                f"The same frames against the series with nu_eff = {NU_EFF} nu (the Morris operator's lattice viscosity at "
-                "h = 1.23 dx), the mean signed error (u_SPH - u_series) / v0, the viscosity factor whose series fits "
-                "each start-up frame best (least squares over the fluid particles), and where the largest error sits:"
+                f"The same frames against the series with nu_eff = {NU_EFF} nu, the mean signed error "
+                "(u_SPH - u_series) / v0, the viscosity factor whose series fits each start-up frame best (least "
+                "squares over the fluid particles), and where the largest error sits:"
             ),
             "",
             vl.md_table(header2, rows2),
@@ -194,10 +203,11 @@ def main(argv=None):
     vl.write_table("couette", text, command.strip())
 
     plt = vl.pyplot()
+    shown = [r for r in results if r["op"] == "corrected"]
     fig, axes = plt.subplots(
-        1, len(results) + 1, figsize=(4.2 * (len(results) + 1), 4), dpi=110, squeeze=False
+        1, len(shown) + 1, figsize=(4.2 * (len(shown) + 1), 4), dpi=110, squeeze=False
     )
-    for ax, r in zip(axes[0], results):
+    for ax, r in zip(axes[0], shown):
         for t in ts:
             sel = ref["t_s"] == t
             ax.plot(ref["u_m_per_s"][sel] / C.V0, ref["y_m"][sel] / C.L, "k-", lw=1)
@@ -205,18 +215,18 @@ def main(argv=None):
             ax.plot(q["u"] / C.V0, q["y"] / C.L, ".", ms=2, label=f"t = {t:g} s")
         ax.set_xlabel("u / v0")
         ax.set_ylabel("y / L")
-        ax.set_title(f"dx = L/{r['n']} (lines: series)")
+        ax.set_title(f"dx = L/{r['n']}, corrected (lines: series)")
         ax.legend(fontsize=7)
     ax = axes[0][-1]
-    h = [r["dx"] / C.L for r in results]
+    plain = [r for r in results if r["op"] == "plain"]
+    h = [r["dx"] / C.L for r in shown]
     for t in ts:
-        (line,) = ax.loglog(h, [r["per_t"][t]["max"] for r in results], "o-", label=f"t = {t:g} s")
-        if t < 0.5:  # the steady state does not depend on nu
-            ax.loglog(h, [r["per_t"][t]["max_eff"] for r in results], "s--", ms=3, color=line.get_color())
+        (line,) = ax.loglog(h, [r["per_t"][t]["max"] for r in shown], "o-", label=f"t = {t:g} s")
+        ax.loglog(h, [r["per_t"][t]["max"] for r in plain], "s--", ms=3, color=line.get_color())
     ax.axhline(0.01, color="k", ls=":", lw=1, label="target 1 % of v0")
     ax.set_xlabel("dx / L")
     ax.set_ylabel("max |u - series| / v0")
-    ax.set_title("convergence (dashed: vs series at nu_eff)")
+    ax.set_title("convergence (solid: corrected, dashed: plain)")
     ax.set_ylim(3e-5, 2e-2)
     ax.legend(fontsize=6, ncol=2, loc="lower right")
     fig.tight_layout()

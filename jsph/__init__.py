@@ -20,6 +20,7 @@ _EXPORTS = {
     "Scheme": "scheme", "PairStage": "scheme", "Derivatives": "scheme", "wcsph_stages": "scheme",
     "AbstractTerm": "physics", "Continuity": "physics", "DensityDiffusion": "physics",
     "PressureGradient": "physics", "ArtificialViscosity": "physics", "LaminarViscosity": "physics",
+    "CorrectedLaminarViscosity": "physics",
     "EnergyEquation": "physics", "ParticleShifting": "physics", "ShiftingVelocity": "physics",
     "ALEDensity": "physics", "ALEVelocity": "physics",
     "SimState": "integrator", "StepInfo": "integrator", "kick_drift_kick": "integrator",

@@ -1,10 +1,12 @@
 """Start-up plane Couette flow (Morris, Fox & Zhu 1997) at a coarse size against the series solution.
 
 Tolerance: the target of issue 12, max |u - u_series| <= 1 % of the plate speed v0 at every reference
-time. Measured at dx = L/16 (adaptive dt, float32, frames every 0.0075 s): max 0.74 % / 0.56 % / 0.43 %
-of v0 at t = 0.0225 / 0.045 / 0.1125 s (the Morris operator's 1.35 % low lattice viscosity at h = 1.23 dx
-and the discretisation of the steep early profile under the plate); finer runs: docs/validation.md
-(``experiments/validate_couette.py``).
+time. Measured at dx = L/16 (adaptive dt, float32, frames every 0.0075 s), default (Laplacian-corrected)
+viscous operator: max 0.42 % / 0.24 % / 0.12 % of v0 at t = 0.0225 / 0.045 / 0.1125 s (the discretisation of
+the steep early profile under the plate); the plain Morris operator: 0.74 % / 0.56 % / 0.43 % (its 1.35 % low
+lattice viscosity at h = 1.23 dx), so the correction must halve the error or better at t >= 0.045 s (measured
+2.3x / 3.6x; 1.75x at the first time, where the early profile's discretisation dominates: not asserted there);
+finer runs: docs/validation.md (``experiments/validate_couette.py``).
 Negative control: viscosity x 1.2 (measured: max 3.73 % / 3.86 % / 3.80 % of v0) must fail it.
 """
 
@@ -21,10 +23,10 @@ COUETTE = {"n": 16, "t_end": 0.1125, "frames": 15, "tol": 0.01}
 TIMES = (0.0225, 0.045, 0.1125)
 
 
-def _run(outdir, viscosity_factor=1.0):
+def _run(outdir, viscosity_factor=1.0, **options):
     from jsph.scenes.couette import L
 
-    scene = jsph.make_scene("couette", dx=L / COUETTE["n"], t_end=COUETTE["t_end"])
+    scene = jsph.make_scene("couette", dx=L / COUETTE["n"], t_end=COUETTE["t_end"], **options)
     if viscosity_factor != 1.0:
         scene = scene.with_params(viscosity=scene.params.viscosity * viscosity_factor)
     s = run_quiet(scene, outdir, n_frames=COUETTE["frames"])
@@ -59,6 +61,11 @@ def test_couette_startup_matches_series(tmp_path):
     _, broken = _run(str(tmp_path / "broken"), 1.2)
     print("Couette dx=L/16, viscosity x1.2:", broken.validation)
     assert max(_max_errors(broken.validation)) > COUETTE["tol"], broken.validation
+    # the plain Morris operator lags by its lattice viscosity: the correction halves the error or better
+    _, plain = _run(str(tmp_path / "plain"), viscous_correction=False)
+    print("Couette dx=L/16, plain Morris operator:", plain.validation)
+    for e, p in zip(errors[1:], _max_errors(plain.validation)[1:]):
+        assert 2 * e < p, (errors, _max_errors(plain.validation))
 
 
 @needs_reference

@@ -355,7 +355,8 @@ def test_overflow_mid_run_by_compression(tmp_path):
     import jax.numpy as jnp
 
     p = eqx.tree_at(lambda s_: s_.velocity, p, jnp.asarray(v))
-    sc = dataclasses.replace(scene, particles=p).with_params(background_pressure=0.0)
+    # the former driver slack 1.25: the compression must outgrow the initial K mid-run
+    sc = dataclasses.replace(scene, particles=p, neighbor_slack=1.25).with_params(background_pressure=0.0)
     s = run_quiet(sc, str(tmp_path), t_end=0.06, n_frames=6)
     assert s.stopped is None
     assert s.n_reallocations >= 1

@@ -8,7 +8,9 @@ Each tolerance has a criterion that does not come from the code's own output:
   2.3 % / 2.7 % of U (measured; 3.5 % allowed: the coarse run's boundary layer under the lid); the
   same profiles against Ghia's Re = 400 table must fail (the check tells the Reynolds number apart).
 * Poiseuille: 2 % of u_max, below the 5-10 % effect of viscosity x 1.5 on the start-up profile
-  at the three reference times; negative control: viscosity x 1.5 fails.
+  at the three reference times; negative control: viscosity x 1.5 fails. Steady state (t = 1 s): the issue's
+  target, 1 % of u_max (measured at L/16: 0.73 % with the default Laplacian-corrected operator); negative
+  control: the plain Morris operator (measured 2.0 %: its lattice viscosity is 1.35 % low) fails it.
 * hydrostatic: starts from the wrong (uniform-density) state; tolerances = half a 2 % weight error;
   negative control: g x 1.02 fails (see HYD).
 * dam break: the literature band -- SPH and the experiment agree to within ~10-20 % on the front
@@ -119,6 +121,25 @@ def test_poiseuille_startup_matches_series(tmp_path):
     broken = _pois_errors(str(tmp_path / "broken"), 1.5)
     print("Poiseuille dx=L/16, viscosity x1.5:", broken)
     assert max(broken[k] for k in keys) > POIS["tol"], broken
+
+
+def _pois_steady_error(outdir, corrected):
+    from jsph.scenes.poiseuille import L
+
+    scene = jsph.make_scene("poiseuille", dx=L / POIS["n"], t_end=1.0, viscous_correction=corrected)
+    s = run_quiet(scene, outdir, n_frames=4)
+    assert s.stopped is None
+    return s.validation["u_max_error_over_umax_t1"]
+
+
+def test_poiseuille_steady_state_within_one_percent(tmp_path):
+    """Steady state at L/16 (t = 1 s, ~1,400 steps): within the 1 % target with the corrected viscous operator
+    (measured 0.73 %); the plain Morris operator (measured 2.0 %) must fail the same target."""
+    corrected = _pois_steady_error(str(tmp_path / "corrected"), True)
+    plain = _pois_steady_error(str(tmp_path / "plain"), False)
+    print(f"\nPoiseuille L/16 steady: corrected {corrected:.3%}, plain {plain:.3%}")
+    assert corrected < 0.01
+    assert plain > 0.01
 
 
 def test_poiseuille_series_matches_reference_csv():

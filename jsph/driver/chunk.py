@@ -26,7 +26,7 @@ def init_run(scene):
     fits: never evaluate with a truncated list), then the one initialisation path of every run."""
     p0, params, search, scheme = scene.particles, scene.params, scene.search, scene.scheme
     h0 = scheme.smoothing_length(p0, params)
-    nbrs = search.allocate(p0.position, h0)
+    nbrs = search.allocate(p0.position, h0, slack=scene.neighbor_slack)
     n_realloc = 0
     while int(nbrs.overflow):
         nbrs = search.reallocate(p0.position, h0, nbrs)

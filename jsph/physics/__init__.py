@@ -13,9 +13,11 @@ from .shifting import ParticleShifting
 from .surface_tension import ColourGradient, CurvatureSums
 from .term import AbstractTerm
 from .viscosity import ArtificialViscosity, LaminarViscosity
+from .viscous_correction import CorrectedLaminarViscosity, LaplacianMoment
 
 __all__ = ["ALEDensity", "ALEVelocity", "AbstractTerm", "ArtificialViscosity", "ColourGradient", "Continuity",
-           "CorrectedPressureGradient",
+           "CorrectedLaminarViscosity", "CorrectedPressureGradient",
            "CurvatureSums", "DensityDiffusion", "EnergyEquation", "HAverage", "HMode", "KernelGradient", "LaminarViscosity",
+           "LaplacianMoment",
            "MultiphasePressure", "MultiphaseViscosity", "ParticleShifting", "PhaseArtificialViscosity",
            "PhaseDensityDiffusion", "PositionMoment", "PressureGradient", "ShiftingVelocity", "Tait", "WallBC"]

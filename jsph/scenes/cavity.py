@@ -32,6 +32,9 @@ OPTIONS = {
     "background_pressure": Option(0.0, float, "background pressure in units of rho U^2", lambda v: v >= 0, ">= 0"),
     "delta": Option(0.1, float, "delta-SPH coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
     "ale": Option(True, bool, "consistent shifting (Sun et al. 2019); false: the plain shift after each step"),
+    "viscous_correction": Option(False, bool, "Laplacian-corrected Morris viscosity (s_i = d / tr B_i, "
+                                 "physics.viscous_correction; off by default: not measured on the cavity); "
+                                 "false: the plain Morris operator"),
 }
 
 GAMMA = 7.0
@@ -44,7 +47,8 @@ def build(**given) -> Scene:
     opts = resolve_options("cavity", OPTIONS, given)
     preflight("cavity", opts, [0.0, 0.0], [L, L], opts["dx"] or L / 50, length=L, minimum=10)
     from ..integrator.motion import SlidingWall
-    from ..physics import Continuity, DensityDiffusion, LaminarViscosity, ParticleShifting, PressureGradient
+    from ..physics import (Continuity, CorrectedLaminarViscosity, DensityDiffusion, LaminarViscosity, ParticleShifting,
+                           PressureGradient)
     from ..physics.ale import ale_shifting_terms
     from ._builder import SceneBuilder
 
@@ -72,8 +76,9 @@ def build(**given) -> Scene:
         return centreline_errors(read_frame(path, -1), nf, re, b.kernel)
 
     shift = ale_shifting_terms() if opts["ale"] else (ParticleShifting(),)
-    terms = (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),
-             LaminarViscosity(), *shift)
+    # no gravity: the Fourtakas correction is exactly zero, so it is not evaluated (same result to round-off)
+    terms = (Continuity(), *([DensityDiffusion(hydrostatic=False)] if opts["delta"] > 0 else []), PressureGradient(),
+             (CorrectedLaminarViscosity() if opts["viscous_correction"] else LaminarViscosity()), *shift)
     return b.build(t_end=20.0, dt=dt, delta=opts["delta"], shifting=U / opts["c0"], terms=terms,
                    motions=(SlidingWall("lid", (U, 0.0)),), diagnostics=diagnostics, validate=validate)
 

@@ -13,13 +13,15 @@ The top plate is its own wall block that stays in place and moves tangentially (
 cavity lid): the ghost velocity 2 v0 - vtilde drives the flow. It is built as a wall block exactly one
 period wide above the fluid (block "obstacle0"; ``SceneBuilder.lid`` would overhang the periodic axis);
 the bottom plate is the tank (block "tank", open top, open along x). Laminar viscosity of Morris et al.
-(1997), continuity, Tait EOS with c0 = c0_factor * v0, no body force.
+(1997), Laplacian-corrected by default (``viscous_correction``, ``physics.viscous_correction``), continuity,
+Tait EOS with c0 = c0_factor * v0, no body force.
 Validation: max and RMS of |u - u(y, t)| / v0 over the fluid particles at t = 0.0225, 0.045, 0.1125,
 0.225 s and at steady state (t = 1 s). Default dx = L/30, t_end = 0.25 s (steady state: t_end = 1).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -36,6 +38,8 @@ OPTIONS = {
     "length": Option(0.25, float, "periodic channel length in units of L", positive, "length > 0"),
     "c0_factor": Option(10.0, float, "c0 = factor * v0 (the plate speed; Mach 0.5 .. 1e-4)", lambda v: 2 <= v <= 1e4,
                         "2 <= c0_factor <= 1e4"),
+    "viscous_correction": Option(True, bool, "Laplacian-corrected Morris viscosity (s_i = d / tr B_i, "
+                                 "physics.viscous_correction); false: the plain Morris operator"),
 }
 
 NU, L, V0, RHO0, GAMMA = 1e-6, 1e-3, 2.5e-5, 1000.0, 7.0
@@ -48,7 +52,7 @@ def build(**given) -> Scene:
     preflight("couette", opts, [0.0, 0.0], [opts["length"] * L, L], opts["dx"] or L / 30, length=L,
               minimum=8)  # before the solver loads
     from ..integrator.motion import SlidingWall
-    from ..physics import Continuity, LaminarViscosity, PressureGradient
+    from ..physics import CorrectedLaminarViscosity, Continuity, LaminarViscosity, PressureGradient
     from ._builder import SceneBuilder
 
     b = SceneBuilder("couette", OPTIONS, given, dim=2, default_dx=L / 30, description=DESCRIPTION)
@@ -73,8 +77,12 @@ def build(**given) -> Scene:
     def validate(path):
         return profile_errors(path, nf)
 
-    return b.build(t_end=0.25, u_ref=V0, terms=(Continuity(), PressureGradient(), LaminarViscosity()),
-                   motions=(SlidingWall("obstacle0", (V0, 0.0)),), diagnostics=diagnostics, validate=validate)
+    viscosity = CorrectedLaminarViscosity() if opts["viscous_correction"] else LaminarViscosity()
+    scene = b.build(t_end=0.25, u_ref=V0, terms=(Continuity(), PressureGradient(), viscosity),
+                    motions=(SlidingWall("obstacle0", (V0, 0.0)),), diagnostics=diagnostics, validate=validate)
+    from ._scene import LATTICE_SLACK  # laminar: the rows slide along themselves, no count above the lattice's
+
+    return dataclasses.replace(scene, neighbor_slack=LATTICE_SLACK)
 
 
 def series(y, t, n_terms: int = 2000):

@@ -87,7 +87,9 @@ def build(**given) -> Scene:
         scene = settle(scene)
     loss = HydrostaticPressure.create("final pressure vs rho0 g (H - y)", scene.particles, nf,
                                       depth=H, g=G, rho0=RHO0, dx=dx)
-    return dataclasses.replace(scene, analytic_loss=loss)
+    from ._scene import LATTICE_SLACK  # the tank stays at rest: its lattice count holds
+
+    return dataclasses.replace(scene, analytic_loss=loss, neighbor_slack=LATTICE_SLACK)
 
 
 def hydrostatic_rho(y, H, c0):

@@ -3,7 +3,9 @@
 Fluid between no-slip plates at y = 0 and y = L (Adami wall particles), periodic in x
 (length 8 dx... ``length`` * L), driven from rest by a body force F along x:
 nu = 1e-6 m^2/s, L = 1e-3 m, F = 2e-4 m/s^2, rho0 = 1000 kg/m^3 -> u_max = F L^2/(8 nu) = 2.5e-5 m/s.
-Laminar viscosity of Morris et al. (1997), Tait EOS with c0 = c0_factor * u_max.
+Laminar viscosity of Morris et al. (1997), Laplacian-corrected by default (``viscous_correction``:
+``physics.viscous_correction``, the plain operator's lattice viscosity is 1.35 % low at h = 1.23 dx, which made
+the steady profile 1.4 % fast at every dx), Tait EOS with c0 = c0_factor * u_max.
 Validation: u(y, t) against the series solution (``../shared/reference/05_analytic/
 poiseuille_startup_morris1997_params.csv``) at t = 0.0225, 0.045, 0.1125, 0.225 s and steady state.
 Default dx = L/30, t_end = 0.25 s (steady state needs t ~ 1 s: set t_end).
@@ -11,6 +13,7 @@ Default dx = L/30, t_end = 0.25 s (steady state needs t ~ 1 s: set t_end).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -26,6 +29,8 @@ DESCRIPTION = "2D start-up Poiseuille flow (Morris et al. 1997); u(y,t) vs serie
 OPTIONS = {
     "length": Option(0.25, float, "periodic channel length in units of L", lambda v: v > 0, "> 0"),
     "c0_factor": Option(10.0, float, "c0 = factor * u_max", lambda v: 2 <= v <= 1e4, "2 <= c0_factor <= 1e4"),
+    "viscous_correction": Option(True, bool, "Laplacian-corrected Morris viscosity (s_i = d / tr B_i, "
+                                 "physics.viscous_correction); false: the plain Morris operator"),
 }
 
 NU, L, F, RHO0, GAMMA = 1e-6, 1e-3, 2e-4, 1000.0, 7.0
@@ -37,7 +42,7 @@ def build(**given) -> Scene:
     opts = resolve_options("poiseuille", OPTIONS, given)
     preflight("poiseuille", opts, [0.0, 0.0], [opts["length"] * L, L], opts["dx"] or L / 30, length=L,
               minimum=8)  # before the solver loads
-    from ..physics import Continuity, LaminarViscosity, PressureGradient
+    from ..physics import CorrectedLaminarViscosity, Continuity, LaminarViscosity, PressureGradient
     from ._analytic import PoiseuilleProfile
     from ._builder import SceneBuilder
 
@@ -76,8 +81,12 @@ def build(**given) -> Scene:
         return out
 
     loss = PoiseuilleProfile("final u(y) vs the start-up series", nf, F, L, NU, U_MAX)
-    return b.build(t_end=0.25, u_ref=U_MAX, terms=(Continuity(), PressureGradient(), LaminarViscosity()),
-                   diagnostics=diagnostics, validate=validate, analytic_loss=loss)
+    viscosity = CorrectedLaminarViscosity() if opts["viscous_correction"] else LaminarViscosity()
+    scene = b.build(t_end=0.25, u_ref=U_MAX, terms=(Continuity(), PressureGradient(), viscosity),
+                    diagnostics=diagnostics, validate=validate, analytic_loss=loss)
+    from ._scene import LATTICE_SLACK  # laminar: the rows slide along themselves, no count above the lattice's
+
+    return dataclasses.replace(scene, neighbor_slack=LATTICE_SLACK)
 
 
 def series(y, t, n_terms: int = 200):

@@ -37,6 +37,9 @@ OPTIONS = {
                   "(Sun et al. 2019; physics/ale.py); false: the plain displacement after each step"),
     "alpha": Option(0.0, float, "artificial viscosity alpha", lambda v: 0 <= v <= 2, "0..2"),
     "delta": Option(0.1, float, "delta-SPH density diffusion coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
+    "viscous_correction": Option(False, bool, "Laplacian-corrected Morris viscosity (s_i = d / tr B_i, "
+                                 "physics.viscous_correction; off by default: no gain measured on the disordered "
+                                 "vortex, docs/validation.md); false: the plain Morris operator"),
 }
 
 GAMMA = 7.0
@@ -46,7 +49,8 @@ def build(**given) -> Scene:
     opts = resolve_options("taylor_green", OPTIONS, given)
     preflight("taylor_green", opts, [0.0, 0.0], [1.0, 1.0], opts["dx"] or 1.0 / 50, length=1.0,
               minimum=10)  # before the solver loads
-    from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, LaminarViscosity, ParticleShifting, PressureGradient
+    from ..physics import (ArtificialViscosity, Continuity, CorrectedLaminarViscosity, DensityDiffusion, LaminarViscosity,
+                           ParticleShifting, PressureGradient)
     from ..physics.ale import ale_shifting_terms
     from ._analytic import KineticEnergyDecay
     from ._builder import SceneBuilder
@@ -77,10 +81,13 @@ def build(**given) -> Scene:
 
     shift = (ale_shifting_terms() if opts["ale"] else (ParticleShifting(),)) if opts["shifting"] else ()
     loss = KineticEnergyDecay("kinetic-energy decay vs exp(-16 pi^2 t/Re)", b.n_fluid, float(re))
+    viscosity = CorrectedLaminarViscosity() if opts["viscous_correction"] else LaminarViscosity()
+    # no gravity: the Fourtakas correction is exactly zero, so it is not evaluated (same result to round-off)
+    diffusion = [DensityDiffusion(hydrostatic=False)] if opts["delta"] > 0 else []
     return b.build(t_end=0.5, dt=dt, alpha=opts["alpha"], shifting=U / c0,
                    delta=opts["delta"],
-                   terms=(Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(), *([ArtificialViscosity()] if opts["alpha"] > 0 else []),
-                          LaminarViscosity(), *shift),
+                   terms=(Continuity(), *diffusion, PressureGradient(),
+                          *([ArtificialViscosity()] if opts["alpha"] > 0 else []), viscosity, *shift),
                    diagnostics=diagnostics, validate=validate, analytic_loss=loss)
 
 

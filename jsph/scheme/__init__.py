@@ -3,10 +3,11 @@
 from .context import Context, Derivatives
 from .scheme import Scheme
 from .stages import (AbstractStage, BodyForce, BodyLoads, DensityUpdate, EquationOfState, FreeSurfaceShift,
-                     GradientCorrection, PairStage, VelocityDamping, WallBoundary)
+                     GradientCorrection, PairStage, VelocityDamping, ViscousCorrection, WallBoundary)
 from .multiphase import SurfaceForce, default_multiphase_terms, multiphase_stages
 from .wcsph import DEFAULT_TERMS, wcsph_stages
 
 __all__ = ["AbstractStage", "BodyForce", "BodyLoads", "Context", "DEFAULT_TERMS", "DensityUpdate", "Derivatives",
            "EquationOfState", "PairStage", "Scheme", "SurfaceForce", "WallBoundary", "default_multiphase_terms",
-           "multiphase_stages", "FreeSurfaceShift", "GradientCorrection", "VelocityDamping", "wcsph_stages"]
+           "multiphase_stages", "FreeSurfaceShift", "GradientCorrection", "VelocityDamping", "ViscousCorrection",
+           "wcsph_stages"]

@@ -10,6 +10,7 @@ VelocityDamping   - rate v on the fluid acceleration (the relaxation of a quiet 
 ShiftDisplacement shift = dt du (the consistent-shifting transport velocity, ``physics/ale.py``)
 FreeSurfaceShift  du after the free-surface rule of delta+-SPH (``physics/free_surface.py``)
 GradientCorrection  L_i = M_i^-1 (inside the fluid) for the corrected pressure gradient
+ViscousCorrection   s_i = d / tr B_i (inside the fluid) for the Laplacian-corrected viscosity
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from ..physics.free_surface import (GRADIENT_CORRECTION, KERNEL_GRADIENT, SURFAC
                                     gradient_correction)
 from ..physics.pairs import gather, pair_sum
 from ..physics.term import AbstractTerm, total
+from ..physics.viscous_correction import LAPLACIAN_MOMENT, VISCOUS_CORRECTION, viscous_correction
 from ..physics.walls import wall_state, wall_sums
 from .context import DERIVATIVE_FIELDS, Context
 
@@ -271,6 +273,15 @@ class GradientCorrection(AbstractStage):
 
     def __call__(self, scheme, ctx: Context, params) -> Context:
         return ctx.replace(aux={**ctx.aux, GRADIENT_CORRECTION: gradient_correction(ctx.aux[SURFACE_MOMENT])})
+
+
+class ViscousCorrection(AbstractStage):
+    """aux ``viscous_correction`` [N] = s_i from the ``laplacian_moment`` and ``surface_moment`` of an earlier
+    stage (``physics.viscous_correction``: d / tr B_i inside the fluid, 1 elsewhere)."""
+
+    def __call__(self, scheme, ctx: Context, params) -> Context:
+        s = viscous_correction(ctx.aux[LAPLACIAN_MOMENT], ctx.aux[SURFACE_MOMENT])
+        return ctx.replace(aux={**ctx.aux, VISCOUS_CORRECTION: s})
 
 
 class ShiftDisplacement(AbstractStage):

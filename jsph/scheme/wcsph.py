@@ -1,7 +1,8 @@
 """The standard weakly-compressible stage order (Shi et al. 2017 equations with variable h):
 
   -. moment stage over all rows: M_i for the kernel-gradient correction L_i (terms that read it:
-     ``physics.pressure.CorrectedPressureGradient``)                          -> PairStage, GradientCorrection
+     ``physics.pressure.CorrectedPressureGradient``) and tr B_i for the
+     Laplacian correction s_i (``physics.viscous_correction``)   -> PairStage, GradientCorrection, ViscousCorrection
   0. transport stage: the shifting velocity du (consistent shifting only,
      ``physics/ale.py``; an auxiliary field the later terms read)             -> PairStage
      [free surface: du's free-surface rule (``physics/free_surface.py``)]      -> FreeSurfaceShift
@@ -26,8 +27,9 @@ from ..physics.pressure import PressureGradient
 from ..physics.viscosity import ArtificialViscosity
 from ..physics.ale import SHIFT_VELOCITY
 from ..physics.free_surface import GRADIENT_CORRECTION, KERNEL_GRADIENT, SURFACE_MOMENT, PositionMoment
+from ..physics.viscous_correction import VISCOUS_CORRECTION, LaplacianMoment
 from .stages import (BodyForce, BodyLoads, DensityUpdate, EquationOfState, FreeSurfaceShift, GradientCorrection,
-                     PairStage, ShiftDisplacement, WallBoundary)
+                     PairStage, ShiftDisplacement, ViscousCorrection, WallBoundary)
 
 #: the terms of a scene that lists none: continuity, pressure gradient, Monaghan viscosity
 DEFAULT_TERMS = (Continuity(), PressureGradient(), ArtificialViscosity())
@@ -39,15 +41,21 @@ def wcsph_stages(terms=DEFAULT_TERMS, *, walls: bool = True, bodies: bool = Fals
     terms = tuple(terms)
     transport_fields = (SHIFT_VELOCITY, SURFACE_MOMENT, KERNEL_GRADIENT)
     corrected = any(GRADIENT_CORRECTION in t.reads for t in terms)
+    viscous = any(VISCOUS_CORRECTION in t.reads for t in terms)
+    moments = corrected or viscous
     # physics.free_surface's shift rule needs both of its sums (the moment may come from the correction's stage)
     free_surface_rule = (any(t.produces == KERNEL_GRADIENT for t in terms)
-                         and (corrected or any(t.produces == SURFACE_MOMENT for t in terms)))
-    # with the correction, M comes from its own stage over all rows (walls get their own L), computed once
+                         and (moments or any(t.produces == SURFACE_MOMENT for t in terms)))
+    # with a correction, M comes from its own stage over all rows (walls get their own L), computed once
     transport = tuple(t for t in terms if t.produces in transport_fields
-                      and not (corrected and t.produces == SURFACE_MOMENT))
+                      and not (moments and t.produces == SURFACE_MOMENT))
     density = tuple(t for t in terms if t.produces == "density_rate")
     forces = tuple(t for t in terms if t.produces not in ("density_rate", *transport_fields))
-    stages = [PairStage("moment", (PositionMoment(),), rows="all"), GradientCorrection()] if corrected else []
+    stages = []
+    if moments:
+        stages.append(PairStage("moment", (PositionMoment(),) + ((LaplacianMoment(),) if viscous else ()), rows="all"))
+        stages += [GradientCorrection()] if corrected else []
+        stages += [ViscousCorrection()] if viscous else []
     stages += [PairStage("transport", transport)] if transport else []
     if free_surface_rule and any(t.produces == SHIFT_VELOCITY for t in transport):
         stages.append(FreeSurfaceShift())

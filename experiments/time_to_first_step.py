@@ -6,7 +6,8 @@ Each is a ``jsph run SCENE --t-end T --frames 1`` subprocess with T = 3 referenc
 are its wall time and the compile time the summary reports (time outside the step chunks), on one
 pinned core when run under ``taskset -c 1``. Writes docs/tables/time_to_first_step.md.
 
-    taskset -c 1 python experiments/time_to_first_step.py
+    taskset -c 1 python experiments/time_to_first_step.py                       # every built-in scene
+    taskset -c 1 python experiments/time_to_first_step.py dam_break taylor_green  # some
 """
 
 from __future__ import annotations
@@ -16,8 +17,6 @@ import subprocess
 import sys
 import tempfile
 import time
-
-SCENES = ("dam_break", "dam_break_3d", "taylor_green", "poiseuille", "hydrostatic")
 
 
 def _dt(scene: str) -> float:
@@ -35,9 +34,12 @@ def _run(scene: str, t_end: float, cache: str) -> float:
         return time.perf_counter() - t0
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    from jsph.scenes import scene_names
+
+    scenes = (sys.argv[1:] if argv is None else argv) or scene_names()
     rows = ["| scene | cold [s] | warm [s] | warm / cold |", "|---|---|---|---|"]
-    for scene in SCENES:
+    for scene in scenes:
         t_end = 3 * _dt(scene)
         with tempfile.TemporaryDirectory() as cache:
             cold = _run(scene, t_end, cache)

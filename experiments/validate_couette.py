@@ -115,7 +115,7 @@ def main(argv=None):
     for n in ns:
         for op, corrected in OPERATORS:
             scene = jsph.make_scene("couette", dx=C.L / n, t_end=t_end, viscous_correction=corrected)
-            tag = f"n{n}" if corrected else f"n{n}_{op}"
+            tag = f"n{n}_{op}"  # the operator in the run name (--reuse must not mix them)
             if args.reuse:
                 s = vl.previous_run(scene, "couette", tag)
             else:

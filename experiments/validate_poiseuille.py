@@ -78,7 +78,7 @@ def main(argv=None):
             scene = jsph.make_scene("poiseuille", dx=P.L / n, t_end=t_end, viscous_correction=corrected)
             # frames every 0.0225 s / 4 so that every reference time is within dt/2 of a frame
             n_frames = int(np.ceil(t_end / (0.0225 / 4)))
-            s = vl.run(scene, "poiseuille", f"n{n}" if corrected else f"n{n}_{op}", n_frames=n_frames)
+            s = vl.run(scene, "poiseuille", f"n{n}_{op}", n_frames=n_frames)
             results.append({"n": n, "op": op, "dx": P.L / n, "particles": scene.particles.n, "steps": s.n_steps,
                             "per_t": _frame_errors(P, s.h5_path, scene.scheme.n_fluid)})
 

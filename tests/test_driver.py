@@ -355,7 +355,7 @@ def test_overflow_mid_run_by_compression(tmp_path):
     import jax.numpy as jnp
 
     p = eqx.tree_at(lambda s_: s_.velocity, p, jnp.asarray(v))
-    # the former driver slack 1.25: the compression must outgrow the initial K mid-run
+    # the default slack 1.25 (the TGV scene asks for 1.5): the compression must outgrow the initial K mid-run
     sc = dataclasses.replace(scene, particles=p, neighbor_slack=1.25).with_params(background_pressure=0.0)
     s = run_quiet(sc, str(tmp_path), t_end=0.06, n_frames=6)
     assert s.stopped is None
@@ -424,3 +424,10 @@ def test_summary_separates_compilation_from_time_stepping(tmp_path):
     assert "of which compiling" in a.lines()[1]
     b = jsph.simulate(scene, out=str(tmp_path / "b"), progress=False, png=False, n_frames=2)
     assert b.compute_compile_time < 0.1 * a.compute_compile_time, (a.compute_compile_time, b.compute_compile_time)
+
+
+def test_bad_neighbor_slack_is_a_one_line_error(tmp_path):
+    scene = dataclasses.replace(jsph.make_scene("taylor_green", dx=1 / 16), neighbor_slack=0.5)
+    with pytest.raises(ValueError) as e:
+        run_quiet(scene, str(tmp_path), t_end=3 * scene.dt, n_frames=1)
+    assert str(e.value).startswith("neighbor_slack: must be >= 1, got 0.5"), str(e.value)

@@ -96,7 +96,8 @@ def test_cavity_centrelines_match_ghia(tmp_path):
 
 
 # ---------------------------------------------------------------- Poiseuille start-up (Morris et al. 1997)
-#: dx = L/16 to t = 0.12 s: measured max errors 0.5-0.7 % of u_max at t = 0.0225, 0.045, 0.1125
+#: dx = L/16 to t = 0.12 s: measured max errors 0.50 / 0.54 / 0.62 % of u_max at t = 0.0225, 0.045, 0.1125 (corrected
+#: viscous operator, the default since session 10)
 POIS = {"n": 16, "t_end": 0.12, "tol": 0.02}
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import equinox as eqx
 
+from ..checks import ValidationError
 from ..integrator import kick_drift_kick
 from ..memory import check_list_memory
 from ..run.core import run_steps
@@ -26,6 +27,8 @@ def init_run(scene):
     fits: never evaluate with a truncated list), then the one initialisation path of every run."""
     p0, params, search, scheme = scene.particles, scene.params, scene.search, scene.scheme
     h0 = scheme.smoothing_length(p0, params)
+    if not scene.neighbor_slack >= 1.0:  # also NaN
+        raise ValidationError(f"neighbor_slack: must be >= 1, got {scene.neighbor_slack!r} (scene {scene.name!r})")
     nbrs = search.allocate(p0.position, h0, slack=scene.neighbor_slack)
     n_realloc = 0
     while int(nbrs.overflow):

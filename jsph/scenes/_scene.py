@@ -21,8 +21,8 @@ from ..state import Particles
 from ._options import COMMON_OPTIONS, Option, positive  # noqa: F401  (re-exported: the scene API)
 
 
-#: ``Scene.neighbor_slack`` of scenes whose particles keep their initial lattice (measured: no reallocation)
-LATTICE_SLACK = 1.25
+#: ``Scene.neighbor_slack`` of scenes whose flow disorders the initial lattice (measured: no reallocation with it)
+DISORDER_SLACK = 1.5
 
 
 @dataclasses.dataclass
@@ -38,11 +38,12 @@ class Scene:
     ``analytic_loss(out, p0) -> scalar`` (``out`` a rollout, ``p0`` the initial particles) with a
     ``.description`` string (see ``scenes/_analytic.py``); None where the scene has no analytic
     solution. option_spec: the documented options (name -> Option) the scene was built from.
-    neighbor_slack: the driver's initial neighbour capacity K = ceil(neighbor_slack * the largest count of
-    the initial state). 1.5 (the rollout's default) leaves room for the disorder a flow brings to the initial
-    lattice: from a lattice count of 20 the default dam break and Taylor-Green runs outgrew K = 25 (the former
-    1.25) early and reallocated once (a second full compile); with K = 30 they do not; scenes whose particles
-    keep their lattice (a tank at rest, laminar channels) set ``LATTICE_SLACK`` (pair work grows with K).
+    neighbor_slack: the driver's initial neighbour-list sizes, K = ceil(neighbor_slack * the largest count of
+    the initial state) and the search's own capacities (``jsph.run.rollout``, ``run_batch`` and ``calibrate``
+    take theirs as an argument, default 1.5). Default 1.25; ``DISORDER_SLACK`` = 1.5 where the flow disorders
+    the initial lattice: from a lattice count of 20 the default dam break and Taylor-Green runs outgrew K = 25
+    early and reallocated once (a second full compile), with K = 30 they do not. Pair work grows with K, so
+    scenes that keep their lattice keep 1.25.
     """
 
     name: str
@@ -60,7 +61,7 @@ class Scene:
     option_spec: dict = dataclasses.field(default_factory=dict)
     time_step: AbstractTimeStep | None = None
     motions: tuple = ()
-    neighbor_slack: float = 1.5
+    neighbor_slack: float = 1.25
 
     @property
     def stepper(self) -> AbstractTimeStep:

@@ -76,7 +76,8 @@ def build(**given) -> Scene:
         return centreline_errors(read_frame(path, -1), nf, re, b.kernel)
 
     shift = ale_shifting_terms() if opts["ale"] else (ParticleShifting(),)
-    # no gravity: the Fourtakas correction is exactly zero, so it is not evaluated (same result to round-off)
+    # no gravity: the Fourtakas correction is exactly zero, so it is not evaluated (same result to round-off;
+    # a gravity set later with --param / with_params would run without it)
     terms = (Continuity(), *([DensityDiffusion(hydrostatic=False)] if opts["delta"] > 0 else []), PressureGradient(),
              (CorrectedLaminarViscosity() if opts["viscous_correction"] else LaminarViscosity()), *shift)
     return b.build(t_end=20.0, dt=dt, delta=opts["delta"], shifting=U / opts["c0"], terms=terms,

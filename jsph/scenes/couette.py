@@ -21,7 +21,6 @@ Validation: max and RMS of |u - u(y, t)| / v0 over the fluid particles at t = 0.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -52,7 +51,7 @@ def build(**given) -> Scene:
     preflight("couette", opts, [0.0, 0.0], [opts["length"] * L, L], opts["dx"] or L / 30, length=L,
               minimum=8)  # before the solver loads
     from ..integrator.motion import SlidingWall
-    from ..physics import CorrectedLaminarViscosity, Continuity, LaminarViscosity, PressureGradient
+    from ..physics import Continuity, CorrectedLaminarViscosity, LaminarViscosity, PressureGradient
     from ._builder import SceneBuilder
 
     b = SceneBuilder("couette", OPTIONS, given, dim=2, default_dx=L / 30, description=DESCRIPTION)
@@ -78,11 +77,8 @@ def build(**given) -> Scene:
         return profile_errors(path, nf)
 
     viscosity = CorrectedLaminarViscosity() if opts["viscous_correction"] else LaminarViscosity()
-    scene = b.build(t_end=0.25, u_ref=V0, terms=(Continuity(), PressureGradient(), viscosity),
-                    motions=(SlidingWall("obstacle0", (V0, 0.0)),), diagnostics=diagnostics, validate=validate)
-    from ._scene import LATTICE_SLACK  # laminar: the rows slide along themselves, no count above the lattice's
-
-    return dataclasses.replace(scene, neighbor_slack=LATTICE_SLACK)
+    return b.build(t_end=0.25, u_ref=V0, terms=(Continuity(), PressureGradient(), viscosity),
+                   motions=(SlidingWall("obstacle0", (V0, 0.0)),), diagnostics=diagnostics, validate=validate)
 
 
 def series(y, t, n_terms: int = 2000):

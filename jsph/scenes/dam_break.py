@@ -50,6 +50,7 @@ With obstacle '' and wet_bed 0 the scene is the one above, bit for bit.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -167,9 +168,12 @@ def build(**given) -> Scene:
         return surge_front_error(dg["T"], dg["front_Z_over_a"], t_max=3.0)
 
     shift = 1.0 / opts["c0_factor"] if opts["shifting"] == "consistent" else 0.0  # Ma = U_ref / c0
-    return b.build(t_end=3.2 / t_scale, alpha=opts["alpha"], delta=opts["delta"], u_ref=math.sqrt(2 * G * H),
-                   shifting=shift, terms=_terms(opts), diagnostics=diagnostics,
-                   validate=validate)
+    scene = b.build(t_end=3.2 / t_scale, alpha=opts["alpha"], delta=opts["delta"], u_ref=math.sqrt(2 * G * H),
+                    shifting=shift, terms=_terms(opts), diagnostics=diagnostics,
+                    validate=validate)
+    from ._scene import DISORDER_SLACK  # the collapse disorders the lattice: K = 30, not 25 (no reallocation)
+
+    return dataclasses.replace(scene, neighbor_slack=DISORDER_SLACK)
 
 
 def _fine_walls(opts: dict, L: float, H: float, faces):

@@ -87,9 +87,7 @@ def build(**given) -> Scene:
         scene = settle(scene)
     loss = HydrostaticPressure.create("final pressure vs rho0 g (H - y)", scene.particles, nf,
                                       depth=H, g=G, rho0=RHO0, dx=dx)
-    from ._scene import LATTICE_SLACK  # the tank stays at rest: its lattice count holds
-
-    return dataclasses.replace(scene, analytic_loss=loss, neighbor_slack=LATTICE_SLACK)
+    return dataclasses.replace(scene, analytic_loss=loss)
 
 
 def hydrostatic_rho(y, H, c0):

@@ -13,7 +13,6 @@ Default dx = L/30, t_end = 0.25 s (steady state needs t ~ 1 s: set t_end).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -42,7 +41,7 @@ def build(**given) -> Scene:
     opts = resolve_options("poiseuille", OPTIONS, given)
     preflight("poiseuille", opts, [0.0, 0.0], [opts["length"] * L, L], opts["dx"] or L / 30, length=L,
               minimum=8)  # before the solver loads
-    from ..physics import CorrectedLaminarViscosity, Continuity, LaminarViscosity, PressureGradient
+    from ..physics import Continuity, CorrectedLaminarViscosity, LaminarViscosity, PressureGradient
     from ._analytic import PoiseuilleProfile
     from ._builder import SceneBuilder
 
@@ -82,11 +81,8 @@ def build(**given) -> Scene:
 
     loss = PoiseuilleProfile("final u(y) vs the start-up series", nf, F, L, NU, U_MAX)
     viscosity = CorrectedLaminarViscosity() if opts["viscous_correction"] else LaminarViscosity()
-    scene = b.build(t_end=0.25, u_ref=U_MAX, terms=(Continuity(), PressureGradient(), viscosity),
-                    diagnostics=diagnostics, validate=validate, analytic_loss=loss)
-    from ._scene import LATTICE_SLACK  # laminar: the rows slide along themselves, no count above the lattice's
-
-    return dataclasses.replace(scene, neighbor_slack=LATTICE_SLACK)
+    return b.build(t_end=0.25, u_ref=U_MAX, terms=(Continuity(), PressureGradient(), viscosity),
+                   diagnostics=diagnostics, validate=validate, analytic_loss=loss)
 
 
 def series(y, t, n_terms: int = 200):

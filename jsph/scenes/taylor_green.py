@@ -15,6 +15,7 @@ taylor_green_2d_Re100_decay.csv``). Default dx = 1/50 (2500 particles), t_end = 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -82,13 +83,16 @@ def build(**given) -> Scene:
     shift = (ale_shifting_terms() if opts["ale"] else (ParticleShifting(),)) if opts["shifting"] else ()
     loss = KineticEnergyDecay("kinetic-energy decay vs exp(-16 pi^2 t/Re)", b.n_fluid, float(re))
     viscosity = CorrectedLaminarViscosity() if opts["viscous_correction"] else LaminarViscosity()
-    # no gravity: the Fourtakas correction is exactly zero, so it is not evaluated (same result to round-off)
+    # no gravity: the Fourtakas correction is exactly zero, so it is not evaluated (same result to round-off;
+    # a gravity set later with --param / with_params would run without it)
     diffusion = [DensityDiffusion(hydrostatic=False)] if opts["delta"] > 0 else []
-    return b.build(t_end=0.5, dt=dt, alpha=opts["alpha"], shifting=U / c0,
-                   delta=opts["delta"],
-                   terms=(Continuity(), *diffusion, PressureGradient(),
-                          *([ArtificialViscosity()] if opts["alpha"] > 0 else []), viscosity, *shift),
-                   diagnostics=diagnostics, validate=validate, analytic_loss=loss)
+    scene = b.build(t_end=0.5, dt=dt, alpha=opts["alpha"], shifting=U / c0, delta=opts["delta"],
+                    terms=(Continuity(), *diffusion, PressureGradient(),
+                           *([ArtificialViscosity()] if opts["alpha"] > 0 else []), viscosity, *shift),
+                    diagnostics=diagnostics, validate=validate, analytic_loss=loss)
+    from ._scene import DISORDER_SLACK  # the vortex disorders the lattice: K = 30, not 25 (no reallocation)
+
+    return dataclasses.replace(scene, neighbor_slack=DISORDER_SLACK)
 
 
 def exact_velocity(x, t, re):

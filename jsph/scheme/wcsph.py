@@ -1,8 +1,8 @@
 """The standard weakly-compressible stage order (Shi et al. 2017 equations with variable h):
 
-  -. moment stage over all rows: M_i for the kernel-gradient correction L_i (terms that read it:
-     ``physics.pressure.CorrectedPressureGradient``) and tr B_i for the
-     Laplacian correction s_i (``physics.viscous_correction``)   -> PairStage, GradientCorrection, ViscousCorrection
+  -. moment stage (all rows for L, fluid rows for s alone): M_i for the kernel-gradient correction L_i
+     (``physics.pressure.CorrectedPressureGradient``) and tr B_i for the Laplacian
+     correction s_i (``physics.viscous_correction``)         -> PairStage, GradientCorrection, ViscousCorrection
   0. transport stage: the shifting velocity du (consistent shifting only,
      ``physics/ale.py``; an auxiliary field the later terms read)             -> PairStage
      [free surface: du's free-surface rule (``physics/free_surface.py``)]      -> FreeSurfaceShift
@@ -52,8 +52,9 @@ def wcsph_stages(terms=DEFAULT_TERMS, *, walls: bool = True, bodies: bool = Fals
     density = tuple(t for t in terms if t.produces == "density_rate")
     forces = tuple(t for t in terms if t.produces not in ("density_rate", *transport_fields))
     stages = []
-    if moments:
-        stages.append(PairStage("moment", (PositionMoment(),) + ((LaplacianMoment(),) if viscous else ()), rows="all"))
+    if moments:  # walls need their own L (the pressure correction), not their own s: fluid rows do for s alone
+        sums = (PositionMoment(),) + ((LaplacianMoment(),) if viscous else ())
+        stages.append(PairStage("moment", sums, rows="all" if corrected else "fluid"))
         stages += [GradientCorrection()] if corrected else []
         stages += [ViscousCorrection()] if viscous else []
     stages += [PairStage("transport", transport)] if transport else []

@@ -15,6 +15,7 @@ and t ~ 50).
 
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -80,8 +81,11 @@ def build(**given) -> Scene:
     # a gravity set later with --param / with_params would run without it)
     terms = (Continuity(), *([DensityDiffusion(hydrostatic=False)] if opts["delta"] > 0 else []), PressureGradient(),
              (CorrectedLaminarViscosity() if opts["viscous_correction"] else LaminarViscosity()), *shift)
-    return b.build(t_end=20.0, dt=dt, delta=opts["delta"], shifting=U / opts["c0"], terms=terms,
-                   motions=(SlidingWall("lid", (U, 0.0)),), diagnostics=diagnostics, validate=validate)
+    scene = b.build(t_end=20.0, dt=dt, delta=opts["delta"], shifting=U / opts["c0"], terms=terms,
+                    motions=(SlidingWall("lid", (U, 0.0)),), diagnostics=diagnostics, validate=validate)
+    from ._scene import DISORDER_SLACK  # the lid-driven vortex outgrew K = 25 at t = 0.04 s (K = 30 holds)
+
+    return dataclasses.replace(scene, neighbor_slack=DISORDER_SLACK)
 
 
 def interpolate(frame, nf: int, points, kernel):

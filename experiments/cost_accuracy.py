@@ -210,17 +210,18 @@ def add_matched_ratios(rows):
         r["cpu_ratio_same_dx"] = r["cpu_time"] / u["cpu_time"] if ok else float("nan")
 
 
-def read_table(path):
+def read_table(path, text=("model", "nnps", "stopped"), ints=("n", "n_particles", "n_fluid", "n_steps", "K", "timings")):
+    """The rows of a written csv: ``text`` columns as str, ``ints`` as int, the rest float (unparsable: NaN)."""
     rows = []
     with open(path) as f:
         for r in csv.DictReader(f):
             out = {}
             for k, v in r.items():
-                if k in ("model", "nnps", "stopped"):
+                if k in text:
                     out[k] = v
                 else:
                     try:
-                        out[k] = int(v) if k in ("n", "n_particles", "n_fluid", "n_steps", "K", "timings") else float(v)
+                        out[k] = int(v) if k in ints else float(v)
                     except ValueError:
                         out[k] = float("nan")
             rows.append(out)

@@ -63,6 +63,8 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from _vh_loop import run  # noqa: E402
+from cost_accuracy import _fmt  # noqa: E402
+from validate_lobovsky import _smooth as smooth  # noqa: E402  (centred moving average)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 G, RHO0 = 9.81, 1000.0
@@ -181,12 +183,6 @@ H_L, TANK_L, PROBE_DT, P1_T_END, P1_WINDOW = 0.3, 1.61, 2.5e-4, 3.5, (1.5, 3.5)
 P1_REF = "03_dam_break/lobovsky_2014_H300mm_sensor_P1.csv"
 
 
-def smooth(t, p, width):
-    """Centred moving average over ``width`` (same units as t), as experiments/validate_lobovsky.py."""
-    t, p = np.asarray(t), np.asarray(p)
-    return np.array([p[np.abs(t - ti) <= width / 2].mean() for ti in t])
-
-
 def peak(t, p, window=P1_WINDOW):
     """(peak, time of peak, lowest value later than 0.3 after the peak) of p(t) for t in ``window``."""
     t, p = np.asarray(t), np.asarray(p)
@@ -286,14 +282,6 @@ STYLE = {"old uniform": ("k", "o", "--"), "old graded": ("tab:red", "s", "--"),
          "new uniform": ("tab:blue", "o", "-"), "new graded": ("tab:green", "s", "-")}
 
 
-def _fmt(v):
-    if v is None:
-        return "—"
-    if isinstance(v, float):
-        return "—" if math.isnan(v) else f"{v:.4g}"
-    return str(v)
-
-
 def write_outputs(rows, scene_name, out, quick, command, notes=""):
     import validate_lib as vl
 
@@ -348,22 +336,9 @@ def write_outputs(rows, scene_name, out, quick, command, notes=""):
 
 def read_table(path):
     """The rows of a written csv (numbers as float / int, text as str)."""
-    rows = []
-    with open(path) as f:
-        for r in csv.DictReader(f):
-            out = {}
-            for k, v in r.items():
-                if k in ("measure", "model", "stopped"):
-                    out[k] = v
-                elif k in ("n", "n_particles", "n_fluid", "n_steps", "timings"):
-                    out[k] = int(v)
-                else:
-                    try:
-                        out[k] = float(v)
-                    except ValueError:
-                        out[k] = float("nan")
-            rows.append(out)
-    return rows
+    from cost_accuracy import read_table as read
+
+    return read(path, text=("measure", "model", "stopped"), ints=("n", "n_particles", "n_fluid", "n_steps", "timings"))
 
 
 def main(argv=None):

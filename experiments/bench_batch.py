@@ -7,7 +7,8 @@ The 16 members differ in viscosity (Re from 80 to 120), so every member has the 
 capacity and the sequential baseline runs the very same compiled rollout 16 times (compiled once,
 warm). Batched: ``jsph.run_batch`` on one device, and sharded over ``--devices`` host devices
 (``XLA_FLAGS=--xla_force_host_platform_device_count``; a subprocess, because the device count is
-fixed when JAX starts), and in groups of ``--chunk`` members (``run_batch(chunk=...)``). Best of
+fixed when JAX starts), and in groups of ``--chunk`` members (``run_batch(chunk=...)``; "auto", the
+default, is one member at a time on CPU; "vmap" is ``chunk=None``, the whole batch at once). Best of
 ``--reps``; the variants alternate so load from other jobs hits all of them. Velocity differences to the
 sequential runs are reported after 20 steps and at the end. Writes docs/tables/batch_throughput.{csv,md}.
 """
@@ -42,13 +43,14 @@ def worker(a):
         jax.block_until_ready(outs)
         return outs
 
-    def batched(chunk=None):
+    def batched(chunk):
         out = run_batch(scene, pb, a.steps, mesh=True if sharded else None, raise_on_error=False, chunk=chunk,
                         save_every=se)
         jax.block_until_ready(out)
         return out
 
-    variants = {"sequential": sequential, ("vmap sharded" if sharded else "vmap"): batched}
+    variants = {"sequential": sequential, ("vmap sharded" if sharded else "vmap"): lambda: batched(None),
+                ("auto sharded" if sharded else "auto (chunk 1 on CPU)"): lambda: batched("auto")}
     if not sharded:
         variants[f"chunk {a.chunk}"] = lambda: batched(a.chunk)
     first, best, outs = {}, {}, {}
@@ -116,7 +118,7 @@ def main():
         f.write(f"{a.batch} Taylor-Green runs of {rows[0]['n_particles']} particles (K = {rows[0]['K']}), "
                 f"{a.steps} steps, float32, viscosity varied; 2-core CPU shared with other jobs (load average "
                 f"{rows[-1]['load']}); best of {a.reps}; command: `python experiments/bench_batch.py`.\n\n")
-        f.write("| host devices | variant | seconds for all 16 | speed-up vs sequential | M particle-steps/s | "
+        f.write("| host devices | variant | seconds for all members | speed-up vs sequential | M particle-steps/s | "
                 "first call [s] | max abs dv vs sequential, step 20 | final |\n|---|---|---|---|---|---|---|---|\n")
         for r in rows:
             f.write(f"| {r['devices']} | {r['variant']} | {r['seconds']} | {r['speedup_vs_sequential']} | "

@@ -76,15 +76,17 @@ def test_batch_equals_unbatched_runs_and_flags_members(scene):
         take(pb, 2, scene.params), take(qb, 2, p0))
     np.testing.assert_allclose(np.asarray(healed.final.position[2]), np.asarray(ref2.final.position),
                                rtol=RTOL[jnp.float64], atol=1e-12)
-    # groups of 2 vmapped members one after another (lax.map; 3 members -> one padded group)
-    out_c = run_batch(scene, pb, N_STEPS, particles_batch=qb, capacity_h_ratio=1.3, raise_on_error=False,
-                      compiler_options=FAST_COMPILE, save_every=6, chunk=2, max_reallocations=0)
-    np.testing.assert_array_equal(np.asarray(out_c.overflow), np.asarray(out.overflow))
-    for i in range(2):
-        np.testing.assert_allclose(np.asarray(out_c.final.position[i]), np.asarray(out.final.position[i]),
-                                   rtol=RTOL[jnp.float64], atol=1e-12)
-        np.testing.assert_allclose(np.asarray(out_c.frames.velocity[i]), np.asarray(out.frames.velocity[i]),
-                                   rtol=RTOL[jnp.float64], atol=1e-12)
+    # the default (chunk "auto": one member at a time on CPU) against groups of 2 vmapped members one
+    # after another (lax.map; 3 members -> one padded group) and the whole batch in one vmap
+    for chunk in (2, None):
+        out_c = run_batch(scene, pb, N_STEPS, particles_batch=qb, capacity_h_ratio=1.3, raise_on_error=False,
+                          compiler_options=FAST_COMPILE, save_every=6, chunk=chunk, max_reallocations=0)
+        np.testing.assert_array_equal(np.asarray(out_c.overflow), np.asarray(out.overflow))
+        for i in range(2):
+            np.testing.assert_allclose(np.asarray(out_c.final.position[i]), np.asarray(out.final.position[i]),
+                                       rtol=RTOL[jnp.float64], atol=1e-12)
+            np.testing.assert_allclose(np.asarray(out_c.frames.velocity[i]), np.asarray(out.frames.velocity[i]),
+                                       rtol=RTOL[jnp.float64], atol=1e-12)
 
 
 SHARDED = textwrap.dedent("""
@@ -96,13 +98,16 @@ SHARDED = textwrap.dedent("""
     s = jsph.make_scene("taylor_green", dx=1 / 16, dtype="float64")
     pb = sweep(s.params, h_ratio=[1.1, 1.2, 1.3])  # odd size: padded to 4 over 2 devices
     opts = {"xla_backend_optimization_level": 0}
-    a = jsph.run_batch(s, pb, 8, mesh=True, compiler_options=opts)
-    b = jsph.run_batch(s, pb, 8, compiler_options=opts)
-    assert a.final.position.shape[0] == 3
+    a = jsph.run_batch(s, pb, 8, mesh=True, compiler_options=opts)               # chunk "auto": 1 on CPU
+    v = jsph.run_batch(s, pb, 8, mesh=True, chunk=None, compiler_options=opts)   # each device: one vmap
+    b = jsph.run_batch(s, pb, 8, chunk=None, compiler_options=opts)
+    assert a.final.position.shape[0] == 3 and v.final.position.shape[0] == 3
     # the sharded program may sum in another order: float64 round-off of 8 steps of pair sums of O(1)
     # values, O(1e-14) absolute (2.2e-14 measured on one of 768 velocities with the consistent shift)
-    for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)):
-        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-12, atol=1e-13)
+    for x, y, z in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(v), jax.tree_util.tree_leaves(b)):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(z), rtol=1e-12, atol=1e-13)
+        np.testing.assert_allclose(np.asarray(y), np.asarray(z), rtol=1e-12, atol=1e-13)
+    assert len(a.final.position.sharding.device_set) == len(v.final.position.sharding.device_set)
     print("sharded over", len(a.final.position.sharding.device_set), "devices: equal")
 """)
 

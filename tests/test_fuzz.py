@@ -260,6 +260,8 @@ def _api_rows():
         ("run_batch params text", lambda s: jsph.run_batch(s, "x", 3), "params", False),
         ("run_batch chunk 0", lambda s: jsph.run_batch(s, jsph.sweep(s.params, alpha=[0.1, 0.2]), 3, chunk=0),
          "chunk", False),
+        ("run_batch chunk text", lambda s: jsph.run_batch(s, jsph.sweep(s.params, alpha=[0.1, 0.2]), 3,
+                                                          chunk="fast"), "chunk", False),
         ("calibrate target None", lambda s: _cal(s, "h_ratio", None, iterations=1), "target", False),
         ("calibrate unknown param", lambda s: _cal(s, "foo", "analytic", iterations=1), "foo", False),
         ("calibrate duplicate", lambda s: _cal(s, ["c0", "c0"], "analytic", iterations=1), "c0", False),

@@ -15,15 +15,23 @@ that would rebuild every member at every step. Rebuilding earlier than needed on
 outside the kernel support, which contribute exactly zero, so a batched member equals its
 unbatched run up to the summation order (round-off).
 
-Sharding. ``mesh=True`` (or a ``jax.sharding.Mesh`` with one axis) places the batch axis over the
-devices with ``NamedSharding(mesh, P(axis))``; shared leaves are replicated. On CPU several
-devices come from ``XLA_FLAGS=--xla_force_host_platform_device_count=N``. A batch that does not
-divide by the device count is padded with copies of its last member (dropped from the result).
+Grouping. ``chunk=c`` runs groups of c vmapped members one after another (``lax.map``) inside the
+jit; ``chunk=None`` vmaps the whole batch. The default ``"auto"`` is 1 on CPU (one member at a time:
+its working set stays in cache, and a vmapped gather is slower there: 64 x 400-particle TGV members
+run at 1.6x the rate of the full vmap, ``experiments/bench_batch.py --curve``) and None on an
+accelerator, where the full vmap fills the device.
+
+Sharding. ``mesh=True`` (or a ``jax.sharding.Mesh`` with one axis) splits the batch axis over the
+devices (``shard_map``): each device runs its own members, grouped as above; shared leaves are
+replicated. On CPU several devices come from ``XLA_FLAGS=--xla_force_host_platform_device_count=N``
+(one thread each, so a batch uses every core). A batch that does not divide by the device count is
+padded with copies of its last member (dropped from the result).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 
 import equinox as eqx
@@ -119,6 +127,11 @@ def take(tree, i: int, like=None):
     return jax.tree_util.tree_map(lambda a, r: a[i] if jnp.ndim(a) == jnp.ndim(r) + 1 else a, tree, like)
 
 
+def default_chunk() -> int | None:
+    """``chunk="auto"``: 1 on the CPU backend, None (vmap the whole batch) on an accelerator."""
+    return 1 if jax.default_backend() == "cpu" else None
+
+
 def _batch_impl(fn: RolloutFn, params, particles, p_axes, q_axes, chunk=None) -> Rollout:
     """vmap over the batch, or (``chunk`` = c) ``lax.map`` over groups of c members, each group vmapped."""
     run = jax.vmap(lambda p, q: fn(p, q), in_axes=(p_axes, q_axes), axis_name=AXIS)
@@ -136,6 +149,18 @@ def _batch_impl(fn: RolloutFn, params, particles, p_axes, q_axes, chunk=None) ->
 
     out = jax.lax.map(group, xs)
     return jax.tree_util.tree_map(lambda a: a.reshape((groups * chunk,) + a.shape[2:])[:b], out)
+
+
+def _sharded_impl(fn: RolloutFn, params, particles, p_axes, q_axes, chunk, mesh) -> Rollout:
+    """``_batch_impl`` on every device of ``mesh`` for its own slice of the batch axis (``shard_map``)."""
+    from jax.sharding import PartitionSpec as P
+
+    name = mesh.axis_names[0]
+    spec = lambda tree, axes: _map_axes(lambda a, ax: P() if ax is None else P(name), tree, axes)
+    local = lambda p, q: _batch_impl(fn, p, q, p_axes, q_axes, chunk)
+    sharded = jax.shard_map(local, mesh=mesh, in_specs=(spec(params, p_axes), spec(particles, q_axes)),
+                            out_specs=P(name), check_vma=False)  # every output leaf has the batch axis first
+    return sharded(params, particles)
 
 
 def _axis_leaves(axes):
@@ -175,7 +200,7 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
               particles_batch: Particles | None = None, save_every: int | None = None, checkpoint_every=None,
               capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5, mesh=None,
               raise_on_error: bool | None = None, compiler_options: dict | None = None,
-              chunk: int | None = None, max_reallocations: int = 3) -> Rollout:
+              chunk: int | str | None = "auto", max_reallocations: int = 3) -> Rollout:
     """Run every member of a batch of parameter sets and/or initial states in one jitted vmap.
 
     params_batch: Params whose batched leaves have a leading [B] axis (default ``scene.params``);
@@ -185,8 +210,8 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
     (default: True for concrete inputs) raises ``RolloutError`` naming the first failing member.
     compiler_options: XLA options of the jit (see ``make_rollout``). chunk: None vmaps the whole
     batch; c runs groups of c vmapped members one after another (``lax.map``) inside the same jit,
-    which keeps the working set of a group in cache (on CPU, c = 1 is as fast as separate runs and
-    full vmap can be slower; see docs/gradients.md). Not combined with ``mesh``. With concrete inputs a
+    which keeps the working set of a group in cache; "auto" (default): 1 on CPU, None on an accelerator
+    (module docstring). With ``mesh`` each device groups its own members likewise. With concrete inputs a
     neighbour overflow (particles clumping beyond the capacity) grows the capacity on the host and reruns
     the batch, up to ``max_reallocations`` times; under a transformation it is returned as flags.
     """
@@ -210,20 +235,20 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
     if capacity_h_ratio is None:
         capacity_h_ratio = (float(np.max(np.asarray(scene.params.h_ratio))) if traced
                             else float(np.max(np.asarray(params_batch.h_ratio))))
-    if chunk is not None and (not isinstance(chunk, int) or chunk < 1):
-        raise ValueError(f"chunk: must be None or an integer >= 1, got {chunk!r}")
-    if chunk is not None and mesh not in (None, False):
-        raise ValueError("chunk: not supported together with mesh (the map would gather the sharded axis)")
+    chunk = default_chunk() if chunk == "auto" else chunk
     pad = 0
     if mesh is not None and mesh is not False:
-        mesh = _mesh(mesh)
+        mesh = _mesh(mesh, b)
         n_dev = mesh.devices.size
         pad = (-b) % n_dev
         params_batch, particles_batch = (_pad(params_batch, p_axes, pad), _pad(particles_batch, q_axes, pad))
         params_batch = _shard(params_batch, p_axes, mesh)
         particles_batch = _shard(particles_batch, q_axes, mesh)
     options = () if traced else options_key(compiler_options)
-    run = jitted(_batch_impl, options, static_argnums=(3, 4, 5))
+    if mesh is None or mesh is False:
+        run = jitted(_batch_impl, options, static_argnums=(3, 4, 5))
+    else:
+        run = functools.partial(jitted(_sharded_impl, options, static_argnums=(3, 4, 5, 6)), mesh=mesh)
     fn = make_batch(scene, n_steps, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack,
                     save_every=save_every, checkpoint_every=checkpoint_every)
     for attempt in range(max_reallocations + 1):
@@ -251,11 +276,13 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
     return out
 
 
-def _mesh(mesh):
+def _mesh(mesh, batch: int):
+    """The one-axis mesh of ``mesh=True``: all devices, or the first ``batch`` of them for a smaller batch
+    (no device runs only padding)."""
     from jax.sharding import Mesh
 
     if mesh is True:
-        return Mesh(np.array(jax.devices()), (AXIS,))
+        return Mesh(np.array(jax.devices()[:max(1, min(batch, jax.device_count()))]), (AXIS,))
     if not isinstance(mesh, Mesh) or len(mesh.axis_names) != 1:
         raise ValueError("mesh: expected True or a jax.sharding.Mesh with one axis")
     return mesh

@@ -23,10 +23,9 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import jax.numpy as jnp
 
 from .shifting import shifting_sum
-from .term import AbstractTerm
+from .term import AbstractTerm, dot
 
 #: the auxiliary field [N, d] holding du_i (zero on wall and body rows)
 SHIFT_VELOCITY = "shift_velocity"
@@ -54,7 +53,7 @@ class ALEDensity(AbstractTerm):
     neighbours: ClassVar[str] = "all"
 
     def pair(self, pi, pj, g, params):
-        return (pj.rho - pi.rho) * jnp.dot(pi.aux[SHIFT_VELOCITY], g.grad_w) * pj.m / pj.rho
+        return (pj.rho - pi.rho) * dot(pi.aux[SHIFT_VELOCITY], g.grad_w) * pj.m / pj.rho
 
 
 class ALEVelocity(AbstractTerm):
@@ -65,7 +64,7 @@ class ALEVelocity(AbstractTerm):
     is_force: ClassVar[bool] = False  # not a force between particles: left out of BodyLoads
 
     def pair(self, pi, pj, g, params):
-        return (pj.v - pi.v) * (jnp.dot(pi.aux[SHIFT_VELOCITY], g.grad_w) * pj.m / pj.rho)
+        return (pj.v - pi.v) * (dot(pi.aux[SHIFT_VELOCITY], g.grad_w) * pj.m / pj.rho)
 
 
 def ale_shifting_terms(free_surface: bool = False) -> tuple:

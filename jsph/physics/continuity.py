@@ -9,14 +9,13 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import jax.numpy as jnp
 
-from .term import AbstractTerm
+from .term import AbstractTerm, dot
 
 
 def continuity(pi, pj, g):
     """One pair's contribution to d rho_i/dt (scalar). pi, pj: ParticleView of one particle."""
-    return pj.m * pi.rho / pj.rho * jnp.dot(pi.v - pj.v, g.grad_w)
+    return pj.m * pi.rho / pj.rho * dot(pi.v - pj.v, g.grad_w)
 
 
 class Continuity(AbstractTerm):

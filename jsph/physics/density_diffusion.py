@@ -21,7 +21,7 @@ from typing import ClassVar
 import equinox as eqx
 import jax.numpy as jnp
 
-from .term import AbstractTerm
+from .term import AbstractTerm, dot
 
 
 def density_diffusion(pi, pj, g, delta, gravity, gamma, hydrostatic=True):
@@ -31,12 +31,12 @@ def density_diffusion(pi, pj, g, delta, gravity, gamma, hydrostatic=True):
     if hydrostatic:
         rho0 = pi.rho0
         big_b = rho0 * c0**2 / gamma
-        rho_h = rho0 * (jnp.maximum(1.0 + rho0 * jnp.dot(gravity, x_ji) / big_b, 1e-6) ** (1.0 / gamma) - 1.0)
+        rho_h = rho0 * (jnp.maximum(1.0 + rho0 * dot(gravity, x_ji) / big_b, 1e-6) ** (1.0 / gamma) - 1.0)
     else:
         rho_h = 0.0
     psi = 2.0 * ((pj.rho - pi.rho) - rho_h) * x_ji / (g.r**2 + 0.01 * g.h**2)
     both_fluid = pi.fluid * pj.fluid
-    return both_fluid * delta * g.h * c0 * jnp.dot(psi, g.grad_w) * pj.m / pj.rho
+    return both_fluid * delta * g.h * c0 * dot(psi, g.grad_w) * pj.m / pj.rho
 
 
 class DensityDiffusion(AbstractTerm):

@@ -7,16 +7,15 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import jax.numpy as jnp
 
-from .term import AbstractTerm
+from .term import AbstractTerm, dot
 from .viscosity import artificial_pi
 
 
 def energy_rate(pi, pj, g, alpha, beta):
     """One pair's contribution to de_i/dt (scalar)."""
     coeff = (pi.p + pj.p) / (pi.rho * pj.rho) + artificial_pi(pi, pj, g, alpha, beta)
-    return 0.5 * pj.m * coeff * jnp.dot(pi.v - pj.v, g.grad_w)
+    return 0.5 * pj.m * coeff * dot(pi.v - pj.v, g.grad_w)
 
 
 class EnergyEquation(AbstractTerm):

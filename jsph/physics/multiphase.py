@@ -26,7 +26,7 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from .density_diffusion import density_diffusion
-from .term import AbstractTerm
+from .term import AbstractTerm, dot
 from .viscosity import artificial_viscosity
 
 
@@ -50,7 +50,7 @@ def multiphase_viscosity(pi, pj, g, mean: str = "harmonic"):
         eta = 0.5 * mu_sum
     else:
         eta = jnp.where(mu_sum > 0, 2.0 * pi.mu * pj.mu / jnp.where(mu_sum > 0, mu_sum, 1.0), 0.0)
-    factor = eta * (vi * vi + vj * vj) * jnp.dot(g.dx, g.grad_w) / (pi.m * (g.r**2 + 0.01 * g.h**2))
+    factor = eta * (vi * vi + vj * vj) * dot(g.dx, g.grad_w) / (pi.m * (g.r**2 + 0.01 * g.h**2))
     return factor * (pi.v_visc - pj.v_visc)
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import ClassVar
 
 from .free_surface import GRADIENT_CORRECTION
-from .term import AbstractTerm
+from .term import AbstractTerm, dot
 
 
 def pressure_acceleration(pi, pj, g):
@@ -42,5 +42,5 @@ class CorrectedPressureGradient(AbstractTerm):
     reads: ClassVar[tuple[str, ...]] = (GRADIENT_CORRECTION,)
 
     def pair(self, pi, pj, g, params):
-        lg = 0.5 * (pi.aux[GRADIENT_CORRECTION] + pj.aux[GRADIENT_CORRECTION]) @ g.grad_w
+        lg = dot(0.5 * (pi.aux[GRADIENT_CORRECTION] + pj.aux[GRADIENT_CORRECTION]), g.grad_w)  # L @ grad W
         return -pj.m * (pi.p + pj.p) / (pi.rho * pj.rho) * lg

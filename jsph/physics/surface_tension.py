@@ -25,7 +25,7 @@ from typing import ClassVar
 import equinox as eqx
 import jax.numpy as jnp
 
-from .term import AbstractTerm
+from .term import AbstractTerm, dot
 
 COLOUR_GRADIENT = "colour_gradient"
 CURVATURE_SUMS = "curvature_sums"
@@ -60,7 +60,7 @@ def curvature_sums(pi, pj, g, eps):
     gw = g.grad_w
     s = jnp.sum(gw * gw)
     gnorm = jnp.sqrt(jnp.where(s > 0, s, 1.0)) * (s > 0)  # double-where: finite gradients where grad W = 0
-    num = phi * vj * jnp.dot(nj - ni, gw)
+    num = phi * vj * dot(nj - ni, gw)
     den = phi * vj * g.r * gnorm
     return jnp.stack([num, den])
 

@@ -70,6 +70,14 @@ def neighbour_mask(which: str, pi, pj):
     raise ValueError(f"neighbours: must be one of {NEIGHBOUR_MASKS}, got {which!r}")
 
 
+def dot(a, b):
+    """a . b of two [d] vectors (or row-wise for [d, d] @ [d]) as a sum of products. Inside the lifted pair
+    sum ``jnp.dot`` of [d] vectors becomes a batched ``dot_general`` that XLA's CPU backend runs as a
+    separate, unfused kernel (0.3 ms per step each on the 10k Taylor-Green, ``jax.profiler``); a
+    multiply-add fuses with the rest of the pair term."""
+    return jnp.sum(a * b, axis=-1)
+
+
 def total(values):
     """Sum of a list of equally shaped pair values (kept as a Python sum so XLA fuses it)."""
     out = values[0]

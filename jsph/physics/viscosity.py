@@ -16,13 +16,13 @@ from typing import ClassVar
 
 import jax.numpy as jnp
 
-from .term import AbstractTerm
+from .term import AbstractTerm, dot
 
 
 def artificial_pi(pi, pj, g, alpha, beta):
     """Monaghan's Pi_ij (scalar), zero for receding pairs."""
     vij = pi.v_visc - pj.v_visc
-    vr = jnp.dot(vij, g.dx)
+    vr = dot(vij, g.dx)
     mu = g.h * vr / (g.r**2 + 0.01 * g.h**2)
     cbar = 0.5 * (pi.c + pj.c)
     rhobar = 0.5 * (pi.rho + pj.rho)
@@ -37,7 +37,7 @@ def artificial_viscosity(pi, pj, g, alpha, beta):
 def laminar_viscosity(pi, pj, g):
     """One pair's Morris et al. (1997) viscous acceleration on i, shape [d]."""
     vij = pi.v_visc - pj.v_visc
-    factor = pj.m * (pi.mu + pj.mu) * jnp.dot(g.dx, g.grad_w) / (pi.rho * pj.rho * (g.r**2 + 0.01 * g.h**2))
+    factor = pj.m * (pi.mu + pj.mu) * dot(g.dx, g.grad_w) / (pi.rho * pj.rho * (g.r**2 + 0.01 * g.h**2))
     return factor * vij
 
 

@@ -39,7 +39,7 @@ from typing import ClassVar
 import jax.numpy as jnp
 
 from .free_surface import SURFACE, surface_lambda
-from .term import AbstractTerm
+from .term import AbstractTerm, dot
 from .viscosity import laminar_viscosity
 
 #: aux of the moment stage: tr B_i [N]; and the stage's per-particle factor s_i [N]
@@ -49,7 +49,7 @@ VISCOUS_CORRECTION = "viscous_correction"
 
 def morris_weight(g):
     """F_ij = - x_ij . grad_i W_ij / (r_ij^2 + 0.01 h_ij^2), the Morris operator's pair weight (>= 0)."""
-    return -jnp.dot(g.dx, g.grad_w) / (g.r**2 + 0.01 * g.h**2)
+    return -dot(g.dx, g.grad_w) / (g.r**2 + 0.01 * g.h**2)
 
 
 class LaplacianMoment(AbstractTerm):

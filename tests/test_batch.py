@@ -104,9 +104,15 @@ SHARDED = textwrap.dedent("""
     assert a.final.position.shape[0] == 3 and v.final.position.shape[0] == 3
     # the sharded program may sum in another order: float64 round-off of 8 steps of pair sums of O(1)
     # values, O(1e-14) absolute (2.2e-14 measured on one of 768 velocities with the consistent shift)
-    for x, y, z in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(v), jax.tree_util.tree_leaves(b)):
-        np.testing.assert_allclose(np.asarray(x), np.asarray(z), rtol=1e-12, atol=1e-13)
-        np.testing.assert_allclose(np.asarray(y), np.asarray(z), rtol=1e-12, atol=1e-13)
+    # the rebuild record is not physics: a vmapped group rebuilds when any of its members needs it
+    # (SyncedRebuild), so a member grouped differently (alone with chunk 1, two per device) rebuilds at
+    # other steps, with the same lists up to pairs outside the support (exactly zero contributions)
+    leaves = lambda r: [(jax.tree_util.keystr(k), x) for k, x in jax.tree_util.tree_leaves_with_path(r)
+                        if "rebuilt" not in jax.tree_util.keystr(k)]
+    for (kx, x), (_, y), (_, z) in zip(leaves(a), leaves(v), leaves(b)):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(z), rtol=1e-12, atol=1e-13, err_msg=kx)
+        np.testing.assert_allclose(np.asarray(y), np.asarray(z), rtol=1e-12, atol=1e-13, err_msg=kx)
+    assert len(leaves(a)) >= 10 and any("position" in k for k, _ in leaves(a))
     assert len(a.final.position.sharding.device_set) == len(v.final.position.sharding.device_set)
     print("sharded over", len(a.final.position.sharding.device_set), "devices: equal")
 """)

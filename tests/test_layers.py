@@ -12,7 +12,7 @@ ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
 
 #: bottom to top; a module may import from its own package and from lower layers only
 LAYERS = [
-    {"_version", "kernels", "space", "state", "params", "reference", "checks", "compile_cache"},
+    {"_version", "kernels", "space", "state", "params", "reference", "checks", "compile_cache", "xla_options"},
     {"layout", "bodies", "memory", "geometry"},
     {"neighbors"},
     {"physics"},

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import equinox as eqx
 
 from ..checks import ValidationError
@@ -9,17 +11,29 @@ from ..integrator import kick_drift_kick
 from ..memory import check_list_memory
 from ..run.core import run_steps
 from ..run.rollout import start_state
+from ..xla_options import with_defaults
 
 
-@eqx.filter_jit
-def run_chunk(scheme, search, time_step, motions, state, params, n_steps: int, t_stop):
-    """``n_steps`` KDK steps from ``state``, steps past ``t_stop`` skipped; (state, StepInfo [n_steps])."""
+@functools.cache
+def _jit(fun):
+    """``eqx.filter_jit(fun)`` with jsph's XLA options (``jsph/xla_options.py``), built at the first call."""
+    return eqx.filter_jit(fun, compiler_options=with_defaults())
+
+
+def _chunk(scheme, search, time_step, motions, state, params, n_steps: int, t_stop):
     _, step = kick_drift_kick(scheme, search, time_step, motions)
     state, _, infos = run_steps(step, state, params, n_steps, t_stop=t_stop)
     return state, infos
 
 
-_start = eqx.filter_jit(start_state)
+def run_chunk(scheme, search, time_step, motions, state, params, n_steps: int, t_stop):
+    """``n_steps`` KDK steps from ``state``, steps past ``t_stop`` skipped; (state, StepInfo [n_steps])
+    (jitted; the scheme, search, stepper, motions and ``n_steps`` are static)."""
+    return _jit(_chunk)(scheme, search, time_step, motions, state, params, n_steps, t_stop)
+
+
+def _start(scheme, search, time_step, motions, particles, nbrs, params):
+    return _jit(start_state)(scheme, search, time_step, motions, particles, nbrs, params)
 
 
 def init_run(scene):

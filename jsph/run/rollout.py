@@ -44,6 +44,7 @@ from ..integrator import AbstractTimeStep, SimState, StepInfo, kick_drift_kick
 from ..neighbors import NeighborList
 from ..params import Params
 from ..state import Particles
+from ..xla_options import with_defaults
 from .core import loop_structure, run_steps
 from .flags import RolloutError, rollout_error
 
@@ -110,7 +111,7 @@ class RolloutFn(eqx.Module):
     def __call__(self, params: Params, particles: Particles | None = None) -> Rollout:
         particles = self.particles if particles is None else particles
         # XLA options apply to the outermost jit only (nested in the caller's jit they are not allowed)
-        options = () if is_traced(params, particles, self) else self.compiler_options
+        options = None if is_traced(params, particles, self) else self.compiler_options
         return jitted(_rollout_impl, options)(self, params, particles)
 
     def with_search(self, search) -> RolloutFn:
@@ -140,11 +141,14 @@ def _rollout_impl(fn: RolloutFn, params: Params, particles: Particles) -> Rollou
 
 
 @functools.cache
-def jitted(fun, compiler_options: tuple = (), static_argnums: tuple = ()):
-    """``jax.jit(fun)`` with XLA ``compiler_options`` (hashable (key, value) pairs), one per combination;
-    the persistent compilation cache is switched on first (``jsph/compile_cache.py``)."""
+def jitted(fun, compiler_options: tuple | None = (), static_argnums: tuple = ()):
+    """``jax.jit(fun)`` with XLA ``compiler_options`` (hashable (key, value) pairs), one per combination,
+    over jsph's default options (``jsph/xla_options.py``); None: no options at all (a jit nested in the
+    caller's, where JAX allows none). The persistent compilation cache is switched on first
+    (``jsph/compile_cache.py``)."""
     enable_compile_cache()
-    return jax.jit(fun, compiler_options=dict(compiler_options) or None, static_argnums=static_argnums)
+    options = None if compiler_options is None else with_defaults(compiler_options)
+    return jax.jit(fun, compiler_options=options, static_argnums=static_argnums)
 
 
 def options_key(compiler_options: dict | None) -> tuple:

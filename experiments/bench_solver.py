@@ -42,6 +42,8 @@ def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
     from jsph.driver.chunk import init_run
     from jsph.driver.chunk import run_chunk as _driver_chunk
 
+    if dtype == "float64":
+        jax.config.update("jax_enable_x64", True)  # before any scene is built (make_scene insists)
     scene_name = {"tgv": "taylor_green", "db": "dam_break"}[case]
     opts = {"dx": dx, "dtype": dtype}
     if case == "tgv":  # the benchmark's fixed workload: the TGV scheme of the earlier tables and of the peers'
@@ -89,26 +91,48 @@ def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
                pair_interactions_per_s=sc.scheme.n_fluid * k_mean * steps / wall, jax=jax.__version__,
                max_neighbors=int(st.nbrs.idx.shape[1]), cpu_s=statistics.median(cpu_times),
                umax_ratio=None)
-    if profile:
-        build = jax.jit(lambda x, h, nb: sc.search.build(x, h, nb))
-        ev = eqx.filter_jit(lambda p, nb, prm: sc.scheme.rhs(p, nb, prm, p.velocity, jnp.asarray(sc.dt, p.h.dtype)))
-        x, h = st.particles.position, st.particles.h
-        jax.block_until_ready(build(x, h, st.nbrs))
-        jax.block_until_ready(ev(st.particles, st.nbrs, sc.params))
-        tb, te = [], []
-        for _ in range(5):
-            t0 = time.perf_counter()
-            jax.block_until_ready(build(x, h, st.nbrs))
-            tb.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            jax.block_until_ready(ev(st.particles, st.nbrs, sc.params))
-            te.append(time.perf_counter() - t0)
-        step = wall / steps
-        b = statistics.median(tb) * res["rebuild_rate"]
-        e = statistics.median(te)
-        res.update(profile_step_s=step, profile_build_s=b, profile_pairs_s=e, profile_rest_s=max(step - b - e, 0.0),
-                   build_once_s=statistics.median(tb))
+    if profile:  # in-loop ablation: standalone calls of one RHS are dominated by buffer allocation
+        res.update(in_loop_profile(sc, st, steps, run_chunk))
     print("JSON " + json.dumps(res))
+
+
+def in_loop_profile(sc, st, steps, run_chunk):
+    """Per step (CPU s), measured inside the scan: the full step, the step whose neighbour list is never
+    rebuilt (build = the difference), and the step whose scheme has no pair stage (the rest: EOS, dt,
+    integration, the loop; pair terms = no-rebuild - rest). Same chunk length, three alternating rounds,
+    medians."""
+    import equinox as eqx
+    import jax
+
+    class NoRebuild(eqx.Module):
+        search: eqx.Module
+
+        def update(self, position, h, nbrs):
+            # the barrier keeps the list a loop-carried value: without it XLA hoists the index work of
+            # the loop-invariant list out of the scan and the difference overstates the build
+            return jax.lax.optimization_barrier(nbrs)
+
+        def __getattr__(self, name):
+            if name == "search":
+                raise AttributeError(name)
+            return getattr(self.search, name)
+
+    variants = {"full": (sc.scheme, sc.search), "frozen": (sc.scheme, NoRebuild(sc.search)),
+                "rest": (eqx.tree_at(lambda s: s.stages, sc.scheme, ()), NoRebuild(sc.search))}
+    states = {}
+    for k, (scheme, search) in variants.items():  # compile each, then alternate (the host drifts)
+        states[k], _ = run_chunk(scheme, search, sc.dt, st, sc.params, steps)
+        jax.block_until_ready(states[k])
+    ts = {k: [] for k in variants}
+    for _ in range(3):
+        for k, (scheme, search) in variants.items():
+            c0 = time.process_time()
+            states[k], _ = run_chunk(scheme, search, sc.dt, states[k], sc.params, steps)
+            jax.block_until_ready(states[k])
+            ts[k].append((time.process_time() - c0) / steps)
+    full, frozen, rest = (statistics.median(ts[k]) for k in ("full", "frozen", "rest"))
+    return dict(profile_step_s=full, profile_build_s=max(full - frozen, 0.0),
+                profile_pairs_s=max(frozen - rest, 0.0), profile_rest_s=rest)
 
 
 def run_jsph(case, dx, steps, dtype, pinned, profile=False):
@@ -199,10 +223,12 @@ def main():
                         rows.append(scan)
                         ratios.append(("tgv 10k float32: jsph(1 core) / JAX-SPH scan(1 core)",
                                        r1["particle_steps_per_s"] / scan["particle_steps_per_s"]))
-                    ps = run_pysph(100, 0.1)
+                if case == "tgv" and dtype == "float32" and dx in (0.01, 0.005):
+                    nx = round(1 / dx)
+                    ps = run_pysph(nx, 0.1 if nx == 100 else 0.03)  # 440 / 264 steps
                     if ps:
                         rows.append(ps)
-                        ratios.append(("tgv 10k: jsph float32 (1 core) / PySPH (1 thread)",
+                        ratios.append((f"tgv {nx * nx // 1000}k: jsph float32 (1 core) / PySPH (1 thread)",
                                        r1["particle_steps_per_s"] / ps["particle_steps_per_s"]))
     prof = [r for r in rows if r.get("profile_step_s")]
     text = ["# Solver throughput (generated by `python experiments/bench_solver.py`)", "",
@@ -214,11 +240,14 @@ def main():
     text += [f"- {k}: **{v:.2f}x**" for k, v in ratios]
     if prof:
         text += ["", "## Where a jsph step spends its time (1 core, float32)", "",
-                 "| case | N | step [ms] | neighbour build amortised [ms] (one build, rebuild rate) | pair terms (one RHS) [ms] | rest [ms] |",
+                 "Measured inside the scan (CPU time per step, medians of 3 chunks): build = full step - the step "
+                 "whose list is never rebuilt; rest = that step with no pair stage (EOS, dt, integration, loop); "
+                 "pair terms = the difference (geometry, gathers, terms, sums).", "",
+                 "| case | N | step [ms] | neighbour build amortised [ms] (rebuild rate) | pair terms [ms] | rest [ms] |",
                  "|---|---|---|---|---|---|"]
         for r in prof:
             text.append(f"| {r['case']} | {r['n']} | {1e3 * r['profile_step_s']:.2f} | {1e3 * r['profile_build_s']:.2f} "
-                        f"({1e3 * r['build_once_s']:.1f} ms x {r['rebuild_rate']:.2f}) | {1e3 * r['profile_pairs_s']:.2f} | "
+                        f"({r['rebuild_rate']:.2f}) | {1e3 * r['profile_pairs_s']:.2f} | "
                         f"{1e3 * r['profile_rest_s']:.2f} |")
     os.makedirs(os.path.dirname(OUT), exist_ok=True)
     with open(OUT, "w") as f:

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-
 from .shifting import shifting_sum
 from .term import AbstractTerm, dot
 

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-
 from .term import AbstractTerm, dot
 from .viscosity import artificial_pi
 

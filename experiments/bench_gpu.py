@@ -130,7 +130,7 @@ def forward(spec: dict, rec: Recorder):
     import numpy as np
 
     import jsph
-    from jsph.driver.chunk import init_run, run_chunk
+    from jsph.driver.chunk import init_run, lower_chunk
     from jsph.memory import neighbor_capacity
 
     warnings.filterwarnings("ignore", message=r"dx: .* no whole number of rows")  # LatticeRemainderWarning
@@ -159,7 +159,7 @@ def forward(spec: dict, rec: Recorder):
 
     def compiled_for(s):
         t0 = time.perf_counter()
-        c = run_chunk.lower(*args(s)).compile()
+        c = lower_chunk(*args(s)).compile()
         return c, time.perf_counter() - t0, plan_bytes(c.compiled)
 
     rec(status="compiling")

@@ -30,7 +30,7 @@ CASES = {  # name -> (scene, options, steps per chunk)
     "tgv10k": ("taylor_green", dict(dx=1 / 100, **TGV_BENCH), 50),
     "tgv40k": ("taylor_green", dict(dx=1 / 200, **TGV_BENCH), 20),
     "dam_break": ("dam_break", dict(), 100),
-    "dam_break20k": ("dam_break", dict(dx=0.00125), 20),
+    "dam_break_fine": ("dam_break", dict(dx=0.00125), 20),  # 5,768 particles (fluid + walls)
     "dam_break_3d": ("dam_break_3d", dict(), 20),
     "grad_tgv2.5k": ("taylor_green", dict(dx=1 / 50), 50),
 }

@@ -258,11 +258,10 @@ def check_rollout_args(scene, params=None, n_steps=None, *, checkpoint_every=Non
 def check_run_batch_args(scene, params_batch=None, n_steps=None, *, chunk=None, params_type=None) -> int | None:
     """``jsph.run_batch``: as :func:`check_rollout_args`, chunk "auto", None or an integer >= 1."""
     n = check_rollout_args(scene, params_batch, n_steps, params_type=params_type)
-    if isinstance(chunk, str):
-        if chunk != "auto":
-            expected("chunk", '"auto", None or an integer >= 1', chunk)
-    elif chunk is not None:
-        check_int("chunk", chunk, lo=1)
+    ok = chunk is None or chunk == "auto" or (isinstance(chunk, numbers.Integral)
+                                               and not isinstance(chunk, (bool, np.bool_)) and chunk >= 1)
+    if not ok:
+        expected("chunk", '"auto", None or an integer >= 1', chunk)
     return n
 
 

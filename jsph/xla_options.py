@@ -8,8 +8,12 @@ core (``experiments/bench_xla_options.py``, docs/benchmarks.md): the forward ste
 2.5k-40k, dam break 2D and 3D), a rollout's gradient unchanged.
 The option is a CPU field of XLA's debug options (no other backend reads it; not run on a GPU here).
 
-``JSPH_XLA_DEFAULTS=0`` (or ``off``/``false``/``no``) compiles with XLA's own defaults; options a caller
-passes (``compiler_options=`` of ``rollout``, ``run_batch``, ``calibrate``) override these key by key.
+``JSPH_XLA_DEFAULTS=0`` (or ``off``/``false``/``no``) compiles with XLA's own defaults (unset, ``1``, ``on``,
+``true``, ``yes``: jsph's); any other value is a one-line error. It is read when a program is first compiled
+(each compiled program keeps the options it was compiled with): set it before the first run of a process.
+Options a caller passes (``compiler_options=`` of ``rollout``, ``run_batch``, ``calibrate``) override these
+key by key. Only the step loops use them (the driver's chunks, rollouts, batches, calibration); the small
+host-side jits (probes, restart, geometry) compile with XLA's defaults.
 A jaxlib that no longer knows an option drops it (probed once with a one-line program), so an upgrade
 never turns into a compile error.
 """
@@ -21,6 +25,7 @@ import os
 
 ENV = "JSPH_XLA_DEFAULTS"
 _OFF = ("0", "off", "false", "no")
+_ON = ("", "1", "on", "true", "yes")
 DEFAULTS = (("xla_cpu_experimental_ynn_fusion_type", ""),)
 
 
@@ -28,19 +33,26 @@ DEFAULTS = (("xla_cpu_experimental_ynn_fusion_type", ""),)
 def _accepted(key: str, value) -> bool:
     """Whether this jaxlib compiles with ``{key: value}`` (a tiny program, compiled once per option)."""
     import jax
-    import jax.numpy as jnp
+    import numpy as np
 
-    try:
-        jax.jit(lambda x: x + 1, compiler_options={key: value}).lower(jnp.zeros(2)).compile()
-    except Exception:  # noqa: BLE001 - an unknown or ill-typed option: XLA raises various errors
-        return False
+    try:  # a NumPy argument: concrete even when the first call comes from inside a caller's trace
+        jax.jit(lambda x: x + 1, compiler_options={key: value}).lower(np.zeros(2, np.float32)).compile()
+    except Exception as e:  # noqa: BLE001 - XLA raises JaxRuntimeError / ValueError / TypeError variants
+        text = str(e)
+        if "option" in text.lower() or "INVALID_ARGUMENT" in text:
+            return False
+        raise
     return True
 
 
 def default_options() -> tuple:
     """jsph's default XLA options as sorted (key, value) pairs (empty when ``JSPH_XLA_DEFAULTS`` is off)."""
-    if os.environ.get(ENV, "").strip().lower() in _OFF:
+    value = os.environ.get(ENV, "").strip().lower()
+    if value in _OFF:
         return ()
+    if value not in _ON:
+        raise ValueError(f"{ENV}: expected one of 0/off/false/no (XLA's defaults) or 1/on/true/yes (jsph's), "
+                         f"got {os.environ[ENV]!r}")
     return tuple((k, v) for k, v in DEFAULTS if _accepted(k, v))
 
 

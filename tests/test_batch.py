@@ -114,6 +114,12 @@ SHARDED = textwrap.dedent("""
         np.testing.assert_allclose(np.asarray(y), np.asarray(z), rtol=1e-12, atol=1e-13, err_msg=kx)
     assert len(leaves(a)) >= 10 and any("position" in k for k, _ in leaves(a))
     assert len(a.final.position.sharding.device_set) == len(v.final.position.sharding.device_set)
+    # one member and two devices: mesh=True uses one device (none runs only padding), same result
+    one = sweep(s.params, h_ratio=[1.2])
+    m1 = jsph.run_batch(s, one, 8, mesh=True, compiler_options=opts)
+    u1 = jsph.run_batch(s, one, 8, chunk=None, compiler_options=opts)
+    np.testing.assert_allclose(np.asarray(m1.final.position), np.asarray(u1.final.position), rtol=1e-12, atol=1e-13)
+    assert m1.final.position.shape[0] == 1 and len(m1.final.position.sharding.device_set) == 1
     print("sharded over", len(a.final.position.sharding.device_set), "devices: equal")
 """)
 

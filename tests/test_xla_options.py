@@ -43,10 +43,30 @@ def test_driver_chunk_is_compiled_with_them():
     st, _ = C.init_run(sc)
     args = (sc.scheme, sc.search, sc.stepper, (), st, sc.params, 2, jnp.asarray(jnp.inf, st.time.dtype))
 
-    def fusions(fn):
-        text = fn.lower(*args).compile().compiled.as_text()
+    def fusions(lowered):
+        text = lowered.compile().compiled.as_text()
         return sum("ynn_fusion" in line and "=" in line for line in text.splitlines())
-    plain = fusions(eqx.filter_jit(C._chunk))
+    plain = fusions(eqx.filter_jit(C._chunk).lower(*args))
     if plain == 0:
         pytest.skip("this jaxlib forms no YNNPACK fusion in the chunk: nothing to turn off")
-    assert fusions(C._jit(C._chunk)) == 0, "the driver's chunk still has YNNPACK fusions"
+    assert fusions(C.lower_chunk(*args)) == 0, "the driver's chunk still has YNNPACK fusions"
+
+
+def test_rollout_nested_in_a_callers_jit_with_concrete_inputs():
+    # params closed over (concrete) inside the caller's jit: the rollout's own jit is nested there, where
+    # JAX forbids compiler options, so jsph must pass none (a ValueError from JAX otherwise)
+    import jax
+
+    from jsph.run.rollout import make_rollout
+
+    sc = jsph.make_scene("taylor_green", dx=1 / 12)
+    fn = make_rollout(sc, 3, compiler_options={"xla_backend_optimization_level": 0})
+    inside = jax.jit(lambda: fn(sc.params).info.kinetic_energy[-1])()
+    top = fn(sc.params).info.kinetic_energy[-1]
+    assert float(inside) == pytest.approx(float(top), rel=1e-5)  # float32 round-off of other fusions
+
+
+def test_bad_environment_value_is_one_line_error(monkeypatch):
+    monkeypatch.setenv(xla_options.ENV, "of")
+    with pytest.raises(ValueError, match=r"JSPH_XLA_DEFAULTS: expected one of 0/off/false/no .* got 'of'"):
+        xla_options.default_options()

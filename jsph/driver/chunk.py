@@ -32,6 +32,12 @@ def run_chunk(scheme, search, time_step, motions, state, params, n_steps: int, t
     return _jit(_chunk)(scheme, search, time_step, motions, state, params, n_steps, t_stop)
 
 
+def lower_chunk(scheme, search, time_step, motions, state, params, n_steps: int, t_stop):
+    """``run_chunk`` lowered ahead of time, as compiled by it (``.compile()`` the result: benchmarks time
+    XLA's compile apart from the run)."""
+    return _jit(_chunk).lower(scheme, search, time_step, motions, state, params, n_steps, t_stop)
+
+
 def _start(scheme, search, time_step, motions, particles, nbrs, params):
     return _jit(start_state)(scheme, search, time_step, motions, particles, nbrs, params)
 

@@ -18,8 +18,8 @@ unbatched run up to the summation order (round-off).
 Grouping. ``chunk=c`` runs groups of c vmapped members one after another (``lax.map``) inside the
 jit; ``chunk=None`` vmaps the whole batch. The default ``"auto"`` is 1 on CPU (one member at a time:
 its working set stays in cache, and a vmapped gather is slower there: 64 x 400-particle TGV members
-run at 1.6x the rate of the full vmap, ``experiments/bench_batch.py --curve``) and None on an
-accelerator, where the full vmap fills the device.
+run at 1.5x the rate of the full vmap, ``experiments/bench_small_batch.py``) and None on an
+accelerator, where the full vmap is expected to fill the device (not measured here: no GPU was lent).
 
 Sharding. ``mesh=True`` (or a ``jax.sharding.Mesh`` with one axis) splits the batch axis over the
 devices (``shard_map``): each device runs its own members, grouped as above; shared leaves are
@@ -42,9 +42,10 @@ import numpy as np
 from ..params import Params
 from ..state import Particles
 from .flags import RolloutError, needs_reallocation
-from .rollout import Rollout, RolloutFn, check, is_traced, jitted, make_rollout, options_key
+from .rollout import Rollout, RolloutFn, check, is_traced, jitted, make_rollout, options_key, under_trace
 
-AXIS = "batch"
+AXIS = "batch"  # the vmapped members
+MESH_AXIS = "devices"  # mesh=True's one device axis (a name of its own: psum over AXIS stays per device)
 
 
 class SyncedRebuild(eqx.Module):
@@ -201,7 +202,8 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
               capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5, mesh=None,
               raise_on_error: bool | None = None, compiler_options: dict | None = None,
               chunk: int | str | None = "auto", max_reallocations: int = 3) -> Rollout:
-    """Run every member of a batch of parameter sets and/or initial states in one jitted vmap.
+    """Run every member of a batch of parameter sets and/or initial states in one jitted call (vmapped
+    groups of ``chunk`` members, one group after another).
 
     params_batch: Params whose batched leaves have a leading [B] axis (default ``scene.params``);
     particles_batch: likewise for the initial Particles (default ``scene.particles``). Returns a
@@ -244,7 +246,7 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
         params_batch, particles_batch = (_pad(params_batch, p_axes, pad), _pad(particles_batch, q_axes, pad))
         params_batch = _shard(params_batch, p_axes, mesh)
         particles_batch = _shard(particles_batch, q_axes, mesh)
-    options = None if traced else options_key(compiler_options)
+    options = None if traced or under_trace() else options_key(compiler_options)
     if mesh is None or mesh is False:
         run = jitted(_batch_impl, options, static_argnums=(3, 4, 5))
     else:
@@ -282,9 +284,9 @@ def _mesh(mesh, batch: int):
     from jax.sharding import Mesh
 
     if mesh is True:
-        return Mesh(np.array(jax.devices()[:max(1, min(batch, jax.device_count()))]), (AXIS,))
+        return Mesh(np.array(jax.devices()[:max(1, min(batch, jax.device_count()))]), (MESH_AXIS,))
     if not isinstance(mesh, Mesh) or len(mesh.axis_names) != 1:
-        raise ValueError("mesh: expected True or a jax.sharding.Mesh with one axis")
+        raise ValueError(f"mesh: expected None, False, True or a jax.sharding.Mesh with one axis, got {mesh!r}")
     return mesh
 
 

@@ -111,7 +111,7 @@ class RolloutFn(eqx.Module):
     def __call__(self, params: Params, particles: Particles | None = None) -> Rollout:
         particles = self.particles if particles is None else particles
         # XLA options apply to the outermost jit only (nested in the caller's jit they are not allowed)
-        options = None if is_traced(params, particles, self) else self.compiler_options
+        options = None if under_trace(params, particles, self) else self.compiler_options
         return jitted(_rollout_impl, options)(self, params, particles)
 
     def with_search(self, search) -> RolloutFn:
@@ -210,6 +210,16 @@ def make_rollout(scene, n_steps: int, *, checkpoint_every=None, save_every: int 
 def is_traced(*trees) -> bool:
     """True if any leaf of ``trees`` is a JAX tracer (we are inside jit/grad/vmap)."""
     return any(isinstance(leaf, jax.core.Tracer) for t in trees for leaf in jax.tree_util.tree_leaves(t))
+
+
+def under_trace(*trees) -> bool:
+    """True inside any JAX trace (a caller's jit, scan body, grad), even when ``trees`` are concrete
+    (e.g. a rollout of closed-over params inside the caller's jit): XLA options are then not allowed."""
+    try:
+        from jax._src.core import trace_state_clean
+    except ImportError:  # a JAX without it: tracers in the arguments are the only sign
+        return is_traced(*trees)
+    return is_traced(*trees) or not trace_state_clean()
 
 
 def rollout(scene, params: Params | None = None, n_steps: int | None = None, *, particles: Particles | None = None,

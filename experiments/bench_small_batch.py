@@ -29,6 +29,8 @@ import subprocess
 import sys
 import time
 
+from validate_lib import write_rows
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.join(os.path.dirname(HERE), "docs", "tables", "batch_small")
 CORE = os.environ.get("JSPH_BENCH_CORE", "1")
@@ -106,22 +108,13 @@ def main() -> None:
 
 
 def write(rows, a) -> None:
-    cols = list(rows[0])
-    with open(a.out + ".csv", "w") as f:
-        f.write(",".join(cols) + "\n")
-        for r in rows:
-            f.write(",".join(str(r[c]) for c in cols) + "\n")
-    with open(a.out + ".md", "w") as f:
-        f.write(f"Members of {rows[0]['member_particles']} particles (Taylor-Green, float32, {a.steps} steps) "
-                f"against one run of B x {rows[0]['member_particles']} particles; median of {a.reps}; measured "
-                f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; command: "
-                f"`python experiments/bench_small_batch.py --batches {' '.join(map(str, a.batches))}`.\n\n")
-        f.write("| setting | B | variant | particles | M particle-steps/s | ratio to the single run |\n"
-                "|---|---|---|---|---|---|\n")
-        for r in rows:
-            f.write(f"| {r['setting']} | {r['batch']} | {r['variant']} | {r['particles']} | {r['rate']:.3f} | "
-                    f"{r['ratio']:.2f} |\n")
-    print("wrote", a.out + ".csv", a.out + ".md")
+    m = rows[0]["member_particles"]
+    intro = (f"Members of {m} particles (Taylor-Green, float32, {a.steps} steps) against one run of B x {m} "
+             f"particles; median of {a.reps}; measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
+             f"command: `python experiments/bench_small_batch.py --batches {' '.join(map(str, a.batches))}`.")
+    write_rows(a.out, rows, intro, [
+        ("setting", "{setting}"), ("B", "{batch}"), ("variant", "{variant}"), ("particles", "{particles}"),
+        ("M particle-steps/s", "{rate:.3f}"), ("ratio to the single run", "{ratio:.2f}")])
 
 
 if __name__ == "__main__":

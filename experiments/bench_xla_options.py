@@ -22,6 +22,8 @@ import statistics
 import sys
 import time
 
+from validate_lib import write_rows
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.join(os.path.dirname(HERE), "docs", "tables", "xla_options")
 TGV_BENCH = dict(background_pressure=1.0, ale=False, delta=0.0, time_step="fixed")  # bench_solver's workload
@@ -115,24 +117,16 @@ def main() -> None:
         r = rows[-1]
         print(f"{name}: {r['ms_jsph']:.3f} ms/step with jsph's options, {r['ms_xla']:.3f} with XLA's "
               f"(ratio {r['ratio']:.3f})", flush=True)
-    cols = list(rows[0])
-    with open(a.out + ".csv", "w") as f:
-        f.write(",".join(cols) + "\n")
-        for r in rows:
-            f.write(",".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols) + "\n")
-    with open(a.out + ".md", "w") as f:
-        f.write(f"jsph's XLA options {dict(default_options())} vs XLA's defaults, one process, "
-                f"{a.rounds} alternating chunk pairs, CPU time per step (median); "
-                f"`taskset -c 1 python experiments/bench_xla_options.py`, "
-                f"{datetime.date.today().isoformat()}. Ratio > 1: jsph's options are faster. "
-                "First call = compile + one chunk (wall). Gradient rows: ms per gradient of the whole "
-                "rollout divided by its steps.\n\n")
-        f.write("| case | particles | steps per chunk | ms/step jsph | ms/step XLA | ratio | first call jsph s | "
-                "first call XLA s |\n|---|---|---|---|---|---|---|---|\n")
-        for r in rows:
-            f.write(f"| {r['case']} | {r['particles']:,} | {r['steps']} | {r['ms_jsph']:.3f} | {r['ms_xla']:.3f} | "
-                    f"{r['ratio']:.3f} | {r['first_jsph_s']:.1f} | {r['first_xla_s']:.1f} |\n")
-    print("wrote", a.out + ".csv", a.out + ".md")
+    intro = (f"jsph's XLA options {dict(default_options())} vs XLA's defaults, one process, "
+             f"{a.rounds} alternating chunk pairs, CPU time per step (median); "
+             f"`taskset -c 1 python experiments/bench_xla_options.py`, "
+             f"{datetime.date.today().isoformat()}. Ratio > 1: jsph's options are faster. "
+             "First call = compile + one chunk (wall). Gradient rows: ms per gradient of the whole "
+             "rollout divided by its steps.")
+    write_rows(a.out, rows, intro, [
+        ("case", "{case}"), ("particles", "{particles:,}"), ("steps per chunk", "{steps}"),
+        ("ms/step jsph", "{ms_jsph:.3f}"), ("ms/step XLA", "{ms_xla:.3f}"), ("ratio", "{ratio:.3f}"),
+        ("first call jsph s", "{first_jsph_s:.1f}"), ("first call XLA s", "{first_xla_s:.1f}")])
 
 
 if __name__ == "__main__":

@@ -116,6 +116,22 @@ def write_table(name: str, text: str, command: str):
     return path
 
 
+def write_rows(base: str, rows: list[dict], intro: str, columns: list[tuple[str, str]]) -> None:
+    """BASE.csv (every key of the row dicts, full precision) and BASE.md (``intro``, then a
+    table of ``columns``: (heading, format spec applied to the row dict, e.g. "{ratio:.2f}"))."""
+    keys = list(rows[0])
+    with open(base + ".csv", "w") as f:
+        f.write(",".join(keys) + "\n")
+        for r in rows:
+            f.write(",".join(str(r[k]) for k in keys) + "\n")
+    with open(base + ".md", "w") as f:
+        f.write(intro.rstrip() + "\n\n")
+        f.write("| " + " | ".join(h for h, _ in columns) + " |\n|" + "---|" * len(columns) + "\n")
+        for r in rows:
+            f.write("| " + " | ".join(spec.format(**r) for _, spec in columns) + " |\n")
+    print("wrote", base + ".csv", base + ".md")
+
+
 def figure_path(name: str) -> str:
     os.makedirs(FIGURES, exist_ok=True)
     return os.path.join(FIGURES, f"validation_{name}.png")

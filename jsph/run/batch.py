@@ -246,7 +246,7 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
         params_batch, particles_batch = (_pad(params_batch, p_axes, pad), _pad(particles_batch, q_axes, pad))
         params_batch = _shard(params_batch, p_axes, mesh)
         particles_batch = _shard(particles_batch, q_axes, mesh)
-    options = None if traced or under_trace() else options_key(compiler_options)
+    options = None if under_trace(params_batch, particles_batch) else options_key(compiler_options)
     if mesh is None or mesh is False:
         run = jitted(_batch_impl, options, static_argnums=(3, 4, 5))
     else:

@@ -26,19 +26,19 @@ import sys
 import threading
 import time
 
-CONFIGS = {  # name -> (checkpoint_every, remat_step) per rollout length
-    100: [("plain", None, False), ("ckpt 10", 10, False), ("ckpt 10 + remat", 10, True),
+CONFIGS = {  # name -> (checkpoint_every, remat_step) per rollout length; "auto" is make_rollout's default
+    100: [("auto (default)", "auto", None), ("plain", None, False), ("ckpt 10", 10, False), ("ckpt 10 + remat", 10, True),
           ("nested 5x5 + remat", (5, 5), True)],
-    1000: [("plain", None, False), ("ckpt 25", 25, False), ("ckpt 25 + remat", 25, True), ("nested 10x10", (10, 10), False),
+    1000: [("auto (default)", "auto", None), ("plain", None, False), ("ckpt 25", 25, False), ("ckpt 25 + remat", 25, True), ("nested 10x10", (10, 10), False),
            ("nested 10x10 + remat", (10, 10), True)],
-    5000: [("plain", None, False), ("ckpt 50", 50, False), ("nested 10x10 + remat", (10, 10), True)],
+    5000: [("auto (default)", "auto", None), ("plain", None, False), ("ckpt 50", 50, False), ("nested 10x10 + remat", (10, 10), True)],
 }
 
 
 def _rss_mb():
-    import psutil
-
-    return psutil.Process().memory_info().rss / 2**20
+    """This process's resident memory [MiB] from /proc (Linux; no extra dependency)."""
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
 class _Peak:
@@ -71,6 +71,7 @@ def worker(n: int, dx: float, dtype: str, reps: int, max_run_gb: float):
     rows, runs = [], []
     for name, ck, remat in [("forward", None, False)] + CONFIGS[n]:
         fn = jsph.make_rollout(scene, n, checkpoint_every=ck, remat_step=remat)
+        ck, remat = (fn.checkpoint or None) if ck == "auto" else ck, fn.remat_step  # as resolved
 
         def loss(params, fn=fn):
             out = fn(params)
@@ -111,6 +112,32 @@ def worker(n: int, dx: float, dtype: str, reps: int, max_run_gb: float):
     print("RESULT " + json.dumps({"rows": rows, "meta": meta}), flush=True)
 
 
+def write_tables(results: list, meta: dict, out: str, dx: float, dtype: str):
+    """``out``.csv (every field, csv-quoted: the segment tuples hold commas) and ``out``.md."""
+    import csv
+
+    os.makedirs(os.path.dirname(out) or ".", exist_ok=True)
+    cols = ["n_steps", "config", "checkpoint_every", "remat_step", "time_s", "time_vs_forward", "xla_MB",
+            "xla_vs_forward", "rss_peak_MB", "rss_peak_vs_forward", "rss_delta_MB", "compile_s", "note"]
+    with open(out + ".csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for r in results:
+            w.writerow([r.get(c, "") for c in cols])
+    fwd = {r["n_steps"]: r for r in results if r["config"] == "forward"}
+    with open(out + ".md", "w") as f:
+        f.write(f"TGV dx = {dx:.4g}: {meta['n_particles']} particles, K = {meta['K']}, {dtype}, jax {meta['jax']}, "
+                f"2-core shared CPU (load average at the end {meta['load'][0]:.1f}).\n\n")
+        f.write("| steps | configuration | time [s] | x forward | XLA buffers [MB] | x forward | peak RSS [MB] | "
+                "x forward | RSS rise [MB] | compile [s] | x forward |\n|---|---|---|---|---|---|---|---|---|---|---|\n")
+        for r in results:
+            c_fwd = fwd[r["n_steps"]]["compile_s"]
+            f.write(f"| {r['n_steps']} | {r['config']} | {r.get('time_s', '-')} | {r.get('time_vs_forward', '-')} | "
+                    f"{r['xla_MB']} | {r['xla_vs_forward']} | {r.get('rss_peak_MB', r.get('note', '-'))} | "
+                    f"{r.get('rss_peak_vs_forward', '-')} | {r.get('rss_delta_MB', '-')} | {r['compile_s']} | "
+                    f"{r['compile_s'] / c_fwd:.1f} |\n")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, nargs="+", default=[100, 1000, 5000])
@@ -139,22 +166,7 @@ def main():
         print(f"n = {n}: {time.perf_counter() - t0:.0f} s", flush=True)
         for row in res["rows"]:
             print("  ", row, flush=True)
-    os.makedirs(os.path.dirname(a.out), exist_ok=True)
-    cols = ["n_steps", "config", "checkpoint_every", "remat_step", "time_s", "time_vs_forward", "xla_MB",
-            "xla_vs_forward", "rss_peak_MB", "rss_peak_vs_forward", "rss_delta_MB", "compile_s", "note"]
-    with open(a.out + ".csv", "w") as f:
-        f.write(",".join(cols) + "\n")
-        for r in results:
-            f.write(",".join(str(r.get(c, "")) for c in cols) + "\n")
-    with open(a.out + ".md", "w") as f:
-        f.write(f"TGV dx = {a.dx:.4g}: {meta['n_particles']} particles, K = {meta['K']}, {a.dtype}, jax {meta['jax']}, "
-                f"2-core shared CPU (load average at the end {meta['load'][0]:.1f}).\n\n")
-        f.write("| steps | configuration | time [s] | x forward | XLA buffers [MB] | x forward | peak RSS [MB] | "
-                "x forward | RSS rise [MB] |\n|---|---|---|---|---|---|---|---|---|\n")
-        for r in results:
-            f.write(f"| {r['n_steps']} | {r['config']} | {r.get('time_s', '-')} | {r.get('time_vs_forward', '-')} | "
-                    f"{r['xla_MB']} | {r['xla_vs_forward']} | {r.get('rss_peak_MB', r.get('note', '-'))} | "
-                    f"{r.get('rss_peak_vs_forward', '-')} | {r.get('rss_delta_MB', '-')} |\n")
+    write_tables(results, meta, a.out, a.dx, a.dtype)
     print("wrote", a.out + ".csv", a.out + ".md")
 
 

@@ -117,8 +117,12 @@ def in_loop_profile(sc, st, steps, run_chunk):
                 raise AttributeError(name)
             return getattr(self.search, name)
 
+    from jsph.scheme.stages import BodyLoads
+
+    # no pair stage; a scheme with bodies keeps an empty BodyLoads (the integrator insists on one)
+    rest = tuple(BodyLoads(terms=()) for s in sc.scheme.stages if isinstance(s, BodyLoads))
     variants = {"full": (sc.scheme, sc.search), "frozen": (sc.scheme, NoRebuild(sc.search)),
-                "rest": (eqx.tree_at(lambda s: s.stages, sc.scheme, ()), NoRebuild(sc.search))}
+                "rest": (eqx.tree_at(lambda s: s.stages, sc.scheme, rest), NoRebuild(sc.search))}
     states = {}
     for k, (scheme, search) in variants.items():  # compile each, then alternate (the host drifts)
         states[k], _ = run_chunk(scheme, search, sc.dt, st, sc.params, steps)

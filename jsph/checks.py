@@ -218,6 +218,11 @@ def check_simulate_args(*, t_end=None, n_frames=50, out="results", resume=False,
 
 
 def _check_segments(n_steps: int, checkpoint_every, save_every):
+    if isinstance(checkpoint_every, str):
+        if checkpoint_every != "auto":
+            raise ValidationError(f"checkpoint_every: {checkpoint_every!r} is not valid; valid: 'auto', None, an "
+                                  f"integer 1..{n_steps} or a tuple of them")
+        checkpoint_every = None
     if checkpoint_every is not None and not (isinstance(checkpoint_every, numbers.Integral)
                                              and not isinstance(checkpoint_every, bool) and checkpoint_every == 0):
         ks = checkpoint_every if isinstance(checkpoint_every, (tuple, list)) else (checkpoint_every,)

@@ -34,8 +34,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--t-end", type=float, default=None, help="end time")
     r.add_argument("--out", default=None, help="output directory (default: the case's [output] dir, else results)")
     r.add_argument("--dtype", default=None, help="float32 (default) or float64")
-    r.add_argument("--nnps", default=None, help="neighbour search: " + "all_pairs | linked_list | "
-                   "improved_linked_list | adt")
+    r.add_argument("--nnps", default=None, help="neighbour search: auto (default: adt on a graded model of >= 4000 "
+                   "particles, else improved_linked_list) | all_pairs | linked_list | improved_linked_list | adt")
     r.add_argument("--frames", type=int, default=None, help="output frames (default 50)")
     r.add_argument("--graded", type=float, default=None, metavar="RATIO",
                    help="particle diffusion model, dx_max/dx_min = RATIO (1 = uniform; = --set graded=RATIO)")

@@ -22,8 +22,9 @@ def add_parser(sub):
                    help="valid range of a fitted parameter (default: h_ratio 0.9:2.0, alpha 0:2, ...)")
     c.add_argument("--init", action="append", default=[], metavar="NAME=VALUE", help="start value (default: the scene's)")
     c.add_argument("--n-steps", type=int, default=None, help="rollout length in steps (default: t_end / dt)")
-    c.add_argument("--checkpoint-every", type=int, default=None, metavar="K",
-                   help="checkpoint the rollout every K steps (bounds gradient memory for long runs)")
+    c.add_argument("--checkpoint-every", type=_checkpoint_every, default="auto", metavar="K",
+                   help="checkpoint the rollout every K steps, or 'auto' (default: segments of ~sqrt(n) steps, "
+                   "every step rematerialised; bounds gradient memory for long runs)")
     c.add_argument("--dx", type=float, default=None, help="particle spacing")
     c.add_argument("--t-end", type=float, default=None, help="end time of the rollout")
     c.add_argument("--dtype", default=None, help="float32 (default) or float64")
@@ -51,6 +52,21 @@ def _pairs(items, flag, parse):
         except ValueError:
             raise ValueError(f"{flag} {k.strip()}: cannot read {v.strip()!r}") from None
     return out
+
+
+def _checkpoint_every(text):
+    """--checkpoint-every: 'auto' or an integer >= 1 (argparse type)."""
+    import argparse
+
+    if text.strip().lower() == "auto":
+        return "auto"
+    try:
+        k = int(text)
+    except ValueError:
+        k = 0
+    if k < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not valid; valid: 'auto' or an integer K >= 1")
+    return k
 
 
 def _interval(text):

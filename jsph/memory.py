@@ -3,10 +3,10 @@
     estimate_particles(dim, extents, dx, graded=1, growth=1.1, wall_layers=3) -> int
     neighbor_capacity(dim, kappa=2, h_ratio=1.23) -> K (neighbour-list width)
     run_bytes(n, dim, K, itemsize=4) -> dict of the largest arrays of a forward run [bytes]
-    grad_bytes(n, dim, K, n_steps, checkpoint_every=None, itemsize=4) -> dict (+ checkpointed residuals)
+    grad_bytes(n, dim, K, n_steps, checkpoint_every=None, itemsize=4, remat_step=False) -> dict (+ residuals)
     check_memory(estimate: dict, what: str) -> raises MemoryLimitError if sum > available_bytes()
     check_scene_size(opts, lo, hi, dx, dim, name=) -> the estimate (called where a scene resolves dx)
-    check_rollout_memory(scene, n_steps, checkpoint_every=, grad=, batch=) -> refuse a gradient / batch
+    check_rollout_memory(scene, n_steps, checkpoint_every=, grad=, batch=, remat_step=) -> refuse a gradient / batch
     check_list_memory(scene, nbrs, what) -> refuse a run once the list is allocated (its real width K)
 
 Estimates (deliberately on the generous side of the measured peak RSS, ``experiments/memory_peak.py``):
@@ -140,14 +140,19 @@ def run_bytes(n: int, dim: int, K: int, itemsize: int = 4) -> dict:
             "host geometry (float64 lattice)": 4 * n * dim * 8, "runtime (JAX, compiled code)": RUNTIME_BYTES}
 
 
-def grad_bytes(n: int, dim: int, K: int, n_steps: int, checkpoint_every=None, itemsize: int = 4) -> dict:
+def grad_bytes(n: int, dim: int, K: int, n_steps: int, checkpoint_every=None, itemsize: int = 4,
+               remat_step: bool = False) -> dict:
     """A gradient through n_steps: the forward plus the checkpointed residuals (per step of a
-    segment the pair quantities, per segment boundary one state)."""
+    segment the pair quantities, per segment boundary one state; ``remat_step``: one step's pair
+    quantities and one state per step of a segment). ``checkpoint_every``: resolved segment lengths
+    (an int, a tuple, or None / () for none: ``run.core.resolve_schedule`` resolves "auto")."""
     ks = checkpoint_every if isinstance(checkpoint_every, (tuple, list)) else (checkpoint_every or n_steps,)
+    ks = tuple(ks) or (n_steps,)
     seg = max(1, int(min(ks)))
-    n_seg = math.ceil(n_steps / seg) + sum(int(k) for k in ks[1:])
+    n_seg = math.ceil(n_steps / seg) + sum(int(k) for k in ks[1:]) + (seg if remat_step else 0)
     out = run_bytes(n, dim, K, itemsize)
-    out["checkpointed residuals"] = (seg * n * K * PAIR_VALUES[dim] * itemsize + n_seg * n * (4 * dim + 10) * itemsize)
+    out["checkpointed residuals"] = ((1 if remat_step else seg) * n * K * PAIR_VALUES[dim] * itemsize
+                                     + n_seg * n * (4 * dim + 10) * itemsize)
     return out
 
 
@@ -182,7 +187,7 @@ def check_scene_size(opts: dict, lo, hi, dx: float, dim: int | None = None, name
 
 
 def check_rollout_memory(scene, n_steps: int, *, checkpoint_every=None, grad: bool = True, batch: int = 1,
-                         capacity_h_ratio: float | None = None) -> dict:
+                         capacity_h_ratio: float | None = None, remat_step: bool = False) -> dict:
     """Refuse a rollout (``grad=True``: a gradient through it, e.g. ``calibrate``) of ``batch`` members
     whose estimate exceeds the available memory. Reads only shapes and a few scalars of the scene
     (no JAX computation). Returns the estimate (bytes by array)."""
@@ -193,7 +198,8 @@ def check_rollout_memory(scene, n_steps: int, *, checkpoint_every=None, grad: bo
     kappa = float(getattr(kernel, "support", 2.0))
     h_ratio = capacity_h_ratio or float(np.max(np.asarray(scene.params.h_ratio)))
     K = neighbor_capacity(dim, kappa, h_ratio)
-    est = grad_bytes(n, dim, K, n_steps, checkpoint_every, itemsize) if grad else run_bytes(n, dim, K, itemsize)
+    est = (grad_bytes(n, dim, K, n_steps, checkpoint_every, itemsize, remat_step) if grad
+           else run_bytes(n, dim, K, itemsize))
     est = {k: v if k.startswith("runtime") else v * batch for k, v in est.items() if not k.startswith("host")}
     what = (f"{'gradient through ' if grad else ''}{n_steps} steps of {scene.name} ({n:,} particles, K = {K}"
             + (f", batch {batch}" if batch > 1 else "") + ")")

@@ -164,7 +164,9 @@ def test_nested_checkpointed_gradients_equal_plain():
     every 6 steps) gives the plain scan's gradients and the right frames."""
     c = Case("taylor_green", with_value_and_grad=False)  # self-contained (pytest-xdist may split the module)
     s = c.scene
-    (_, ref), g_ref = value_and_grad(c.fn, c)(s.params, s.particles)
+    plain = make_rollout(s, N_STEPS, checkpoint_every=None, nbrs=c.fn.nbrs)
+    assert (plain.checkpoint, plain.remat_step) == ((), False)
+    (_, ref), g_ref = value_and_grad(plain, c)(s.params, s.particles)
     fn = make_rollout(s, N_STEPS, checkpoint_every=(2, 3), remat_step=True, save_every=6)
     (_, out), g = value_and_grad(fn, c)(s.params, s.particles)
     for a, b in zip(_floating(g_ref), _floating(g)):
@@ -177,6 +179,39 @@ def test_nested_checkpointed_gradients_equal_plain():
     t_info = np.concatenate([[0.0], np.asarray(ref.info.time)])
     np.testing.assert_allclose(np.asarray(out.frames.time), t_info[[0, 6, 12]], rtol=1e-12)
     np.testing.assert_allclose(np.asarray(out.info.kinetic_energy), np.asarray(ref.info.kinetic_energy), rtol=1e-12)
+
+
+def test_auto_schedule_is_the_default_and_changes_nothing_but_memory():
+    """``checkpoint_every="auto"`` (the default): segments of ~sqrt(n) steps dividing n, every step
+    rematerialised, two levels past ONE_LEVEL_MAX; the forward is bit-identical to the plain scan (the same
+    steps, only nested) and the gradient equal to round-off (float64: the recomputed steps are the same
+    operations), while XLA's plan for the gradient's buffers shrinks (residuals of one step instead of n)."""
+    from jsph.run.core import ONE_LEVEL_MAX, auto_schedule
+
+    assert auto_schedule(1000) == ((25,), True)  # divisors of 1000 nearest sqrt(1000) = 31.6: 25 (40 is farther)
+    assert auto_schedule(64) == ((8,), True)
+    assert auto_schedule(5) == ((), True)  # short: remat alone
+    assert auto_schedule(997) == ((), True)  # a prime: no segment divides it
+    assert auto_schedule(100, save_every=20) == ((4,), True)  # segments nest inside the frame span
+    ks, remat = auto_schedule(10 * ONE_LEVEL_MAX)
+    assert len(ks) == 2 and remat and (10 * ONE_LEVEL_MAX) % (ks[0] * ks[1]) == 0
+    c = Case("taylor_green", with_value_and_grad=False)
+    s, n = c.scene, 48
+    auto = make_rollout(s, n, nbrs=c.fn.nbrs)
+    plain = make_rollout(s, n, checkpoint_every=None, nbrs=c.fn.nbrs)
+    assert (auto.checkpoint, auto.remat_step) == ((6,), True)
+    (_, out_a), g_a = value_and_grad(auto, c)(s.params, s.particles)
+    (_, out_p), g_p = value_and_grad(plain, c)(s.params, s.particles)
+    np.testing.assert_array_equal(np.asarray(out_a.final.position), np.asarray(out_p.final.position))
+    np.testing.assert_array_equal(np.asarray(out_a.info.time), np.asarray(out_p.info.time))
+    for a, b in zip(_floating(g_p), _floating(g_a)):
+        np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-9, atol=1e-12)
+
+    def temp_bytes(fn):
+        loss = lambda params: final_state_functional(c, fn(params, s.particles))  # noqa: E731
+        return jax.jit(jax.grad(loss)).lower(s.params).compile().memory_analysis().temp_size_in_bytes
+
+    assert temp_bytes(auto) < 0.5 * temp_bytes(plain)
 
 
 def test_grad_of_200_step_rollout_does_not_retrace():

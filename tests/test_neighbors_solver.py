@@ -38,3 +38,32 @@ def test_rhs_agrees_across_methods(runs, method):
     ref = runs["all_pairs"]
     err = np.abs(runs[method] - ref).max() / np.abs(ref).max()
     assert err < 1e-12, err
+
+
+def test_nnps_auto_picks_adt_on_large_graded_models_and_lists_the_same_pairs():
+    """``nnps=auto`` (the default): the ADT on a graded model of >= AUTO_ADT_MIN_PARTICLES particles (its
+    cost is flat in the stretching ratio, the improved linked list's cells are sized by the coarsest h), the
+    improved linked list on uniform and small graded models (it compiles faster: experiments/bench_graded.py);
+    an explicit method wins, and the choice is recorded in the scene's options. Both searches are exact, so
+    on a graded dam break they list the same neighbour set in every row (only the order inside a row may
+    differ)."""
+    from jsph.scenes._scene import AUTO_ADT_MIN_PARTICLES, auto_nnps
+
+    assert auto_nnps(np.full(10**5, 0.01)) == "improved_linked_list"  # uniform, however large
+    graded_spacing = np.repeat([0.01, 0.02], AUTO_ADT_MIN_PARTICLES // 2)
+    assert auto_nnps(graded_spacing) == "adt"
+    assert auto_nnps(graded_spacing[:-1]) == "improved_linked_list"
+    uniform = jsph.make_scene("dam_break")
+    small = jsph.make_scene("dam_break", graded=3)
+    large = jsph.make_scene("dam_break", graded=3, dx=0.000714375)  # a/80: 4,383 particles
+    forced = jsph.make_scene("dam_break", graded=3, nnps="adt")
+    for scene, method, cls in [(uniform, "improved_linked_list", "ImprovedLinkedList"),
+                               (small, "improved_linked_list", "ImprovedLinkedList"),
+                               (large, "adt", "BalancedADT"), (forced, "adt", "BalancedADT")]:
+        assert (scene.options["nnps"], type(scene.search).__name__) == (method, cls)
+    p = small.particles
+    h = small.scheme.smoothing_length(p, small.params)
+    lists = [np.asarray(s.search.allocate(p.position, h, max_neighbors=40).idx) for s in (small, forced)]
+    rows = [[frozenset(r[r < p.n].tolist()) for r in idx] for idx in lists]
+    assert rows[0] == rows[1]
+    assert min(len(r) for r in rows[0]) > 0

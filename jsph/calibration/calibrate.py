@@ -31,6 +31,7 @@ import numpy as np
 
 from ..run.flags import describe_bad, needs_reallocation
 from ..neighbors import describe_overflow
+from ..run.core import resolve_schedule
 from ..run.rollout import capacity_ratio, jitted, make_rollout
 from ._bounds import RELATIVE_BOUNDS, as_array, resolve_bounds
 from ._history import plot_history, save_history
@@ -154,7 +155,7 @@ def _finite(loss, gx) -> bool:
 
 def calibrate(scene, params_to_fit, target="analytic", *, n_steps: int | None = None, iterations: int = 30,
               learning_rate: float = 0.2, optimizer=None, bounds: dict | None = None, init: dict | None = None,
-              checkpoint_every=None, capacity_h_ratio: float | None = None, out: str | None = None,
+              checkpoint_every="auto", capacity_h_ratio: float | None = None, out: str | None = None,
               name: str | None = None, progress: bool = True, tol: float | None = None, callback=None,
               sweep: tuple | None = None, compiler_options: dict | None = None,
               max_reallocations: int = 3) -> CalibrationResult:
@@ -168,8 +169,9 @@ def calibrate(scene, params_to_fit, target="analytic", *, n_steps: int | None = 
     it). init: start values (default: the scene's). tol: stop when every |dz| of an update is < tol.
     callback(row): called on the host after each iteration. out: directory for the history and plot (file
     stem ``name`` or ``calib_<scene>``); sweep: optional (x, loss, param name) drawn in the plot.
-    compiler_options: XLA options of the jitted loss and gradient (see ``make_rollout``). A neighbour
-    overflow in an iteration grows the list on the host and recomputes the iteration (up to
+    checkpoint_every: the rollout's checkpoint schedule (default "auto": ``run.core.auto_schedule``; see
+    ``make_rollout``). compiler_options: XLA options of the jitted loss and gradient (see ``make_rollout``).
+    A neighbour overflow in an iteration grows the list on the host and recomputes the iteration (up to
     ``max_reallocations`` times in the whole calibration).
     """
     import optax
@@ -192,10 +194,12 @@ def calibrate(scene, params_to_fit, target="analytic", *, n_steps: int | None = 
         capacity_h_ratio = max(bnd["h_ratio"].hi, capacity_ratio(scene))
     from ..memory import check_rollout_memory
 
-    check_rollout_memory(scene, n_steps, checkpoint_every=checkpoint_every, grad=True,
+    save_every = tgt.save_every(n_steps) if hasattr(tgt, "save_every") else None
+    ks, _, remat = resolve_schedule(n_steps, checkpoint_every, save_every)
+    check_rollout_memory(scene, n_steps, checkpoint_every=ks, remat_step=remat, grad=True,
                          capacity_h_ratio=capacity_h_ratio)  # before any JAX work: refuse what cannot fit
     fn = make_rollout(scene, n_steps, checkpoint_every=checkpoint_every, capacity_h_ratio=capacity_h_ratio,
-                      save_every=tgt.save_every(n_steps) if hasattr(tgt, "save_every") else None,
+                      save_every=save_every,
                       compiler_options=compiler_options)
     problem = _Problem(scene, fn, tgt, scene.params, max_reallocations)
     z = _start_values(scene.params, names, bnd, init)

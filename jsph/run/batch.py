@@ -198,7 +198,7 @@ def make_batch(scene, n_steps: int, *, capacity_h_ratio: float, **rollout_option
 
 
 def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = None, *,
-              particles_batch: Particles | None = None, save_every: int | None = None, checkpoint_every=None,
+              particles_batch: Particles | None = None, save_every: int | None = None, checkpoint_every="auto",
               capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5, mesh=None,
               raise_on_error: bool | None = None, compiler_options: dict | None = None,
               chunk: int | str | None = "auto", max_reallocations: int = 3) -> Rollout:

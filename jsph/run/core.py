@@ -6,9 +6,10 @@
 Used by ``rollout`` (pure, differentiable), ``run_batch`` (vmapped) and the host driver (chunks of a
 run between output frames). Pure and jittable; no I/O.
 
-checkpoint = (k1, k2, ...): level 1 is a ``jax.checkpoint``-ed scan of k1 steps, level 2 a
-checkpointed scan of k2 level-1 segments, ... so reverse-mode memory grows with n/(k1 k2 ..) + k1 + k2
-+ ... instead of n (diffrax's RecursiveCheckpointAdjoint in spirit); () stores every step.
+checkpoint = (k1, k2, ...) (or "auto", chosen from the length by ``resolve_schedule``): level 1 is a
+``jax.checkpoint``-ed scan of k1 steps, level 2 a checkpointed scan of k2 level-1 segments, ... so
+reverse-mode memory grows with n/(k1 k2 ..) + k1 + k2 + ... instead of n (diffrax's
+RecursiveCheckpointAdjoint in spirit); () stores every step.
 remat_step also checkpoints every single step. save_every = s: also return ``frame(state)`` at step 0
 and after every s steps (stacked [n/s + 1]). t_stop: steps taken once the state's time has reached
 t_stop are skipped (``lax.cond``; ``StepInfo.active`` False), and the step that reaches it is
@@ -22,6 +23,57 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..integrator import StepInfo
+
+
+#: ``checkpoint_every="auto"``: segments from the rollout length (``auto_schedule``)
+AUTO = "auto"
+#: spans up to this length get one checkpoint level; longer ones two
+ONE_LEVEL_MAX = 4096
+
+
+def _divisor_near(n: int, target: float) -> int:
+    """The divisor of n nearest to ``target`` (ties: the smaller); 1 if n has none in [2, n)."""
+    divs = [d for d in range(2, n) if n % d == 0]
+    return min(divs, key=lambda d: (abs(d - target), d)) if divs else 1
+
+
+def auto_schedule(n_steps: int, save_every: int | None = None) -> tuple[tuple, bool]:
+    """The checkpoint schedule of ``checkpoint_every="auto"``: (segment lengths, remat_step).
+
+    Every step is rematerialised (``remat_step``: a step's residuals live only while its own backward
+    runs) and the span (``save_every`` or ``n_steps``) is split into segments of k ~ sqrt(span) steps
+    (span <= ONE_LEVEL_MAX) or two levels k1 ~ k2 ~ span^(1/3) (longer spans), k dividing the span: the
+    reverse pass then holds O(sqrt(span)) (O(span^(1/3))) states plus ONE step's residuals and recomputes
+    each step about twice (three times with two levels). Measured (``experiments/bench_gradients.py``,
+    docs/gradients.md): TGV 2,500 particles, 1000 steps: ``(25,) + remat`` 5.9x the forward time (the
+    fastest of the five schedules timed) at 1.04x its peak RSS; the un-checkpointed scan would need 30 GB.
+    A span with no divisor near its root (a prime) gets remat only (one state per step)."""
+    span = int(save_every or n_steps)
+    if span < 8:
+        return (), True
+    if span <= ONE_LEVEL_MAX:
+        k = _divisor_near(span, span ** 0.5)
+        return ((k,) if k > 1 else ()), True
+    k1 = _divisor_near(span, span ** (1 / 3))
+    if k1 == 1:
+        return (), True
+    k2 = _divisor_near(span // k1, (span // k1) ** 0.5)
+    return ((k1, k2) if k2 > 1 else (k1,)), True
+
+
+def resolve_schedule(n_steps, checkpoint=AUTO, save_every=None, remat_step=None) -> tuple[tuple, int | None, bool]:
+    """(segment lengths, save_every, remat_step) of a rollout: ``checkpoint="auto"`` takes
+    ``auto_schedule``; remat_step None means the schedule's choice (auto: True, explicit segments: False)."""
+    if isinstance(checkpoint, str):
+        if checkpoint != AUTO:
+            raise ValueError(f"checkpoint_every: must be 'auto', None, an integer >= 1 or a tuple of them, "
+                             f"got {checkpoint!r}")
+        _, save_every = loop_structure(n_steps, None, save_every)
+        checkpoint, remat_auto = auto_schedule(n_steps, save_every)
+    else:
+        remat_auto = False
+    ks, save_every = loop_structure(n_steps, checkpoint, save_every)
+    return ks, save_every, bool(remat_auto if remat_step is None else remat_step)
 
 
 def loop_structure(n_steps, checkpoint=None, save_every=None) -> tuple[tuple, int | None]:

@@ -23,9 +23,11 @@ Errors as data. Under ``jit``/``grad``/``vmap`` nothing is raised: ``Rollout.ove
 ``Rollout.bad`` and ``Rollout.first_bad_step`` are returned; the convenience ``rollout`` called with
 concrete inputs checks them on the host (``run/flags.py``) and raises ``RolloutError``.
 
-Memory. Reverse mode stores the residuals of every step unless told otherwise: ``checkpoint_every``
-(an int k or a tuple of nested segment lengths) and ``remat_step`` go to the run core
-(``run/core.py``). See docs/gradients.md for the measured memory.
+Memory. ``checkpoint_every="auto"`` (the default) checkpoints segments of ~sqrt(n) steps and
+rematerialises every step (``run.core.auto_schedule``): the reverse pass holds O(sqrt(n)) states and one
+step's residuals. None stores every step's residuals (GBs for 1000 steps of a few thousand particles);
+an int k or a tuple of nested segment lengths and ``remat_step`` choose by hand (``run/core.py``). See
+docs/gradients.md for the measured time and memory.
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ from ..neighbors import NeighborList
 from ..params import Params
 from ..state import Particles
 from ..xla_options import with_defaults
-from .core import loop_structure, run_steps
+from .core import AUTO, resolve_schedule, run_steps
 from .flags import RolloutError, rollout_error
 
 
@@ -185,19 +187,21 @@ def allocate_neighbors(scene, *, capacity_h_ratio: float | None = None, neighbor
         return scene.search.allocate(p.position, h, slack=neighbor_slack)
 
 
-def make_rollout(scene, n_steps: int, *, checkpoint_every=None, save_every: int | None = None,
-                 remat_step: bool = False, capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5,
+def make_rollout(scene, n_steps: int, *, checkpoint_every=AUTO, save_every: int | None = None,
+                 remat_step: bool | None = None, capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5,
                  nbrs: NeighborList | None = None, compiler_options: dict | None = None,
                  time_step: AbstractTimeStep | None = None) -> RolloutFn:
     """Host: the pure rollout of ``n_steps`` steps of ``scene`` (allocates the neighbour list here).
 
-    checkpoint_every: None, k or (k1, k2, ...) (``run/core.py``); save_every: also return frames every
-    ``save_every`` steps (and at step 0); remat_step: checkpoint each step too; capacity_h_ratio /
+    checkpoint_every: "auto" (default: segments of ~sqrt(n) steps, every step rematerialised:
+    ``run.core.auto_schedule``), None (store every step's residuals), k or (k1, k2, ...) (``run/core.py``);
+    save_every: also return frames every ``save_every`` steps (and at step 0); remat_step: checkpoint each
+    step too (None: True with "auto", else False); capacity_h_ratio /
     neighbor_slack: see ``allocate_neighbors`` (or pass a ready ``nbrs``); compiler_options: XLA options of
     the jit (e.g. {"xla_backend_optimization_level": 0}: faster compiles for short test runs);
     time_step: override the scene's time-step control.
     """
-    ks, save_every = loop_structure(n_steps, checkpoint_every, save_every)
+    ks, save_every, remat_step = resolve_schedule(n_steps, checkpoint_every, save_every, remat_step)
     if nbrs is None:
         nbrs = allocate_neighbors(scene, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack)
     return RolloutFn(scheme=scene.scheme, search=scene.search, time_step=time_step or scene.stepper,
@@ -223,7 +227,7 @@ def under_trace(*trees) -> bool:
 
 
 def rollout(scene, params: Params | None = None, n_steps: int | None = None, *, particles: Particles | None = None,
-            checkpoint_every=None, save_every: int | None = None, remat_step: bool = False,
+            checkpoint_every=AUTO, save_every: int | None = None, remat_step: bool | None = None,
             capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5, raise_on_error: bool | None = None,
             compiler_options: dict | None = None, time_step: AbstractTimeStep | None = None) -> Rollout:
     """Run ``n_steps`` (default: the scene's t_end / dt) steps of ``scene`` with ``params``.

@@ -10,7 +10,7 @@ from ..scheme import DEFAULT_TERMS, Scheme, wcsph_stages
 from ..space import Box
 from ..state import FLUID, WALL, Particles
 from ._options import check_resolution, resolve_options  # noqa: F401  (re-exported)
-from ._scene import Scene, make_search_for
+from ._scene import Scene, auto_nnps, make_search_for
 
 
 def kernel_and_ratio(opts: dict):
@@ -73,6 +73,8 @@ def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Bo
         stages = wcsph_stages(terms, walls=layout.n - nf > 0, bodies=layout.n_body > 0)
     scheme = Scheme(box=box, layout=layout, stages=tuple(stages),
                     kernel=kernel, h_mode=opts["h_mode"], h_average=opts["h_average"], wall_bc=wall_bc)
+    if opts["nnps"] == "auto":  # resolved here, where the particles are known (and recorded in the options)
+        opts["nnps"] = auto_nnps(spacing)
     search = make_search_for(opts["nnps"], box, kappa=kernel.support, h_min=float(h_ratio * spacing.min()),
                              skin_fraction=opts["skin"], pair_h=scheme.pair_h)
     return p, scheme, search, dtype

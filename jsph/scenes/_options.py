@@ -88,7 +88,9 @@ COMMON_OPTIONS: dict[str, Option] = {
                     "t_end > 0 (0 selects the default)"),
     "dtype": Option("float32", str, "float32 or float64", lambda v: v in ("float32", "float64"),
                     "float32 | float64"),
-    "nnps": Option("improved_linked_list", str, "neighbour search method", None, ""),
+    "nnps": Option("auto", str, "neighbour search method: auto (adt on a graded model of >= 4000 particles, whose "
+                   "cost is flat in the stretching ratio; else improved_linked_list: faster on uniform sets and "
+                   "quicker to compile: docs/nnps.md) | " + " | ".join(NNPS_METHODS), None, ""),
     "kernel": Option("cubic", str, "smoothing kernel: cubic | wendland | quintic",
                      lambda v: v in ("cubic", "wendland", "quintic"), "cubic | wendland | quintic"),
     "h_ratio": Option(0.0, float, "h / dx (0 = the kernel's default, 1.23 for the cubic spline)",
@@ -133,8 +135,8 @@ def resolve_options(name: str, own: dict[str, Option], given: dict) -> dict:
     out = {k: o.default for k, o in spec.items()}
     for k, v in given.items():
         out[k] = spec[k].parse(k, v)
-    if out["nnps"] not in NNPS_METHODS:
-        raise ValueError(f"nnps: unknown method {out['nnps']!r}; valid: {', '.join(sorted(NNPS_METHODS))}")
+    if out["nnps"] not in NNPS_METHODS + ("auto",):
+        raise ValueError(f"nnps: unknown method {out['nnps']!r}; valid: auto, {', '.join(sorted(NNPS_METHODS))}")
     return out
 
 

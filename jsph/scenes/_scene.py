@@ -12,6 +12,7 @@ import dataclasses
 import math
 from typing import Any, Callable
 
+import numpy as np
 
 from ..neighbors import AbstractNeighborSearch, make_search
 from ..params import Params
@@ -129,6 +130,26 @@ def stable_dt(*, h_min: float, c0: float, u_ref: float, nu: float = 0.0, g: floa
     if g > 0:
         limits.append(0.25 * math.sqrt(h_min / g))
     return float(min(limits))
+
+
+#: ``nnps=auto`` picks the balanced ADT for graded models of at least this many particles (``auto_nnps``)
+AUTO_ADT_MIN_PARTICLES = 4000
+
+
+def auto_nnps(spacing) -> str:
+    """``nnps=auto``: the balanced ADT for a graded model (spacings that differ) of at least
+    ``AUTO_ADT_MIN_PARTICLES`` particles, else the improved linked list.
+
+    Measured (``experiments/bench_graded.py``, docs/benchmarks.md): on graded models the improved linked
+    list's cells are sized by the coarsest h; at the dam break's a/80 (4,383 particles) its search costs 1.4
+    ms per step against the ADT's 0.16, the whole `jsph run` 219 s CPU against 150 (the uniform run 230), on
+    the 15.7k-particle graded wedge 72 ms per step against 5.4. But the ADT compiles ~3.5x longer (5 vs 1.5 s
+    per build program; a run compiles two): at the default 1,037-particle graded dam break the run took 27-30
+    s with the ADT against 21 s with the cell list. On uniform sets the cell list is also 1.5-1.7x faster
+    per build (docs/tables/bench_nnps.md)."""
+    s = np.asarray(spacing)
+    graded = s.size > 0 and float(s.max()) > 1.001 * float(s.min())
+    return "adt" if graded and s.size >= AUTO_ADT_MIN_PARTICLES else "improved_linked_list"
 
 
 def make_search_for(method: str, box, *, kappa: float, h_min: float, skin_fraction: float, pair_h: str):

@@ -51,8 +51,12 @@ def test_nnps_auto_picks_adt_on_large_graded_models_and_lists_the_same_pairs():
 
     assert auto_nnps(np.full(10**5, 0.01)) == "improved_linked_list"  # uniform, however large
     graded_spacing = np.repeat([0.01, 0.02], AUTO_ADT_MIN_PARTICLES // 2)
-    assert auto_nnps(graded_spacing) == "adt"
+    assert auto_nnps(graded_spacing) == "adt"  # built by hand: spacings 2x apart
     assert auto_nnps(graded_spacing[:-1]) == "improved_linked_list"
+    walls_apart = np.repeat([0.1, 0.08], AUTO_ADT_MIN_PARTICLES)  # uniform fluid, walls at their own spacing
+    assert auto_nnps(walls_apart) == "improved_linked_list"
+    assert auto_nnps(walls_apart, graded=1.5) == "adt"
+    assert jsph.make_scene("dam_break_3d", dx=0.1).options["nnps"] == "improved_linked_list"  # 4,748: such walls
     uniform = jsph.make_scene("dam_break")
     small = jsph.make_scene("dam_break", graded=3)
     large = jsph.make_scene("dam_break", graded=3, dx=0.000714375)  # a/80: 4,383 particles

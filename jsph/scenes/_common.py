@@ -74,7 +74,7 @@ def assemble(*, fluid_x, fluid_dx, wall_x, wall_dx, rho_fluid, rho_wall, box: Bo
     scheme = Scheme(box=box, layout=layout, stages=tuple(stages),
                     kernel=kernel, h_mode=opts["h_mode"], h_average=opts["h_average"], wall_bc=wall_bc)
     if opts["nnps"] == "auto":  # resolved here, where the particles are known (and recorded in the options)
-        opts["nnps"] = auto_nnps(spacing)
+        opts["nnps"] = auto_nnps(spacing, float(opts.get("graded", 1.0)))
     search = make_search_for(opts["nnps"], box, kappa=kernel.support, h_min=float(h_ratio * spacing.min()),
                              skin_fraction=opts["skin"], pair_h=scheme.pair_h)
     return p, scheme, search, dtype

@@ -136,20 +136,22 @@ def stable_dt(*, h_min: float, c0: float, u_ref: float, nu: float = 0.0, g: floa
 AUTO_ADT_MIN_PARTICLES = 4000
 
 
-def auto_nnps(spacing) -> str:
-    """``nnps=auto``: the balanced ADT for a graded model (spacings that differ) of at least
-    ``AUTO_ADT_MIN_PARTICLES`` particles, else the improved linked list.
+def auto_nnps(spacing, graded: float = 1.0) -> str:
+    """``nnps=auto``: the balanced ADT for a graded model (the scene's ``graded`` > 1, or spacings that differ
+    by 2x or more in a model built by hand) of at least ``AUTO_ADT_MIN_PARTICLES`` particles, else the
+    improved linked list. (Walls at a spacing of their own, e.g. the 3D dam break's 0.08 against the fluid's
+    0.1, are not a graded model: the cell list's cells are then barely larger than needed.)
 
     Measured (``experiments/bench_graded.py``, docs/benchmarks.md): on graded models the improved linked
     list's cells are sized by the coarsest h; at the dam break's a/80 (4,383 particles) its search costs 1.4
-    ms per step against the ADT's 0.16, the whole `jsph run` 219 s CPU against 150 (the uniform run 230), on
-    the 15.7k-particle graded wedge 72 ms per step against 5.4. But the ADT compiles ~3.5x longer (5 vs 1.5 s
+    ms per step against the ADT's 0.16, a whole `jsph run` 217-235 s CPU against 138-156 s (the uniform run
+    221-226 s); on the 15.7k-particle graded wedge 72-80 ms per step against 5.4-6.0. But the ADT compiles ~3.5x longer (5 vs 1.5 s
     per build program; a run compiles two): at the default 1,037-particle graded dam break the run took 27-30
     s with the ADT against 21 s with the cell list. On uniform sets the cell list is also 1.5-1.7x faster
     per build (docs/tables/bench_nnps.md)."""
     s = np.asarray(spacing)
-    graded = s.size > 0 and float(s.max()) > 1.001 * float(s.min())
-    return "adt" if graded and s.size >= AUTO_ADT_MIN_PARTICLES else "improved_linked_list"
+    varied = graded > 1.0 or (s.size > 0 and float(s.max()) >= 2.0 * float(s.min()))
+    return "adt" if varied and s.size >= AUTO_ADT_MIN_PARTICLES else "improved_linked_list"
 
 
 def make_search_for(method: str, box, *, kappa: float, h_min: float, skin_fraction: float, pair_h: str):

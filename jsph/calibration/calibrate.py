@@ -198,9 +198,8 @@ def calibrate(scene, params_to_fit, target="analytic", *, n_steps: int | None = 
     ks, _, remat = resolve_schedule(n_steps, checkpoint_every, save_every)
     check_rollout_memory(scene, n_steps, checkpoint_every=ks, remat_step=remat, grad=True,
                          capacity_h_ratio=capacity_h_ratio)  # before any JAX work: refuse what cannot fit
-    fn = make_rollout(scene, n_steps, checkpoint_every=checkpoint_every, capacity_h_ratio=capacity_h_ratio,
-                      save_every=save_every,
-                      compiler_options=compiler_options)
+    fn = make_rollout(scene, n_steps, checkpoint_every=ks, remat_step=remat, capacity_h_ratio=capacity_h_ratio,
+                      save_every=save_every, compiler_options=compiler_options)  # the schedule just resolved
     problem = _Problem(scene, fn, tgt, scene.params, max_reallocations)
     z = _start_values(scene.params, names, bnd, init)
     if optimizer is None:

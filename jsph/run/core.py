@@ -64,14 +64,13 @@ def auto_schedule(n_steps: int, save_every: int | None = None) -> tuple[tuple, b
 def resolve_schedule(n_steps, checkpoint=AUTO, save_every=None, remat_step=None) -> tuple[tuple, int | None, bool]:
     """(segment lengths, save_every, remat_step) of a rollout: ``checkpoint="auto"`` takes
     ``auto_schedule``; remat_step None means the schedule's choice (auto: True, explicit segments: False)."""
+    remat_auto = False
     if isinstance(checkpoint, str):
         if checkpoint != AUTO:
             raise ValueError(f"checkpoint_every: must be 'auto', None, an integer >= 1 or a tuple of them, "
                              f"got {checkpoint!r}")
-        _, save_every = loop_structure(n_steps, None, save_every)
+        _, save_every = loop_structure(n_steps, None, save_every)  # validated before the schedule reads it
         checkpoint, remat_auto = auto_schedule(n_steps, save_every)
-    else:
-        remat_auto = False
     ks, save_every = loop_structure(n_steps, checkpoint, save_every)
     return ks, save_every, bool(remat_auto if remat_step is None else remat_step)
 

@@ -88,7 +88,7 @@ def state_metrics(scene, state) -> dict:
     sch = scene.scheme
     nf = sch.n_fluid
     p = state.particles
-    g = pair_geometry(sch.kernel, sch.box, p.position, p.h, state.nbrs.idx, start=0, stop=nf,
+    g = pair_geometry(sch.kernel, sch.box, p.position, p.h, state.nbrs.dense(), start=0, stop=nf,
                       h_average=sch.h_average)
     V = p.mass / p.density
     wself = sch.kernel.w(jnp.zeros_like(p.h[:nf]), p.h[:nf], sch.dim)

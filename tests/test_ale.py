@@ -181,7 +181,7 @@ def _shift_velocity(scheme, p, nbrs, params):
     """du of the particles ``p`` (the aux field of a transport-only scheme)."""
     from jsph.scheme.context import Context, Derivatives
 
-    geom = {"fluid": scheme.geometry(p.position, p.h, nbrs.idx, scheme.layout.rows("fluid"))}
+    geom = {"fluid": scheme.geometry(p.position, p.h, nbrs, scheme.layout.rows("fluid"))}
     ctx = Context(particles=p, v=p.velocity, v_visc=p.velocity, wall_acceleration=jnp.zeros((0, 2)), dt=None,
                   geometry=geom, derivatives=Derivatives.zeros(p.n, 2, p.position.dtype))
     for s in scheme.stages:

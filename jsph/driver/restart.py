@@ -11,6 +11,7 @@ uninterrupted one.
     dt []                 the last time step;  step [] the step count;  time_native [] time in the run dtype
     nbrs_reference_position [N, d], nbrs_reference_h [N], nbrs_n_builds [], nbrs_k []
     nbrs_capacity [C]     the search's static capacities, flattened (float64; structure from the search)
+    nbrs_tiers [3]        (K1, M, K2) of a two-tier list (files without it: one tier of width nbrs_k)
     bodies_<field>        rigid bodies (scenes with bodies): position, velocity, orientation, angular velocity,
                           and the loads of the last evaluation (force, torque)
 """
@@ -57,7 +58,7 @@ def restart_arrays(state: SimState) -> dict:
             "dt": np.asarray(state.dt), "step": np.asarray(state.step, np.int64),
             "time_native": np.asarray(state.time), "nbrs_reference_position": np.asarray(nb.reference_position),
             "nbrs_reference_h": np.asarray(nb.reference_h), "nbrs_n_builds": np.asarray(nb.n_builds),
-            "nbrs_k": np.asarray(nb.max_neighbors, np.int64),
+            "nbrs_k": np.asarray(nb.max_neighbors, np.int64), "nbrs_tiers": np.asarray(nb.tiers, np.int64),
             "nbrs_capacity": np.asarray(_flat(nb.capacity), np.float64),
             **({f"bodies_{k}": np.asarray(getattr(state.bodies, k)) for k in BODY_FIELDS} if state.bodies.n else {})}
 
@@ -79,7 +80,12 @@ def restore_state(frame: dict, state_arrays: dict, template: SimState, search) -
     k = int(state_arrays["nbrs_k"])
     ref_x = jnp.asarray(state_arrays["nbrs_reference_position"], dtype)
     ref_h = jnp.asarray(state_arrays["nbrs_reference_h"], dtype)
-    skeleton = eqx.tree_at(lambda n: n.idx, nb, jnp.zeros((nb.idx.shape[0], k), nb.idx.dtype))
+    k1, m, k2 = (int(v) for v in state_arrays.get("nbrs_tiers", (k, 0, 0)))
+    if k1 + k2 != k:
+        raise ValueError(f"resume: the stored neighbour tiers {(k1, m, k2)} do not add up to its width {k}")
+    i32 = nb.idx.dtype
+    skeleton = eqx.tree_at(lambda n: (n.idx, n.tail_row, n.tail_idx), nb,
+                           (jnp.zeros((nb.idx.shape[0], k1), i32), jnp.zeros((m,), i32), jnp.zeros((m, k2), i32)))
     skeleton = _with_capacity(skeleton, capacity)
     built = jax.jit(search.build)(ref_x, ref_h, eqx.tree_at(lambda n: n.overflow, skeleton,
                                                           jnp.zeros_like(skeleton.overflow)))

@@ -79,8 +79,10 @@ class BalancedADT(AbstractNeighborSearch):
     def _grow(self, capacity, overflow, position, h, info):
         (f,) = capacity
         if overflow & OVERFLOW_STACK:
+            # with the measured need (allocation) 1.5 x; without it (a run's overflow: the state it was
+            # measured at is gone) 2 x: 1.5 x took two reallocations (two compiles) on the graded dam break
             need = info[0] if info else 0
-            f = max(int(math.ceil(1.5 * f)) + 1, need + 1)
+            f = max(int(math.ceil(1.5 * f)) + 1 if info else 2 * f, need + 1)
         levels, _, _ = tree_layout(position.shape[0], self.leaf_size)
         return (min(f, 2**levels),)
 

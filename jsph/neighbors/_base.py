@@ -34,7 +34,9 @@ import numpy as np
 
 from ..space import Box
 from ._bits import compact_rows
-from ._list import OVERFLOW_CELL_SIZE, OVERFLOW_NEIGHBORS, VARIABLE_H, NeighborList, describe_overflow
+from ._list import (OVERFLOW_CELL_SIZE, OVERFLOW_NEIGHBORS, OVERFLOW_TAIL, VARIABLE_H, NeighborList,
+                    describe_overflow)
+from ._tiers import TAIL_GROWTH, grow_tiers, plan_tiers, split_tiers
 
 #: elements (rows x candidates) processed per block when filtering candidates
 _BLOCK_BUDGET = 1 << 21
@@ -77,13 +79,15 @@ class AbstractNeighborSearch(eqx.Module):
         return self.kappa * hij
 
     def allocate(self, position, h, *, slack: float = 1.25, max_neighbors: int | None = None,
-                 k_multiple: int = 1, fit: bool = True, _capacity: tuple | None = None) -> NeighborList:
+                 k_multiple: int = 1, fit: bool = True, tiers: int = 1,
+                 _capacity: tuple | None = None) -> NeighborList:
         """Host: size the capacities from the data, build, and grow until nothing overflows.
 
         K = ceil(slack * max neighbour count), rounded up to a multiple of ``k_multiple`` (fewer
         distinct shapes, fewer compilations), unless ``max_neighbors`` is given; the method's own
         capacities are trimmed to the measured need (``_fit``) unless ``fit`` is False (then they
-        only grow from the initial guess: one compilation less).
+        only grow from the initial guess: one compilation less). ``tiers=2``: split K into the two
+        tiers of ``_tiers.plan_tiers`` where that saves slot work (the run paths do; 1: one [N, K]).
         """
         position, h, pos_np, h_np = self._host_inputs(position, h)
         capacity = self._initial_capacity(pos_np, h_np) if _capacity is None else _capacity
@@ -92,7 +96,7 @@ class AbstractNeighborSearch(eqx.Module):
         k = max_neighbors or max(1, int(math.ceil(c_max * slack)))
         if max_neighbors is None and k_multiple > 1:
             k = -(-k // k_multiple) * k_multiple
-        return self._stage2(data, position, h, capacity, k, c_max)
+        return self._stage2(data, counts, position, h, capacity, plan_tiers(counts, k, tiers), c_max)
 
     def reallocate(self, position, h, nbrs: NeighborList, *, slack: float = 1.25) -> NeighborList:
         """Host: grow whatever overflowed in ``nbrs`` and rebuild (used by the run loop)."""
@@ -101,18 +105,23 @@ class AbstractNeighborSearch(eqx.Module):
         if code & VARIABLE_H:
             self._check_host(pos_np, h_np)  # raises with the method's explanation
         capacity = nbrs.capacity
-        if code & ~OVERFLOW_NEIGHBORS:
+        if code & ~(OVERFLOW_NEIGHBORS | OVERFLOW_TAIL):
             capacity = self._grow(capacity, code, pos_np, h_np, ())
         capacity, data, counts = self._stage1_until_fits(position, h, pos_np, h_np, capacity, slack, fit=False)
         c_max = int(np.max(counts, initial=0))
         k = nbrs.max_neighbors
         if code & OVERFLOW_NEIGHBORS or c_max > k:
-            k = max(k + 1, int(math.ceil(max(k, c_max) * slack)))
-        return self._stage2(data, position, h, capacity, k, c_max)
+            # a two-tier list widens only its tail rows: grow more (one reallocation, one compile, fewer)
+            grow = max(slack, TAIL_GROWTH) if nbrs.tiers[1] else slack
+            k = max(k + 1, int(math.ceil(max(k, c_max) * grow)))
+        k1, m, _ = tiers = grow_tiers(counts, nbrs.tiers, k, bool(code & OVERFLOW_TAIL))
+        while m < len(counts) and int(np.sum(counts > k1)) > m:  # the state to rebuild from must fit
+            k1, m, _ = tiers = grow_tiers(counts, tiers, k, True)
+        return self._stage2(data, counts, position, h, capacity, tiers, c_max)
 
     def build(self, position, h, nbrs: NeighborList) -> NeighborList:
         """Jittable full rebuild with the capacities of ``nbrs`` (overflow bits are sticky)."""
-        new = self._build(position, h, nbrs.capacity, nbrs.max_neighbors)
+        new = self._build(position, h, nbrs.capacity, nbrs.tiers)
         return eqx.tree_at(lambda n: (n.overflow, n.n_builds), new,
                            (new.overflow | nbrs.overflow, nbrs.n_builds + 1))
 
@@ -163,20 +172,25 @@ class AbstractNeighborSearch(eqx.Module):
             capacity = self._grow(capacity, code, pos_np, h_np, info)
         raise RuntimeError(f"nnps: capacities did not converge (last overflow: {describe_overflow(code)})")
 
-    def _stage2(self, data, position, h, capacity, k, c_max) -> NeighborList:
-        idx = _compact_jit(self, data, position, h, capacity, k)
-        overflow = jnp.int32(OVERFLOW_NEIGHBORS if c_max > k else 0)
-        return NeighborList(idx=idx, reference_position=position, reference_h=h, overflow=overflow,
-                            n_builds=jnp.int32(1), capacity=capacity)
+    def _stage2(self, data, counts, position, h, capacity, tiers, c_max) -> NeighborList:
+        k1, m, k2 = tiers
+        full = _compact_jit(self, data, position, h, capacity, k1 + k2)
+        idx, tail_row, tail_idx, tail_flag = _split_jit(full, jnp.asarray(counts), k1, m)
+        overflow = jnp.int32((OVERFLOW_NEIGHBORS if c_max > k1 + k2 else 0) | int(tail_flag))
+        return NeighborList(idx=idx, tail_row=tail_row, tail_idx=tail_idx, reference_position=position,
+                            reference_h=h, overflow=overflow, n_builds=jnp.int32(1), capacity=capacity)
 
-    def _build(self, position, h, capacity, k: int) -> NeighborList:
-        """Jittable: both stages fused."""
+    def _build(self, position, h, capacity, tiers) -> NeighborList:
+        """Jittable: both stages fused, split into the tiers ``(K1, M, K2)``."""
+        k1, m, k2 = tiers
         data, counts, overflow, _ = self._pairs(position, h, capacity)
-        idx = self._compact(data, position, h, capacity, k)
-        overflow = jnp.asarray(overflow, jnp.int32) | jnp.where(
-            jnp.max(counts, initial=0) > k, OVERFLOW_NEIGHBORS, 0)
-        return NeighborList(idx=idx, reference_position=position, reference_h=h,
-                            overflow=overflow.astype(jnp.int32), n_builds=jnp.int32(1), capacity=capacity)
+        full = self._compact(data, position, h, capacity, k1 + k2)
+        idx, tail_row, tail_idx, tail_flag = split_tiers(full, counts, k1, m)
+        overflow = jnp.asarray(overflow, jnp.int32) | tail_flag | jnp.where(
+            jnp.max(counts, initial=0) > k1 + k2, OVERFLOW_NEIGHBORS, 0)
+        return NeighborList(idx=idx, tail_row=tail_row, tail_idx=tail_idx, reference_position=position,
+                            reference_h=h, overflow=overflow.astype(jnp.int32), n_builds=jnp.int32(1),
+                            capacity=capacity)
 
     def _check_inputs(self, position: np.ndarray, h: np.ndarray):
         if position.ndim != 2 or position.shape[1] != self.box.dim:
@@ -213,6 +227,11 @@ class AbstractNeighborSearch(eqx.Module):
 @eqx.filter_jit
 def _pairs_jit(search: AbstractNeighborSearch, position, h, capacity):
     return search._pairs(position, h, capacity)
+
+
+@eqx.filter_jit
+def _split_jit(full, counts, k1, m):
+    return split_tiers(full, counts, k1, m)
 
 
 @eqx.filter_jit

@@ -74,7 +74,7 @@ def find_pairs(positions, h, *, method: str, kappa: float = 2.0, pad: bool = Tru
         box = Box([-1.0] * d, [1.0] * d)
     search = METHODS[method](box, kappa=kappa, **search_kwargs)
     nbrs = search.allocate(x, h, k_multiple=8, fit=False, _capacity=capacity)
-    idx = np.asarray(nbrs.idx)
+    idx = np.asarray(nbrs.dense())
     rows = np.repeat(np.arange(m), idx.shape[1])
     cols = idx.ravel()
     keep = (cols < n) & (rows < n) & (rows < cols)

@@ -8,6 +8,11 @@ grad_i W_ij [n, K, d], mask [n, K]. Two averages of h (Shi et al. 2017 and
   "kernel": W_ij = (W(r_ij, h_i) + W(r_ij, h_j))/2, grad likewise      (Hernquist & Katz 1989)
 Both are symmetric in i and j, so grad_i W_ij = -grad_j W_ji exactly and pair forces are
 antisymmetric.
+
+A two-tier list (``neighbors/_list.py``) adds ``tail``: the same quantities for the tail rows
+[M, K2] whose particles lie in the block, and ``tail_local`` [M], their row in the block (the block's
+row count for tail rows of other blocks: their slots are all masked and their sums dropped).
+``pair_sum`` adds the tail rows' sums into their rows.
 """
 
 from __future__ import annotations
@@ -22,7 +27,8 @@ from .modes import HAverage
 
 
 class PairGeometry(eqx.Module):
-    """Pair quantities for rows [start, start+n); j = idx (pad = N gathers the dummy row)."""
+    """Pair quantities for rows [start, start+n); j = idx (pad = N gathers the dummy row); ``tail``,
+    ``tail_i`` (the tail rows' particles, pad N) and ``tail_local`` for a two-tier list (else None)."""
 
     j: jnp.ndarray
     mask: jnp.ndarray
@@ -31,23 +37,38 @@ class PairGeometry(eqx.Module):
     h: jnp.ndarray
     w: jnp.ndarray
     grad_w: jnp.ndarray
+    tail: "PairGeometry | None" = None
+    tail_i: jnp.ndarray | None = None
+    tail_local: jnp.ndarray | None = None
 
 
 def pair_geometry(kernel: AbstractKernel, box: Box, position, h, idx, *, start: int = 0, stop=None,
-                  h_average=HAverage.MEAN) -> PairGeometry:
-    """Pair quantities for rows ``start:stop`` of the [N, K] neighbour matrix ``idx``."""
+                  h_average=HAverage.MEAN, tail_row=None, tail_idx=None) -> PairGeometry:
+    """Pair quantities for rows ``start:stop`` of the [N, K1] neighbour matrix ``idx`` and, with
+    ``tail_row`` [M] / ``tail_idx`` [M, K2] (a two-tier list, M > 0), for the tail rows in the block."""
     h_average = HAverage.parse(h_average, "h_average")
     n = position.shape[0]
-    dim = position.shape[1]
     stop = n if stop is None else stop
-    j = idx[start:stop]
+    geom = _geometry(kernel, box, position, h, position[start:stop], h[start:stop], idx[start:stop], h_average)
+    if tail_row is None or tail_row.shape[0] == 0 or tail_idx.shape[1] == 0:
+        return geom
+    inside = (tail_row >= start) & (tail_row < stop)
+    ti = jnp.where(inside, tail_row, n)
+    rc = jnp.minimum(ti, n - 1)
+    tail = _geometry(kernel, box, position, h, position[rc], h[rc], jnp.where(inside[:, None], tail_idx, n), h_average)
+    return eqx.tree_at(lambda g: (g.tail, g.tail_i, g.tail_local), geom,
+                       (tail, ti, jnp.where(inside, tail_row - start, stop - start)),
+                       is_leaf=lambda x: x is None)
+
+
+def _geometry(kernel, box, position, h, x_rows, h_rows, j, h_average) -> PairGeometry:
+    n, dim = position.shape
     mask = j < n
     jc = jnp.where(mask, j, 0)
-    xi = position[start:stop, None, :]
-    dx = box.displacement(xi, position[jc])
+    dx = box.displacement(x_rows[:, None, :], position[jc])
     r2 = jnp.sum(dx * dx, axis=-1)
     r = jnp.sqrt(jnp.where(r2 > 0, r2, 1.0)) * (r2 > 0)  # double-where: finite grads at r = 0
-    hi = h[start:stop, None]
+    hi = h_rows[:, None]
     hj = h[jc]
     fmask = mask.astype(position.dtype)
     hij = 0.5 * (hi + hj)
@@ -65,14 +86,27 @@ def gather(tree, j):
     return jax.tree_util.tree_map(lambda a: a[j], tree)
 
 
-def pair_sum(term, pi, pj, geom: PairGeometry):
+def pair_sum(term, pi, padded, geom: PairGeometry):
     """Sum over neighbours of a per-pair term: out_i = sum_k term(p_i, p_j(k), geom_ik).
 
     ``term`` is written for ONE pair (scalars and [d] vectors); it is lifted with a double
-    ``vmap`` over rows and neighbour slots. ``pi`` leaves are [n, ...], ``pj`` and ``geom``
-    leaves [n, K, ...]; masked slots contribute exactly zero because W and grad W are zero there.
+    ``vmap`` over rows and neighbour slots. ``pi`` leaves are [n, ...] (the block's rows),
+    ``padded`` the whole view with its dummy row N (``ParticleView.pad``), gathered here at the
+    neighbours (ONE gather per tier for all the terms in ``term``); masked slots contribute exactly
+    zero because W and grad W are zero there. A two-tier geometry adds its tail rows' sums.
     """
+    out = _row_sums(term, pi, gather(padded, geom.j), geom)
+    if geom.tail is None:
+        return out
+    t = geom.tail
+    extra = _row_sums(term, gather(padded, geom.tail_i), gather(padded, t.j), t)
+    return jax.tree_util.tree_map(lambda a, b: a.at[geom.tail_local].add(b, mode="drop"), out, extra)
+
+
+def _row_sums(term, pi, pj, geom: PairGeometry):
+    core = eqx.tree_at(lambda g: (g.tail, g.tail_i, g.tail_local), geom, (None, None, None),
+                       is_leaf=lambda x: x is None) if geom.tail is not None else geom
     per_row = jax.vmap(term, in_axes=(None, 0, 0))
     lifted = jax.vmap(per_row, in_axes=(0, 0, 0))
-    vals = lifted(pi, pj, geom)
+    vals = lifted(pi, pj, core)
     return jax.tree_util.tree_map(lambda v: jnp.sum(v, axis=1), vals)

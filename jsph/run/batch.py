@@ -201,7 +201,7 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
               particles_batch: Particles | None = None, save_every: int | None = None, checkpoint_every="auto",
               capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5, mesh=None,
               raise_on_error: bool | None = None, compiler_options: dict | None = None,
-              chunk: int | str | None = "auto", max_reallocations: int = 3) -> Rollout:
+              chunk: int | str | None = "auto", max_reallocations: int = 3, neighbor_tiers: int = 2) -> Rollout:
     """Run every member of a batch of parameter sets and/or initial states in one jitted call (vmapped
     groups of ``chunk`` members, one group after another).
 
@@ -252,7 +252,7 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
     else:
         run = functools.partial(jitted(_sharded_impl, options, static_argnums=(3, 4, 5, 6)), mesh=mesh)
     fn = make_batch(scene, n_steps, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack,
-                    save_every=save_every, checkpoint_every=checkpoint_every)
+                    save_every=save_every, checkpoint_every=checkpoint_every, neighbor_tiers=neighbor_tiers)
     for attempt in range(max_reallocations + 1):
         out = run(fn, params_batch, particles_batch, p_axes, q_axes, chunk)
         if traced or attempt == max_reallocations:

@@ -173,10 +173,12 @@ def capacity_ratio(scene, params=None, capacity_h_ratio: float | None = None) ->
 
 
 def allocate_neighbors(scene, *, capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5,
-                       particles: Particles | None = None) -> NeighborList:
+                       particles: Particles | None = None, neighbor_tiers: int = 2) -> NeighborList:
     """Host: a neighbour list for ``scene`` sized for smoothing lengths up to ``capacity_h_ratio``
     (default: the scene's h_ratio): h = capacity_h_ratio * spacing for FIXED h, the scene's h scaled
-    otherwise, so every h_ratio up to that value fits without overflow on the initial state."""
+    otherwise, so every h_ratio up to that value fits without overflow on the initial state.
+    neighbor_tiers: 2 (default) splits the list into two tiers where that saves pair work
+    (``neighbors/_tiers.py``), 1 keeps one [N, K] matrix."""
     p = scene.particles if particles is None else particles
     ratio = capacity_ratio(scene, None, capacity_h_ratio)
     if not neighbor_slack >= 1.0:
@@ -184,26 +186,27 @@ def allocate_neighbors(scene, *, capacity_h_ratio: float | None = None, neighbor
     with jax.ensure_compile_time_eval():  # host work even while the caller's jit is tracing
         params = eqx.tree_at(lambda q: q.h_ratio, scene.params, jnp.asarray(ratio, scene.params.h_ratio.dtype))
         h = scene.scheme.smoothing_length(p, params)
-        return scene.search.allocate(p.position, h, slack=neighbor_slack)
+        return scene.search.allocate(p.position, h, slack=neighbor_slack, tiers=neighbor_tiers)
 
 
 def make_rollout(scene, n_steps: int, *, checkpoint_every=AUTO, save_every: int | None = None,
                  remat_step: bool | None = None, capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5,
                  nbrs: NeighborList | None = None, compiler_options: dict | None = None,
-                 time_step: AbstractTimeStep | None = None) -> RolloutFn:
+                 time_step: AbstractTimeStep | None = None, neighbor_tiers: int = 2) -> RolloutFn:
     """Host: the pure rollout of ``n_steps`` steps of ``scene`` (allocates the neighbour list here).
 
     checkpoint_every: "auto" (default: segments of ~sqrt(n) steps, every step rematerialised:
     ``run.core.auto_schedule``), None (store every step's residuals), k or (k1, k2, ...) (``run/core.py``);
     save_every: also return frames every ``save_every`` steps (and at step 0); remat_step: checkpoint each
     step too (None: True with "auto", else False); capacity_h_ratio /
-    neighbor_slack: see ``allocate_neighbors`` (or pass a ready ``nbrs``); compiler_options: XLA options of
+    neighbor_slack / neighbor_tiers: see ``allocate_neighbors`` (or pass a ready ``nbrs``); compiler_options: XLA options of
     the jit (e.g. {"xla_backend_optimization_level": 0}: faster compiles for short test runs);
     time_step: override the scene's time-step control.
     """
     ks, save_every, remat_step = resolve_schedule(n_steps, checkpoint_every, save_every, remat_step)
     if nbrs is None:
-        nbrs = allocate_neighbors(scene, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack)
+        nbrs = allocate_neighbors(scene, capacity_h_ratio=capacity_h_ratio, neighbor_slack=neighbor_slack,
+                                  neighbor_tiers=neighbor_tiers)
     return RolloutFn(scheme=scene.scheme, search=scene.search, time_step=time_step or scene.stepper,
                      motions=tuple(scene.motions), particles=scene.particles, nbrs=nbrs, n_steps=int(n_steps),
                      checkpoint=ks, save_every=save_every, remat_step=bool(remat_step),
@@ -229,7 +232,8 @@ def under_trace(*trees) -> bool:
 def rollout(scene, params: Params | None = None, n_steps: int | None = None, *, particles: Particles | None = None,
             checkpoint_every=AUTO, save_every: int | None = None, remat_step: bool | None = None,
             capacity_h_ratio: float | None = None, neighbor_slack: float = 1.5, raise_on_error: bool | None = None,
-            compiler_options: dict | None = None, time_step: AbstractTimeStep | None = None) -> Rollout:
+            compiler_options: dict | None = None, time_step: AbstractTimeStep | None = None,
+            neighbor_tiers: int = 2) -> Rollout:
     """Run ``n_steps`` (default: the scene's t_end / dt) steps of ``scene`` with ``params``.
 
     Jittable and differentiable with respect to ``params`` and ``particles`` (a modified initial state,
@@ -249,7 +253,7 @@ def rollout(scene, params: Params | None = None, n_steps: int | None = None, *, 
     cap = capacity_ratio(scene, params, capacity_h_ratio)
     fn = make_rollout(scene, n_steps, checkpoint_every=checkpoint_every, save_every=save_every,
                       remat_step=remat_step, capacity_h_ratio=cap, neighbor_slack=neighbor_slack,
-                      compiler_options=compiler_options, time_step=time_step)
+                      compiler_options=compiler_options, time_step=time_step, neighbor_tiers=neighbor_tiers)
     out = fn(params, particles)
     if raise_on_error is None:
         raise_on_error = not traced

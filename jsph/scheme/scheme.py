@@ -98,9 +98,11 @@ class Scheme(eqx.Module):
                             rho0=params.rho0[mat], fluid=p.is_fluid.astype(ctx.v.dtype), material=mat, h=p.h,
                             w_dx=w_dx, aux=ctx.aux)
 
-    def geometry(self, position, h, idx, rows: slice) -> PairGeometry:
-        return pair_geometry(self.kernel, self.box, position, h, idx, start=rows.start, stop=rows.stop,
-                             h_average=self.h_average)
+    def geometry(self, position, h, nbrs, rows: slice) -> PairGeometry:
+        """Pair geometry of ``rows`` from the NeighborList ``nbrs`` (both tiers) or an [N, K] index matrix."""
+        return pair_geometry(self.kernel, self.box, position, h, getattr(nbrs, "idx", nbrs), start=rows.start,
+                             stop=rows.stop, h_average=self.h_average, tail_row=getattr(nbrs, "tail_row", None),
+                             tail_idx=getattr(nbrs, "tail_idx", None))
 
     # --- one evaluation -----------------------------------------------------------------------
     def rhs(self, p: Particles, nbrs, params: Params, v, dt=None, wall_acceleration=None):
@@ -112,7 +114,7 @@ class Scheme(eqx.Module):
         """
         lay = self.layout
         needed = sorted({r for s in self.stages for r in s.geometry_rows()})
-        geometry = {r: self.geometry(p.position, p.h, nbrs.idx, lay.rows(r)) for r in needed}
+        geometry = {r: self.geometry(p.position, p.h, nbrs, lay.rows(r)) for r in needed}
         nb = lay.n - lay.n_fluid
         if wall_acceleration is None:
             wall_acceleration = jnp.zeros((nb, self.dim), v.dtype)

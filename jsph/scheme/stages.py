@@ -24,7 +24,7 @@ import jax.numpy as jnp
 from ..physics.ale import SHIFT_VELOCITY
 from ..physics.free_surface import (GRADIENT_CORRECTION, KERNEL_GRADIENT, SURFACE_MOMENT, free_surface_shift,
                                     gradient_correction)
-from ..physics.pairs import gather, pair_sum
+from ..physics.pairs import pair_sum
 from ..physics.term import AbstractTerm, total
 from ..physics.viscous_correction import LAPLACIAN_MOMENT, VISCOUS_CORRECTION, viscous_correction
 from ..physics.walls import wall_state, wall_sums
@@ -90,7 +90,7 @@ class PairStage(AbstractStage):
         rows = scheme.layout.rows(self.rows)
         view = scheme.view(ctx, params)
         geom = ctx.geometry[self.rows]
-        pi, pj = view.rows(rows), gather(view.pad(), geom.j)
+        pi = view.rows(rows)
         groups = self._groups()
 
         def per_pair(a, b, g):
@@ -99,7 +99,7 @@ class PairStage(AbstractStage):
                 vals[(t.produces, i if _has_row_scale(t) else None)].append(t.masked_pair(a, b, g, params))
             return [total(vals[k]) for k in groups]
 
-        sums = pair_sum(per_pair, pi, pj, geom)
+        sums = pair_sum(per_pair, pi, view.pad(), geom)
         derivatives, aux = ctx.derivatives, dict(ctx.aux)
         for (name, i), s in zip(groups, sums):
             if i is not None:
@@ -177,7 +177,7 @@ class WallBoundary(AbstractStage):
         p = ctx.particles
         view = scheme.view(ctx, params)
         geom = ctx.geometry["boundary"]
-        sums = pair_sum(wall_sums, view.rows(rows), gather(view.pad(), geom.j), geom)
+        sums = pair_sum(wall_sums, view.rows(rows), view.pad(), geom)
         mat = p.material[rows]
         p_b = params.background_pressure[mat]
         p_w, v_ghost = wall_state(sums, params.gravity, ctx.wall_acceleration, ctx.v[rows],
@@ -225,12 +225,12 @@ class BodyLoads(AbstractStage):
             return ctx
         view = scheme.view(ctx, params)
         geom = ctx.geometry["bodies"]
-        pi, pj = view.rows(rows), gather(view.pad(), geom.j)
+        pi = view.rows(rows)
 
         def per_pair(a, b, g):
             return b.fluid * total([t.pair(a, b, g, params) for t in self.terms])
 
-        force = pi.m[:, None] * pair_sum(per_pair, pi, pj, geom)
+        force = pi.m[:, None] * pair_sum(per_pair, pi, view.pad(), geom)
         return ctx.replace(derivatives=eqx.tree_at(lambda d: d.body_force, ctx.derivatives, force))
 
 

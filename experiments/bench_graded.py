@@ -13,7 +13,7 @@ are the same: the per-step ratio is the total-time ratio). Each model runs in it
 core (CPU time, ``time.process_time``); inside it three variants of the same scanned chunk alternate
 (``bench_solver.in_loop_profile``): the full step, the step with the list never rebuilt (searching = the
 difference) and the step with no pair stage (the rest); computing = pair terms + rest. Also reported:
-particles, neighbour width K, listed neighbours per fluid row, the padding of the fluid rows' slots and
+particles, neighbour width K (two tiers: K1 + K2 on M tail rows), listed neighbours per fluid row, the padding of the evaluated slots (all rows, both tiers) and
 the cost per particle-step. Writes docs/tables/bench_graded.md (docs/benchmarks.md shows it).
 
 ``--cli``: the performance issue's target run, whole ``jsph run dam_break --dx 0.000714375`` processes
@@ -71,10 +71,11 @@ def worker(scene: str, opts: dict, steps: int):
     if int(st.nbrs.overflow):
         raise SystemExit(f"{scene} {opts}: neighbour overflow in the warm-up chunk")
     prof = in_loop_profile(sc, st, steps, run_chunk)
-    idx = np.asarray(st.nbrs.idx)
-    n, k = idx.shape
+    nb = st.nbrs
+    n, k = nb.idx.shape[0], nb.max_neighbors
     nf = sc.scheme.n_fluid
-    listed = (idx[:nf] < n).sum(1)
+    counts = np.asarray(nb.counts())
+    listed = counts[:nf]
     res = dict(
         scene=scene,
         opts=opts,
@@ -83,7 +84,8 @@ def worker(scene: str, opts: dict, steps: int):
         K=k,
         listed_mean=float(listed.mean()),
         listed_max=int(listed.max()),
-        padding=float(1 - listed.sum() / (nf * k)),
+        tiers=list(nb.tiers),
+        padding=float(1 - counts.sum() / nb.slots),  # of the slots evaluated (both tiers, all rows)
         dt=float(sc.dt),
         rebuild_rate=float(np.asarray(info.rebuilt).mean()),
         search=type(sc.search).__name__,
@@ -91,6 +93,11 @@ def worker(scene: str, opts: dict, steps: int):
         **prof,
     )
     print("JSON " + json.dumps(res))
+
+
+def _k(r):
+    t = r.get("tiers") or [r["K"], 0, 0]
+    return f"{r['K']} ({t[0]}+{t[2]} on {t[1]:,})" if t[1] else str(r["K"])
 
 
 def run_case(scene, opts, steps):
@@ -236,7 +243,7 @@ def models(base: dict, ratio: float):
 
 def table(rows) -> str:
     lines = [
-        "| scene | model | particles (fluid) | K | listed / fluid row (max) | fluid-slot padding | "
+        "| scene | model | particles (fluid) | K (K1+K2 on M rows) | listed / fluid row (max) | slot padding | "
         "searching ms/step | computing ms/step (pairs + rest) | total ms/step | total / uniform | "
         "us / particle-step | per particle-step / uniform |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
@@ -249,7 +256,7 @@ def table(rows) -> str:
         u_step, u_per = uni[r["scene"]]
         comp = r["profile_pairs_s"] + r["profile_rest_s"]
         lines.append(
-            f"| {r['scene']} | {label} | {r['n']:,} ({r['n_fluid']:,}) | {r['K']} | {r['listed_mean']:.1f} "
+            f"| {r['scene']} | {label} | {r['n']:,} ({r['n_fluid']:,}) | {_k(r)} | {r['listed_mean']:.1f} "
             f"({r['listed_max']}) | {r['padding'] * 100:.0f} % | {r['profile_build_s'] * 1e3:.2f} | "
             f"{comp * 1e3:.2f} ({r['profile_pairs_s'] * 1e3:.2f} + {r['profile_rest_s'] * 1e3:.2f}) | "
             f"{r['profile_step_s'] * 1e3:.2f} | {r['profile_step_s'] / u_step:.2f} | {per:.3f} | {per / u_per:.2f} |"

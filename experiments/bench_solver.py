@@ -84,12 +84,13 @@ def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
         rebuilds.append(int(info.rebuilt.sum()))
     wall = statistics.median(times)
     n = sc.n_particles
-    k_mean = float(jnp.mean(jnp.sum(st.nbrs.mask, axis=1)))
+    k_mean = float(jnp.mean(st.nbrs.counts()))
     res = dict(code="jsph", case=case, n=n, n_fluid=sc.scheme.n_fluid, steps=steps, dtype=dtype, wall_s=wall,
                steps_per_s=steps / wall, particle_steps_per_s=n * steps / wall, compile_s=compile_s,
                rebuild_rate=statistics.median(rebuilds) / steps, neighbours_per_particle=k_mean,
                pair_interactions_per_s=sc.scheme.n_fluid * k_mean * steps / wall, jax=jax.__version__,
-               max_neighbors=int(st.nbrs.idx.shape[1]), cpu_s=statistics.median(cpu_times),
+               max_neighbors=int(st.nbrs.max_neighbors), tiers=list(st.nbrs.tiers),
+               slots_per_particle=st.nbrs.slots / n, cpu_s=statistics.median(cpu_times),
                umax_ratio=None)
     if profile:  # in-loop ablation: standalone calls of one RHS are dominated by buffer allocation
         res.update(in_loop_profile(sc, st, steps, run_chunk))
@@ -180,11 +181,15 @@ def run_pysph(nx, tf):
 
 def table(rows):
     lines = ["| code | case | N | dtype | threads | jax | steps/s | M particle-steps/s | pair interactions/s "
-             "| K (mean neighbours) | M particle-steps per CPU-s |",
+             "| K or K1+K2 on M rows: slots per particle (mean neighbours) | M particle-steps per CPU-s |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         pis = f"{r['pair_interactions_per_s'] / 1e6:.1f} M" if r.get("pair_interactions_per_s") else "-"
-        kk = f"{r['max_neighbors']} ({r['neighbours_per_particle']:.1f})" if r.get("max_neighbors") else "-"
+        kk = "-"
+        if r.get("max_neighbors"):
+            t = r.get("tiers") or [r["max_neighbors"], 0, 0]
+            kk = (f"{t[0]}+{t[2]} on {t[1]} rows: {r['slots_per_particle']:.1f} slots" if t[1] else str(t[0]))
+            kk += f" ({r['neighbours_per_particle']:.1f})"
         cpu = f"{r['n'] * r['steps'] / r['cpu_s'] / 1e6:.3f}" if r.get("cpu_s") else "-"
         lines.append(f"| {r['code']} | {r['case']} | {r['n']} | {r['dtype']} | {r['threads']} | {r['jax']} | "
                      f"{r['steps_per_s']:.1f} | {r['particle_steps_per_s'] / 1e6:.3f} | {pis} | {kk} | {cpu} |")

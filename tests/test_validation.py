@@ -78,11 +78,14 @@ CAVITY = {"n": 25, "t_end": 8.0, "rms": 0.035}
 
 
 def test_cavity_centrelines_match_ghia(tmp_path):
-    from jsph.io.hdf5 import read_frame
-    from jsph.scenes.cavity import centreline_errors
+    """The profiles averaged over the last quarter (frames every 0.5 s: t = 6..8, ``steady_centreline_errors``):
+    u RMS 2.8-3.3 %, v 1.0-1.6 % of U in four runs that differ only by round-off (one- and two-tier neighbour
+    lists; 16 frames, as here, and 32); single frames of such runs ranged over 2.2-4.5 % (u), so the last frame
+    alone cannot carry a tolerance. Allowed 3.5 %; the same profiles are ~10 % off Ghia's Re = 400 column."""
+    from jsph.scenes.cavity import steady_centreline_errors
 
     scene = jsph.make_scene("cavity", dx=1 / CAVITY["n"], t_end=CAVITY["t_end"])
-    s = run_quiet(scene, str(tmp_path), n_frames=4)
+    s = run_quiet(scene, str(tmp_path), n_frames=16)
     assert s.stopped is None
     v = s.validation
     print("\ncavity Re = 100, dx = 1/25:", v)
@@ -90,7 +93,8 @@ def test_cavity_centrelines_match_ghia(tmp_path):
     assert v["u_centreline_rms_error"] < CAVITY["rms"], v
     assert v["v_centreline_rms_error"] < CAVITY["rms"], v
     # the same flow against the Re = 400 table: the measure separates Reynolds numbers
-    wrong = centreline_errors(read_frame(s.h5_path, -1), scene.scheme.n_fluid, 400.0, scene.scheme.kernel)
+    assert v["n_frames_averaged"] == 5
+    wrong = steady_centreline_errors(s.h5_path, scene.scheme.n_fluid, 400.0, scene.scheme.kernel)
     print("the same run against Ghia's Re = 400:", wrong)
     assert max(wrong["u_centreline_rms_error"], wrong["v_centreline_rms_error"]) > CAVITY["rms"], wrong
 

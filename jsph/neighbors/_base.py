@@ -156,15 +156,11 @@ class AbstractNeighborSearch(eqx.Module):
             code = int(overflow) & ~OVERFLOW_NEIGHBORS
             info = tuple(int(v) for v in info)
             if code == 0:
-                if fit:
-                    fitted = self._fit(capacity, info, slack)
-                    if fitted != capacity:
-                        capacity = fitted
-                        data, counts, overflow, info = _pairs_jit(self, position, h, capacity)
-                        if int(overflow) & ~OVERFLOW_NEIGHBORS:  # cannot happen unless fit is wrong
-                            raise RuntimeError(f"nnps: fitted capacity {capacity} overflowed "
-                                               f"({describe_overflow(int(overflow))})")
-                return capacity, data, np.asarray(counts)
+                # the list is built from this run's data (its own capacity: ``_compact`` reads both); the
+                # fitted capacity (>= the measured need) is only what the in-run builds will use, so stage 1
+                # is not compiled a second time for it (the ADT's stage 1 compiles for ~5 s at 4k particles)
+                fitted = self._fit(capacity, info, slack) if fit else capacity
+                return fitted, (data, capacity), np.asarray(counts)
             if code & VARIABLE_H:
                 self._check_host(pos_np, h_np)
             if code & OVERFLOW_CELL_SIZE and self.box.any_periodic:
@@ -173,8 +169,11 @@ class AbstractNeighborSearch(eqx.Module):
         raise RuntimeError(f"nnps: capacities did not converge (last overflow: {describe_overflow(code)})")
 
     def _stage2(self, data, counts, position, h, capacity, tiers, c_max) -> NeighborList:
+        """The list from stage 1's ``data`` = (its arrays, the capacity they were computed with), recording
+        ``capacity`` (the one later builds use)."""
         k1, m, k2 = tiers
-        full = _compact_jit(self, data, position, h, capacity, k1 + k2)
+        arrays, used = data
+        full = _compact_jit(self, arrays, position, h, used, k1 + k2)
         idx, tail_row, tail_idx, tail_flag = _split_jit(full, jnp.asarray(counts), k1, m)
         overflow = jnp.int32((OVERFLOW_NEIGHBORS if c_max > k1 + k2 else 0) | int(tail_flag))
         return NeighborList(idx=idx, tail_row=tail_row, tail_idx=tail_idx, reference_position=position,

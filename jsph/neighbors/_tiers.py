@@ -11,7 +11,7 @@ Plan (host, ``plan_tiers``): K1 = ceil(1.2 x the 90th percentile of the counts) 
 growth from a lattice to a disordered set, 20 -> 24 above), K2 = K - K1, and M = ceil(1.5 x the rows
 above K1) rounded up to a multiple of 8, at least N/5 (a lattice has none above K1 at allocation;
 5-9 % of the graded dam break's rows were above 26 later, and 19 % of Taylor-Green's above 24 in its
-first 0.03 s). When the list overflows in a run, K grows 1.6 x (only the tail pays) and M 1.5 x. Two tiers are used when they save at least
+first 0.03 s). When the list overflows in a run, K grows 1.6 x (only the tail pays) and M 2 x. Two tiers are used when they save at least
 10 % of the slot work, a tail slot counted 1.3 x (it also gathers its row's data and scatter-adds
 its sum); otherwise one tier. ``split_tiers`` (jittable) cuts the compacted [N, K] matrix into
 both tiers and flags OVERFLOW_TAIL when more than M rows need the tail.
@@ -65,14 +65,15 @@ def plan_tiers(counts: np.ndarray, k: int, tiers: int) -> tuple[int, int, int]:
 
 def grow_tiers(counts: np.ndarray, tiers: tuple[int, int, int], k: int, tail_overflowed: bool) -> tuple[int, int, int]:
     """(K1, M, K2) after a reallocation to total width ``k``: K1 kept, M grown when the tail overflowed
-    (to 1.5 x the rows above K1 now, and at least 1.5 x the old M), one tier kept one tier."""
+    (to 1.5 x the rows above K1 now, and at least 2 x the old M: the state measured here is the chunk's
+    start, before the overflow), one tier kept one tier."""
     k1, m, _ = tiers
     if m == 0:
         return k, 0, 0
     n = int(np.asarray(counts).size)
     k1 = min(k1, k - 1)
     if tail_overflowed:
-        m = max(m, _rows(int(np.sum(np.asarray(counts) > k1)), n, int(math.ceil(M_HEADROOM * m))))
+        m = max(m, _rows(int(np.sum(np.asarray(counts) > k1)), n, 2 * m))
     return k1, min(m, n), k - k1
 
 

@@ -11,7 +11,8 @@ antisymmetric.
 
 A two-tier list (``neighbors/_list.py``) adds ``tail``: the same quantities for the tail rows
 [M, K2] whose particles lie in the block, and ``tail_local`` [M], their row in the block (the block's
-row count for tail rows of other blocks: their slots are all masked and their sums dropped).
+row count for tail rows of other blocks: their slots are all masked and their sums dropped), and
+``tail_i`` [M], the particle of each tail row (a real one even for such rows).
 ``pair_sum`` adds the tail rows' sums into their rows.
 """
 
@@ -28,7 +29,7 @@ from .modes import HAverage
 
 class PairGeometry(eqx.Module):
     """Pair quantities for rows [start, start+n); j = idx (pad = N gathers the dummy row); ``tail``,
-    ``tail_i`` (the tail rows' particles, pad N) and ``tail_local`` for a two-tier list (else None)."""
+    ``tail_i`` (the tail rows' particles) and ``tail_local`` for a two-tier list (else None)."""
 
     j: jnp.ndarray
     mask: jnp.ndarray
@@ -53,11 +54,12 @@ def pair_geometry(kernel: AbstractKernel, box: Box, position, h, idx, *, start: 
     if tail_row is None or tail_row.shape[0] == 0 or tail_idx.shape[1] == 0:
         return geom
     inside = (tail_row >= start) & (tail_row < stop)
-    ti = jnp.where(inside, tail_row, n)
-    rc = jnp.minimum(ti, n - 1)
+    # rows outside the block (and pad rows) keep a real particle as their row, with every slot masked and
+    # their sums dropped: the terms never see a dummy row i (h = m = 0 there: NaN in a gradient's unused branch)
+    rc = jnp.minimum(tail_row, n - 1)
     tail = _geometry(kernel, box, position, h, position[rc], h[rc], jnp.where(inside[:, None], tail_idx, n), h_average)
     return eqx.tree_at(lambda g: (g.tail, g.tail_i, g.tail_local), geom,
-                       (tail, ti, jnp.where(inside, tail_row - start, stop - start)),
+                       (tail, rc, jnp.where(inside, tail_row - start, stop - start)),
                        is_leaf=lambda x: x is None)
 
 

@@ -263,8 +263,12 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
             break  # clean, or blow-ups (whose overflow is their consequence): reported below
         code = int(np.bitwise_or.reduce(ovf[retry]))
         nb = eqx.tree_at(lambda n: n.overflow, fn.nbrs, jnp.asarray(code, jnp.int32))
-        h0 = scene.scheme.smoothing_length(scene.particles, scene.params)
-        fn = dataclasses.replace(fn, nbrs=fn.search.search.reallocate(scene.particles.position, h0, nb))
+        # grown from the initial state of the overflowing member with the largest h (its own counts: the
+        # tail's rows and K fit it from the start), not from the scene's
+        starts = [(take(particles_batch, i, scene.particles), take(params_batch, i, scene.params)) for i in retry]
+        hs = [scene.scheme.smoothing_length(p, q) for p, q in starts]
+        worst = int(np.argmax([float(np.max(np.asarray(h))) for h in hs]))
+        fn = dataclasses.replace(fn, nbrs=fn.search.search.reallocate(starts[worst][0].position, hs[worst], nb))
     if pad:
         out = jax.tree_util.tree_map(lambda a: a[:b], out)
     if raise_on_error is None:

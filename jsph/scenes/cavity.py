@@ -72,9 +72,7 @@ def build(**given) -> Scene:
                 "kinetic_energy": float(0.5 * np.sum(frame["mass"][:nf] * np.sum(v * v, 1)))}
 
     def validate(path):
-        from ..io.hdf5 import read_frame
-
-        return centreline_errors(read_frame(path, -1), nf, re, b.kernel)
+        return steady_centreline_errors(path, nf, re, b.kernel)
 
     shift = ale_shifting_terms() if opts["ale"] else (ParticleShifting(),)
     # no gravity: the Fourtakas correction is exactly zero, so it is not evaluated (same result to round-off;
@@ -98,22 +96,47 @@ def interpolate(frame, nf: int, points, kernel):
     return (w @ v) / np.maximum(w.sum(1), 1e-300)[:, None]
 
 
-def centreline_errors(frame, nf: int, re: float, kernel) -> dict:
-    """u(0.5, y) and v(x, 0.5) against Ghia et al. (1982) at ``re`` (100, 400, 1000, ...): max and RMS error / U."""
+#: the steady profiles are averaged over the frames of the last quarter of the run (``steady_centreline_errors``)
+STEADY_FRACTION = 0.25
+
+
+def steady_centreline_errors(path: str, nf: int, re: float, kernel) -> dict:
+    """``centreline_errors`` of the profiles averaged over the frames with t >= (1 - STEADY_FRACTION) t_last
+    (Ghia's solution is the steady one; a single frame carries the particle noise: on the dx = 1/25 run to
+    t = 8 the u RMS error of single frames between t = 5 and 8 ranged over 2.2-4.5 % of U, in two runs whose
+    states differ only by round-off), plus the last frame's own errors (``*_last``)."""
+    from ..io.hdf5 import open_h5, read_frame
+
+    with open_h5(path) as f:
+        times = np.asarray(f["time"][:], np.float64)
+    frames = [read_frame(path, int(k)) for k in np.flatnonzero(times >= (1 - STEADY_FRACTION) * times[-1])]
+    out = centreline_errors(frames, nf, re, kernel)
+    last = centreline_errors(frames[-1], nf, re, kernel)
+    out.update({f"{k}_last": v for k, v in last.items() if k != "t_final"})
+    out["n_frames_averaged"] = len(frames)
+    return out
+
+
+def centreline_errors(frames, nf: int, re: float, kernel) -> dict:
+    """u(0.5, y) and v(x, 0.5) against Ghia et al. (1982) at ``re`` (100, 400, 1000, ...): max and RMS error / U.
+    ``frames``: one frame, or a list of frames whose profiles are averaged (t_final: the last one's time)."""
     from ..reference import read
 
     col = f"Re{round(re)}"
     gu, gv = read(GHIA_U), read(GHIA_V)
     if col not in gu:
         return {}
+    frames = frames if isinstance(frames, (list, tuple)) else [frames]
     yu = gu["y"]
     xv = gv["x"]
     inner_u = (yu > 0) & (yu < 1)  # the wall values are boundary conditions, not results
     inner_v = (xv > 0) & (xv < 1)
-    u = interpolate(frame, nf, np.stack([np.full(inner_u.sum(), 0.5), yu[inner_u]], 1), kernel)[:, 0]
-    v = interpolate(frame, nf, np.stack([xv[inner_v], np.full(inner_v.sum(), 0.5)], 1), kernel)[:, 1]
+    pu = np.stack([np.full(inner_u.sum(), 0.5), yu[inner_u]], 1)
+    pv = np.stack([xv[inner_v], np.full(inner_v.sum(), 0.5)], 1)
+    u = np.mean([interpolate(fr, nf, pu, kernel)[:, 0] for fr in frames], axis=0)
+    v = np.mean([interpolate(fr, nf, pv, kernel)[:, 1] for fr in frames], axis=0)
     eu, ev = (u - gu[col][inner_u]) / U, (v - gv[col][inner_v]) / U
-    return {"t_final": float(frame["time"]), "u_centreline_max_error": float(np.abs(eu).max()),
+    return {"t_final": float(frames[-1]["time"]), "u_centreline_max_error": float(np.abs(eu).max()),
             "v_centreline_max_error": float(np.abs(ev).max()),
             "u_centreline_rms_error": float(np.sqrt(np.mean(eu**2))),
             "v_centreline_rms_error": float(np.sqrt(np.mean(ev**2)))}

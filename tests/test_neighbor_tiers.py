@@ -170,3 +170,13 @@ def test_runs_use_two_tiers_and_match_one_tier():
     scale = np.abs(np.asarray(a.velocity)).max()
     assert np.abs(np.asarray(a.velocity) - np.asarray(b.velocity)).max() <= 1e-9 * scale
     assert np.abs(np.asarray(a.position) - np.asarray(b.position)).max() <= 1e-12
+
+
+def test_bad_neighbor_tiers_is_one_clear_error():
+    scene = jsph.make_scene("taylor_green", dx=1 / 10)
+    with pytest.raises(ValueError, match=r"neighbor_tiers: must be 1 or 2, got 3"):
+        jsph.make_rollout(scene, 2, neighbor_tiers=3)
+    from jsph.driver.chunk import init_run
+
+    with pytest.raises(ValueError, match=r"neighbor_tiers: must be 1 or 2, got 0"):
+        init_run(dataclasses.replace(scene, neighbor_tiers=0))

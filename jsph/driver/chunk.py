@@ -49,6 +49,8 @@ def init_run(scene):
     h0 = scheme.smoothing_length(p0, params)
     if not scene.neighbor_slack >= 1.0:  # also NaN
         raise ValidationError(f"neighbor_slack: must be >= 1, got {scene.neighbor_slack!r} (scene {scene.name!r})")
+    if scene.neighbor_tiers not in (1, 2):
+        raise ValidationError(f"neighbor_tiers: must be 1 or 2, got {scene.neighbor_tiers!r} (scene {scene.name!r})")
     nbrs = search.allocate(p0.position, h0, slack=scene.neighbor_slack, tiers=scene.neighbor_tiers)
     n_realloc = 0
     while int(nbrs.overflow):

@@ -261,14 +261,7 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
         retry = [i for i in range(ovf.size) if needs_reallocation(int(ovf[i]), take(out.info, i))]
         if not retry:
             break  # clean, or blow-ups (whose overflow is their consequence): reported below
-        code = int(np.bitwise_or.reduce(ovf[retry]))
-        nb = eqx.tree_at(lambda n: n.overflow, fn.nbrs, jnp.asarray(code, jnp.int32))
-        # grown from the initial state of the overflowing member with the largest h (its own counts: the
-        # tail's rows and K fit it from the start), not from the scene's
-        starts = [(take(particles_batch, i, scene.particles), take(params_batch, i, scene.params)) for i in retry]
-        hs = [scene.scheme.smoothing_length(p, q) for p, q in starts]
-        worst = int(np.argmax([float(np.max(np.asarray(h))) for h in hs]))
-        fn = dataclasses.replace(fn, nbrs=fn.search.search.reallocate(starts[worst][0].position, hs[worst], nb))
+        fn = _grown(fn, scene, params_batch, particles_batch, retry, int(np.bitwise_or.reduce(ovf[retry])))
     if pad:
         out = jax.tree_util.tree_map(lambda a: a[:b], out)
     if raise_on_error is None:
@@ -280,6 +273,17 @@ def run_batch(scene, params_batch: Params | None = None, n_steps: int | None = N
             except RolloutError as e:
                 raise RolloutError(f"batch member {i}: {e}") from None
     return out
+
+
+def _grown(fn, scene, params_batch, particles_batch, retry: list, code: int):
+    """``fn`` with its list grown for the overflow bits ``code`` of the members ``retry``: from the initial state
+    of the overflowing member with the largest h (its own counts: the tail's rows and K fit it from the start),
+    not from the scene's."""
+    nb = eqx.tree_at(lambda n: n.overflow, fn.nbrs, jnp.asarray(code, jnp.int32))
+    starts = [(take(particles_batch, i, scene.particles), take(params_batch, i, scene.params)) for i in retry]
+    hs = [scene.scheme.smoothing_length(p, q) for p, q in starts]
+    worst = int(np.argmax([float(np.max(np.asarray(h))) for h in hs]))
+    return dataclasses.replace(fn, nbrs=fn.search.search.reallocate(starts[worst][0].position, hs[worst], nb))
 
 
 def _mesh(mesh, batch: int):

@@ -183,6 +183,8 @@ def allocate_neighbors(scene, *, capacity_h_ratio: float | None = None, neighbor
     ratio = capacity_ratio(scene, None, capacity_h_ratio)
     if not neighbor_slack >= 1.0:
         raise ValueError(f"neighbor_slack: must be >= 1, got {neighbor_slack!r}")
+    if neighbor_tiers not in (1, 2):
+        raise ValueError(f"neighbor_tiers: must be 1 or 2, got {neighbor_tiers!r}")
     with jax.ensure_compile_time_eval():  # host work even while the caller's jit is tracing
         params = eqx.tree_at(lambda q: q.h_ratio, scene.params, jnp.asarray(ratio, scene.params.h_ratio.dtype))
         h = scene.scheme.smoothing_length(p, params)

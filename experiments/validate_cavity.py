@@ -66,18 +66,20 @@ def main(argv=None):
         v = r["val"]
         rows.append([f"1/{r['n']}", r["particles"], r["steps"], r["cpu"], v["u_centreline_max_error"],
                      v["u_centreline_rms_error"], v["v_centreline_max_error"], v["v_centreline_rms_error"],
-                     r["steady"]])
+                     v["u_centreline_max_error_last"], v["v_centreline_max_error_last"], r["steady"]])
         print(" | ".join(vl.fmt(c) for c in rows[-1]), flush=True)
     dxs = [1.0 / r["n"] for r in results]
-    orders = ["order (fit)", "", "", ""] + [vl.fitted_order(dxs, [row[k] for row in rows]) for k in (4, 5, 6, 7)] + [""]
+    orders = ["order (fit)", "", "", ""] + [vl.fitted_order(dxs, [row[k] for row in rows]) for k in (4, 5, 6, 7)] + ["", "", ""]
     text = "\n".join([
         f"### Lid-driven cavity, Re = {args.re:g}, t = {t_end:g}: centre lines against Ghia et al. (1982)",
         "",
-        ("Errors in units of the lid speed U at Ghia's interior points (15 on each line). CPU: process time of"
-         " the run (compilation included). 'KE change' = |E(t_end) - E(3/4 t_end)| / E(t_end) (steadiness)."),
+        ("Errors in units of the lid speed U at Ghia's interior points (15 on each line), of the profiles averaged"
+         " over the frames of the last quarter of the run (``steady_centreline_errors``, 11 frames); 'last frame':"
+         " the last frame alone. CPU: process time of the run (compilation included). 'KE change' ="
+         " |E(t_end) - E(3/4 t_end)| / E(t_end) (steadiness)."),
         "",
         vl.md_table(["dx", "particles", "steps", "CPU s", "u(0.5, y) max err", "u rms err", "v(x, 0.5) max err",
-                     "v rms err", "KE change"], rows + ([orders] if len(rows) > 2 else [])),
+                     "v rms err", "u max err (last frame)", "v max err (last frame)", "KE change"], rows + ([orders] if len(rows) > 2 else [])),
     ])
     suffix = "" if round(args.re) == 100 else f"_re{round(args.re)}"
     vl.write_table("cavity" + suffix, text, command.strip())

@@ -214,6 +214,8 @@ def check_list_memory(scene, nbrs, what: str = "the run") -> dict:
     if idx is None or idx.ndim != 2:
         return {}
     n, K = (int(v) for v in idx.shape)
+    if getattr(nbrs, "slots", None) is not None and n:  # a two-tier list: its slots per row, tail included
+        K = max(K, -(-int(nbrs.slots) // n))
     dim = int(scene.particles.position.shape[1])
     itemsize = int(np.dtype(scene.particles.position.dtype).itemsize)
     return check_memory(run_bytes(n, dim, K, itemsize), f"{what} ({n} particles, a neighbour list {K} wide)")

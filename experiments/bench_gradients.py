@@ -107,7 +107,8 @@ def worker(n: int, dx: float, dtype: str, reps: int, max_run_gb: float):
         r["xla_vs_forward"] = round(r["xla_MB"] / fwd["xla_MB"], 2)
         if "rss_peak_MB" in r:
             r["rss_peak_vs_forward"] = round(r["rss_peak_MB"] / fwd["rss_peak_MB"], 2)
-    meta = {"n_particles": scene.n_particles, "K": int(jsph.make_rollout(scene, 1).nbrs.max_neighbors),
+    nb = jsph.make_rollout(scene, 1).nbrs
+    meta = {"n_particles": scene.n_particles, "K": int(nb.max_neighbors), "tiers": list(nb.tiers),
             "dt": scene.dt, "dtype": dtype, "jax": jax.__version__, "load": os.getloadavg()}
     print("RESULT " + json.dumps({"rows": rows, "meta": meta}), flush=True)
 
@@ -126,7 +127,7 @@ def write_tables(results: list, meta: dict, out: str, dx: float, dtype: str):
             w.writerow([r.get(c, "") for c in cols])
     fwd = {r["n_steps"]: r for r in results if r["config"] == "forward"}
     with open(out + ".md", "w") as f:
-        f.write(f"TGV dx = {dx:.4g}: {meta['n_particles']} particles, K = {meta['K']}, {dtype}, jax {meta['jax']}, "
+        f.write(f"TGV dx = {dx:.4g}: {meta['n_particles']} particles, K = {meta['K']} (K1, M, K2 = {tuple(meta.get('tiers', ()))}), {dtype}, jax {meta['jax']}, "
                 f"2-core shared CPU (load average at the end {meta['load'][0]:.1f}).\n\n")
         f.write("| steps | configuration | time [s] | x forward | XLA buffers [MB] | x forward | peak RSS [MB] | "
                 "x forward | RSS rise [MB] | compile [s] | x forward |\n|---|---|---|---|---|---|---|---|---|---|---|\n")

@@ -11,10 +11,10 @@ Plan (host, ``plan_tiers``): K1 = ceil(1.2 x the 90th percentile of the counts) 
 growth from a lattice to a disordered set, 20 -> 24 above), K2 = K - K1, and M = ceil(1.5 x the rows
 above K1) rounded up to a multiple of 8, at least N/5 (a lattice has none above K1 at allocation;
 5-9 % of the graded dam break's rows were above 26 later, and 19 % of Taylor-Green's above 24 in its
-first 0.03 s). When the list overflows in a run, K grows 1.6 x (only the tail pays) and M 2 x. Two tiers are used when they save at least
-10 % of the slot work, a tail slot counted 1.3 x (it also gathers its row's data and scatter-adds
-its sum); otherwise one tier. ``split_tiers`` (jittable) cuts the compacted [N, K] matrix into
-both tiers and flags OVERFLOW_TAIL when more than M rows need the tail.
+first 0.03 s). When the list overflows in a run, K grows 1.6 x (only the tail pays) and M 2 x.
+Two tiers are used when they save at least 10 % of the slot work, a tail slot counted 1.3 x (it also
+gathers its row's data and scatter-adds its sum); otherwise one tier. ``split_tiers`` (jittable) cuts
+the compacted [N, K] matrix into both tiers and flags OVERFLOW_TAIL when more than M rows need the tail.
 """
 
 from __future__ import annotations

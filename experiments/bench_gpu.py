@@ -145,7 +145,10 @@ def forward(spec: dict, rec: Recorder):
         return rec(status="skipped: the estimate exceeds the device memory (--force to try)")
     rec(status="building the scene")
     t0 = time.perf_counter()
-    sc = jsph.make_scene(name, dx=dx, dtype=spec["dtype"], nnps=spec["nnps"], time_step="fixed")
+    import dataclasses
+
+    sc = dataclasses.replace(jsph.make_scene(name, dx=dx, dtype=spec["dtype"], nnps=spec["nnps"], time_step="fixed"),
+                             neighbor_tiers=2)  # 1M particles: a long run's list
     rec(build_s=round(time.perf_counter() - t0, 2), n=sc.n_particles, n_fluid=sc.scheme.n_fluid)
     rec(status="allocating the neighbour list")
     t0 = time.perf_counter()

@@ -59,7 +59,10 @@ def worker(scene: str, opts: dict, steps: int):
     sys.path.insert(0, HERE)
     from bench_solver import in_loop_profile
 
-    sc = jsph.make_scene(scene, time_step="fixed", **opts)
+    import dataclasses
+
+    # the per-step cost of a long run: two neighbour tiers (what "auto" takes from 5e7 particle-steps)
+    sc = dataclasses.replace(jsph.make_scene(scene, time_step="fixed", **opts), neighbor_tiers=2)
     st, _ = init_run(sc)
     no_stop = jnp.asarray(jnp.inf, st.time.dtype)
 

@@ -51,6 +51,9 @@ def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
         # (consistent shift + delta-SPH: docs/validation.md; its cost is measured in docs/benchmarks.md)
         opts.update(background_pressure=1.0, ale=False, delta=0.0)
     sc = jsph.make_scene(scene_name, time_step="fixed", **opts)  # the same steps as the peers' fixed dt
+    import dataclasses  # the per-step rate of a long run: two neighbour tiers (what "auto" takes from 5e7 steps)
+
+    sc = dataclasses.replace(sc, neighbor_tiers=2)
     st, _ = init_run(sc)
     no_stop = jnp.asarray(jnp.inf, st.time.dtype)
 

@@ -151,12 +151,12 @@ def test_two_tier_gradient_equals_one_tier(graded_dam_break):
 
 
 def test_runs_use_two_tiers_and_match_one_tier():
-    """The driver's default (Scene.neighbor_tiers = 2) on a graded dam break: the run lists fewer slots
+    """The driver with two tiers on a graded dam break: the run lists fewer slots
     and ends where the one-tier run ends (float64, 300 steps)."""
     from jsph.driver.chunk import init_run, run_chunk
 
     ends = {}
-    for tiers in (1, 2):
+    for tiers in (1, 2):  # 2 forced: the default "auto" takes one tier for a run this short
         scene = dataclasses.replace(jsph.make_scene("dam_break", graded=3, dtype="float64"), neighbor_tiers=tiers)
         state, _ = init_run(scene)
         for _ in range(3):
@@ -178,5 +178,19 @@ def test_bad_neighbor_tiers_is_one_clear_error():
         jsph.make_rollout(scene, 2, neighbor_tiers=3)
     from jsph.driver.chunk import init_run
 
-    with pytest.raises(ValueError, match=r"neighbor_tiers: must be 1 or 2, got 0"):
+    with pytest.raises(ValueError, match=r"neighbor_tiers: must be 1, 2 or 'auto', got 0"):
         init_run(dataclasses.replace(scene, neighbor_tiers=0))
+
+
+def test_driver_takes_two_tiers_for_long_runs_only():
+    """``neighbor_tiers="auto"`` (the scenes' default): one tier for short runs (compile-bound: the second tier's
+    programs compile ~3 s longer), two from TIERS_MIN_PARTICLE_STEPS particle-steps on."""
+    from jsph.driver.chunk import TIERS_MIN_PARTICLE_STEPS, resolve_tiers
+
+    scene = jsph.make_scene("dam_break")
+    assert scene.neighbor_tiers == "auto"
+    n, dt = scene.particles.n, scene.dt
+    assert resolve_tiers(scene) == 1  # 2,093 particles x ~4,000 steps
+    assert resolve_tiers(scene, t_end=1.01 * TIERS_MIN_PARTICLE_STEPS / n * dt) == 2
+    assert resolve_tiers(dataclasses.replace(scene, neighbor_tiers=2)) == 2
+    assert resolve_tiers(jsph.make_scene("dam_break", dx=0.000714375)) == 2  # a/80: 15,458 x 12,715

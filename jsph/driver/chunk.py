@@ -42,16 +42,34 @@ def _start(scheme, search, time_step, motions, particles, nbrs, params):
     return _jit(start_state)(scheme, search, time_step, motions, particles, nbrs, params)
 
 
-def init_run(scene):
+#: ``Scene.neighbor_tiers = "auto"``: two tiers for runs of at least this many particle-steps. The second tier
+#: makes each step ~1.25x faster but the run's programs compile ~3 s longer (its pair terms are traced twice):
+#: the default dam break (2,093 particles x 3,979 steps = 8e6) took 13.2-13.3 CPU s with one tier and
+#: 14.8-15.4 s with two; the a/80 one (15,458 x 12,715 = 2e8) 105 s and 89 s. Break-even ~3e7.
+TIERS_MIN_PARTICLE_STEPS = 5e7
+
+
+def resolve_tiers(scene, t_end: float | None = None) -> int:
+    """``scene.neighbor_tiers`` (1, 2 or "auto": by the run's particle-steps, particles x (t_end / dt))."""
+    tiers = scene.neighbor_tiers
+    if tiers == "auto":
+        steps = (scene.t_end if t_end is None else float(t_end)) / scene.dt
+        return 2 if scene.particles.n * steps >= TIERS_MIN_PARTICLE_STEPS else 1
+    if tiers not in (1, 2):
+        raise ValidationError(f"neighbor_tiers: must be 1, 2 or 'auto', got {tiers!r} (scene {scene.name!r})")
+    return tiers
+
+
+def init_run(scene, t_end: float | None = None):
     """(initial SimState, reallocations): the list allocated on the host (grown until the initial state
-    fits: never evaluate with a truncated list), then the one initialisation path of every run."""
+    fits: never evaluate with a truncated list), then the one initialisation path of every run.
+    ``t_end``: the run's end (default the scene's), for ``neighbor_tiers="auto"``."""
     p0, params, search, scheme = scene.particles, scene.params, scene.search, scene.scheme
     h0 = scheme.smoothing_length(p0, params)
     if not scene.neighbor_slack >= 1.0:  # also NaN
         raise ValidationError(f"neighbor_slack: must be >= 1, got {scene.neighbor_slack!r} (scene {scene.name!r})")
-    if scene.neighbor_tiers not in (1, 2):
-        raise ValidationError(f"neighbor_tiers: must be 1 or 2, got {scene.neighbor_tiers!r} (scene {scene.name!r})")
-    nbrs = search.allocate(p0.position, h0, slack=scene.neighbor_slack, tiers=scene.neighbor_tiers)
+    tiers = resolve_tiers(scene, t_end)
+    nbrs = search.allocate(p0.position, h0, slack=scene.neighbor_slack, tiers=tiers)
     n_realloc = 0
     while int(nbrs.overflow):
         nbrs = search.reallocate(p0.position, h0, nbrs)

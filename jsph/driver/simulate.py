@@ -76,7 +76,7 @@ def _simulate(scene, out, h5_path, t_end, n_frames, progress, png, raise_on_blow
         if not os.path.exists(h5_path):
             raise ValueError(f"resume: no previous run at {h5_path!r}")
         check_jsph_file(h5_path, scene, purpose="resume")  # says exactly what differs
-    state, n_realloc = init_run(scene)
+    state, n_realloc = init_run(scene, t_end)
     notes = []
     if resume:
         frame, arrays = read_restart(h5_path)

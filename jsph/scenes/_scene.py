@@ -44,8 +44,9 @@ class Scene:
     take theirs as an argument, default 1.5). Default 1.25; ``DISORDER_SLACK`` = 1.5 where the flow disorders
     the initial lattice: from a lattice count of 20 the default dam break and Taylor-Green runs outgrew K = 25
     early and reallocated once (a second full compile), with K = 30 they do not. Pair work grows with K, so
-    scenes that keep their lattice keep 1.25. neighbor_tiers: 2 (default) lets the driver split the list into
-    two tiers where that saves pair work (``jsph.neighbors._tiers``), 1 keeps one [N, K] matrix.
+    scenes that keep their lattice keep 1.25. neighbor_tiers: 2 lets the driver split the list into two tiers
+    where that saves pair work (``jsph.neighbors._tiers``), 1 keeps one [N, K] matrix, "auto" (default) takes 2
+    for runs of >= 5e7 particle-steps (``driver.chunk.TIERS_MIN_PARTICLE_STEPS``: the tiers compile longer).
     """
 
     name: str
@@ -64,7 +65,7 @@ class Scene:
     time_step: AbstractTimeStep | None = None
     motions: tuple = ()
     neighbor_slack: float = 1.25
-    neighbor_tiers: int = 2
+    neighbor_tiers: int | str = "auto"
 
     @property
     def stepper(self) -> AbstractTimeStep:

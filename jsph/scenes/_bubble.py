@@ -74,11 +74,59 @@ def options_for(case: BubbleCase) -> dict:
         "delta": Option(0.1, float, "delta-SPH coefficient, within each phase (0 = off)", lambda v: 0 <= v <= 1,
                         "0..1"),
         "alpha": Option(0.0, float, "artificial viscosity alpha, within each phase", lambda v: 0 <= v <= 2, "0..2"),
+        "sides": Option("walls", str, "free-slip side walls: walls (dummy particles whose ghost velocity is the "
+                        "fluid's own, Adami et al. 2012) | symmetric (periodic side axes: for a bubble centred "
+                        "between the side walls the planes of symmetry, i.e. exact free slip)",
+                        lambda v: v in ("walls", "symmetric"), "walls | symmetric"),
         "path_top": Option(float(case.path_top), float, "graded models: top of the refined rise path [m]",
                            positive, "> 0"),
         "path_width": Option(1.3, float, "graded models: half-width of the refined rise path, in bubble radii "
                              "(its bottom is 0.4 r0 below the lowest bubble)", lambda v: v >= 1.0, ">= 1"),
     }
+
+
+def _boundaries(b, case: BubbleCase, opts: dict, lo, hi, centres, dx: float, roi) -> tuple:
+    """Walls (or periodic axes) of the box [lo, hi]; returns the free-slip regions of ``WallBoundary``."""
+    dim, size, r0 = case.dim, hi - lo, opts["radius"]
+    if case.periodic:
+        b.domain(lo, hi, periodic=(True,) * dim)
+        return ()
+    if opts["sides"] == "symmetric" and case.free_slip_axes:
+        side = check_symmetric_sides(case, opts, size, centres, dx, b.graded)
+        periodic = tuple(a in side for a in range(dim))
+        b.tank(lo, hi, open_top=False, open_axes=side)
+        pad = (b.layers + 2) * dx + 2.0 * r0
+        b.domain([lo[a] if periodic[a] else lo[a] - pad for a in range(dim)],
+                 [hi[a] if periodic[a] else hi[a] + pad for a in range(dim)], periodic=periodic)
+        return ()
+    if b.graded > 1.0 and dim == 2:
+        b.tank(lo, hi, open_top=False, fine=[roi])
+    elif b.graded > 1.0:
+        b.tank(lo, hi, open_top=False, spacing=b.coarse_wall_spacing(lo, hi, open_top=False))
+    else:
+        b.tank(lo, hi, open_top=False)
+    return tuple((a, 0.0, float(size[a])) for a in case.free_slip_axes)
+
+
+def check_symmetric_sides(case: BubbleCase, opts: dict, size, centres, dx: float, graded: float) -> tuple:
+    """The side axes of ``sides="symmetric"`` after checking that periodic side axes are the free-slip walls'
+    exact equivalent: every bubble centred between the side walls (then x = 0 and x = W are planes of
+    symmetry of the periodic flow: zero normal velocity and zero shear, Hysing's free slip), a uniform
+    model, and a whole number of lattice rows across each side axis (no gap at the periodic seam)."""
+    side = tuple(int(a) for a in case.free_slip_axes)
+    for a in side:
+        off = np.abs(centres[:, a] - 0.5 * size[a])
+        if np.any(off > 1e-9 * size[a]):
+            raise ValueError(f"sides: 'symmetric' needs every bubble centred between the side walls (axis {a} at "
+                             f"{0.5 * size[a]:g}); got {centres[:, a].tolist()}: use sides=walls")
+        rows = size[a] / dx
+        if abs(rows - round(rows)) > 1e-6 * rows:
+            raise ValueError(f"dx: sides='symmetric' makes axis {a} periodic, so {size[a]:g} / dx must be a whole "
+                             f"number; got {rows:.4g} (e.g. dx = {size[a] / max(round(rows), 1):.6g})")
+    if graded > 1.0:
+        raise ValueError("sides: 'symmetric' is for uniform models (a graded fill does not match across the "
+                         "periodic seam); use sides=walls with --graded")
+    return side
 
 
 def liquid_sound_speed(opts: dict, case: BubbleCase) -> float:
@@ -138,17 +186,7 @@ def build_bubble(case: BubbleCase, given: dict):
         return rho1 * g * (H - centres[near, -1]) + sigma * (dim - 1) / r0
 
     b.phase(inside_spheres(centres, r0), 1, pressure=light_p)
-    if case.periodic:
-        b.domain(lo, hi, periodic=(True,) * dim)
-        free_slip = ()
-    else:
-        if b.graded > 1.0 and dim == 2:
-            b.tank(lo, hi, open_top=False, fine=[roi])
-        elif b.graded > 1.0:
-            b.tank(lo, hi, open_top=False, spacing=b.coarse_wall_spacing(lo, hi, open_top=False))
-        else:
-            b.tank(lo, hi, open_top=False)
-        free_slip = tuple((a, 0.0, float(size[a])) for a in case.free_slip_axes)
+    free_slip = _boundaries(b, case, opts, lo, hi, centres, dx, roi)
     terms = scene_terms(opts)
     stages = multiphase_stages(terms, walls=not case.periodic, surface_tension=True, free_slip=free_slip)
     nf, dx_min = b.n_fluid, b.dx

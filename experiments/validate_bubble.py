@@ -79,12 +79,33 @@ def quantities(path):
     return d, info
 
 
-def benchmark_values(d):
+def period_average(t, v, period: float):
+    """v averaged over the window [t - period/2, t + period/2] at every sample (a boxcar; shorter at the ends)."""
+    return np.array([np.mean(v[np.abs(t - ti) <= 0.5 * period]) for ti in t])
+
+
+def acoustic_period(path) -> float:
+    """2 H / c0 of a run: the period of the closed box's slowest acoustic mode (H its height, c0 the liquid's)."""
+    import importlib
+
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        params = json.loads(f.attrs["params"])
+        scene = str(f.attrs["scene"])
+    height = importlib.import_module(f"jsph.scenes.{scene}").CASE.size[-1]
+    return 2.0 * float(height) / float(params["c0"][0])
+
+
+def benchmark_values(d, period: float = 0.0):
+    """c_min, v_max (raw, and of v averaged over ``period``: the acoustic ringing of the weakly compressible
+    box filtered out; the reference series' own average is ``ref_v_max_avg``), y_c(3)."""
     t, v, y = d["time"], d["bubble_rise_velocity"], d["bubble_centroid"][:, -1]
     c = d.get("bubble_circularity", np.full(len(t), np.nan))  # 2D only
     iv, ic = int(np.nanargmax(v)), (int(np.nanargmin(c)) if np.isfinite(c).any() else 0)
+    v_avg = period_average(t, v, period) if period > 0 else v
     return {"c_min": c[ic], "t_c_min": t[ic], "v_max": v[iv], "t_v_max": t[iv], "y_c3": float(np.interp(3.0, t, y)),
-            "t_end": t[-1]}
+            "t_end": t[-1], "v_max_avg": float(np.nanmax(v_avg))}
 
 
 def shapes_figure(paths, times=(1.0, 2.0, 3.0)):
@@ -149,14 +170,19 @@ def report(a):
     for path in runs:
         tag = os.path.basename(os.path.dirname(path))
         d, info = quantities(path)
-        q = benchmark_values(d)
+        period = acoustic_period(path)
+        q = benchmark_values(d, period)
         scene = tag.split("_r")[0]
         res = float(tag.split("_r")[1].split("_")[0])
         err = {k: (q[k] - TC1_TABLE[k]) / TC1_TABLE[k] * 100 for k in ("c_min", "v_max", "y_c3")} \
             if scene == "hysing_tc1" and q["t_end"] >= 2.999 else {}
+        if err:  # against the reference series averaged over the same window
+            ref_avg = float(np.max(period_average(series["t"], series["v_rise"], period)))
+            err["v_max_avg"] = (q["v_max_avg"] - ref_avg) / ref_avg * 100
         rows.append([tag, info.get("n_fluid", "-"), info.get("steps", "-"), info.get("cpu_time", float("nan")),
-                     q["c_min"], q["t_c_min"], q["v_max"], q["t_v_max"], q["y_c3"] if q["t_end"] >= 2.999 else "-",
-                     err.get("c_min", "-"), err.get("v_max", "-"), err.get("y_c3", "-"),
+                     q["c_min"], q["t_c_min"], q["v_max"], q["t_v_max"], q["v_max_avg"],
+                     q["y_c3"] if q["t_end"] >= 2.999 else "-",
+                     err.get("c_min", "-"), err.get("v_max", "-"), err.get("v_max_avg", "-"), err.get("y_c3", "-"),
                      float(d["bubble_volume"][-1] / d["bubble_volume"][0] - 1) * 100,
                      float(np.max(np.abs(d["material_mass"] - d["material_mass"][0])))])
         if err and "_g" not in tag:
@@ -181,16 +207,22 @@ def report(a):
     fig.tight_layout()
     os.makedirs(FIGURES, exist_ok=True)
     fig.savefig(os.path.join(FIGURES, "validation_bubble_tc1.png"), dpi=110)
-    header = ["run", "fluid", "steps", "CPU s", "c_min", "t(c_min)", "v_max", "t(v_max)", "y_c(3)", "c_min err %",
-              "v_max err %", "y_c(3) err %", "bubble volume drift %", "max mass change"]
+    header = ["run", "fluid", "steps", "CPU s", "c_min", "t(c_min)", "v_max", "t(v_max)", "v_max (2H/c0 avg)",
+              "y_c(3)", "c_min err %", "v_max err %", "v_max avg err %", "y_c(3) err %", "bubble volume drift %",
+              "max mass change"]
     text = ("Hysing et al. (2009) test case 1 (errors against the finest-grid TP2D values c_min 0.9013, v_max "
-            "0.2417, y_c(3) 1.0813; targets at the finest run: y_c(3) 1 %, v_max 3 %, c_min 3 %).\n\n"
+            "0.2417, y_c(3) 1.0813; targets at the finest run: y_c(3) 1 %, v_max 3 %, c_min 3 %). "
+            "v_max (2H/c0 avg): the maximum of v(t) averaged over one period of the closed box's slowest "
+            "acoustic mode (2 H / c0 = 0.29 s for TC1: a boxcar centred on each frame), which filters out the "
+            "weakly compressible liquid's ringing that the incompressible reference does not have; its error "
+            "is against the MooNMD series averaged the same way (0.2406).\n\n"
             + md_table(header, rows))
     for scene, pts in conv.items():
         if len(pts) >= 2:
             h = [p[0] for p in pts]
             text += f"\n\nObserved order ({scene}, uniform, |error| vs dx): " + ", ".join(
-                f"{k} {fitted_order(h, [abs(p[1][k]) for p in pts]):.2f}" for k in ("c_min", "v_max", "y_c3"))
+                f"{k} {fitted_order(h, [abs(p[1][k]) for p in pts]):.2f}" for k in ("c_min", "v_max", "v_max_avg",
+                                                                                   "y_c3"))
     write_table("bubble", text, "python experiments/validate_bubble.py report")
     uniform = [p for p in runs if "_g" not in os.path.basename(os.path.dirname(p))]
     finest = {}

@@ -64,3 +64,38 @@ def test_symmetric_sides_reject_what_they_cannot_represent():
         build_bubble(off, {"dx": 0.05, "sides": "symmetric"})
     with pytest.raises(ValueError, match="sides"):
         jsph.make_scene("hysing_tc1", sides="mirror")
+
+
+def test_free_slip_side_walls_push_along_their_normal_only():
+    """``side_push="normal"`` (default) against "full": one right-hand side of TC1 (r0/dx = 5, float64, a random
+    velocity field). The side walls' pressure loses its tangential (y) part, so the x accelerations agree to
+    round-off everywhere (1e-12 of the largest), the y accelerations too on the fluid rows beyond the walls'
+    reach (x in [2.5 h, 1 - 2.5 h]), and differ next to the side walls; the classification: side rows push along
+    x only, corner / bottom / top rows and fluid rows along both axes."""
+    import jax
+    import jax.numpy as jnp
+    from jsph.driver.chunk import init_run
+    from jsph.physics.walls import side_wall_axes
+
+    acc = {}
+    for push in ("normal", "full"):
+        scene = jsph.make_scene("hysing_tc1", dx=0.05, dtype="float64", time_step="fixed", side_push=push)
+        state, _ = init_run(scene)
+        v = jax.random.normal(jax.random.PRNGKey(0), state.particles.velocity.shape, jnp.float64) * 0.1
+        _, d = scene.scheme.rhs(state.particles, state.nbrs, scene.params, v, None)
+        acc[push] = np.asarray(d.acceleration)
+    w = _wall_stage(scene)
+    assert w.inner == () and _wall_stage(jsph.make_scene("hysing_tc1", dx=0.05)).inner == ((0.0, 0.0), (1.0, 2.0))
+    nf = scene.scheme.n_fluid
+    x = np.asarray(scene.particles.position)
+    scale = np.max(np.abs(acc["full"]))
+    np.testing.assert_allclose(acc["normal"][:, 0], acc["full"][:, 0], atol=1e-12 * scale)
+    h = float(scene.particles.h[0])
+    far = (x[:nf, 0] > 2.5 * h) & (x[:nf, 0] < 1 - 2.5 * h)
+    np.testing.assert_allclose(acc["normal"][far, 1], acc["full"][far, 1], atol=1e-12 * scale)
+    assert np.max(np.abs(acc["normal"][~far, 1] - acc["full"][~far, 1])) > 1e-6 * scale, "side walls' tangential part"
+    axes = np.asarray(side_wall_axes(scene.particles.position, nf, ((0, 0.0, 1.0),), ((0.0, 0.0), (1.0, 2.0))))
+    wall = np.arange(len(x)) >= nf
+    side = wall & ((x[:, 0] < 0) | (x[:, 0] > 1)) & (x[:, 1] > 0) & (x[:, 1] < 2)
+    np.testing.assert_array_equal(axes[side], np.tile([1.0, 0.0], (side.sum(), 1)))
+    np.testing.assert_array_equal(axes[~side], np.ones(((~side).sum(), 2)))

@@ -28,6 +28,7 @@ import jax.numpy as jnp
 from .density_diffusion import density_diffusion
 from .term import AbstractTerm, dot
 from .viscosity import artificial_viscosity
+from .walls import push_axes
 
 
 def interface_pressure(pi, pj):
@@ -36,9 +37,10 @@ def interface_pressure(pi, pj):
 
 
 def multiphase_pressure(pi, pj, g):
-    """One pair's Hu & Adams (2006) pressure acceleration on i, shape [d]."""
+    """One pair's Hu & Adams (2006) pressure acceleration on i, shape [d] (free-slip side walls j: their normal
+    part only, ``physics.walls.push_axes``)."""
     vi, vj = pi.m / pi.rho, pj.m / pj.rho
-    return -(vi * vi + vj * vj) * interface_pressure(pi, pj) / pi.m * g.grad_w
+    return push_axes(pj, -(vi * vi + vj * vj) * interface_pressure(pi, pj) / pi.m * g.grad_w)
 
 
 def multiphase_viscosity(pi, pj, g, mean: str = "harmonic"):

@@ -12,11 +12,13 @@ from typing import ClassVar
 
 from .free_surface import GRADIENT_CORRECTION
 from .term import AbstractTerm, dot
+from .walls import push_axes
 
 
 def pressure_acceleration(pi, pj, g):
-    """One pair's pressure acceleration on i, shape [d]."""
-    return -pj.m * (pi.p + pj.p) / (pi.rho * pj.rho) * g.grad_w
+    """One pair's pressure acceleration on i, shape [d] (free-slip side walls j: their normal part only,
+    ``physics.walls.push_axes``)."""
+    return push_axes(pj, -pj.m * (pi.p + pj.p) / (pi.rho * pj.rho) * g.grad_w)
 
 
 class PressureGradient(AbstractTerm):
@@ -43,4 +45,4 @@ class CorrectedPressureGradient(AbstractTerm):
 
     def pair(self, pi, pj, g, params):
         lg = dot(0.5 * (pi.aux[GRADIENT_CORRECTION] + pj.aux[GRADIENT_CORRECTION]), g.grad_w)  # L @ grad W
-        return -pj.m * (pi.p + pj.p) / (pi.rho * pj.rho) * lg
+        return push_axes(pj, -pj.m * (pi.p + pj.p) / (pi.rho * pj.rho) * lg)

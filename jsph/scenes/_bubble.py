@@ -78,6 +78,10 @@ def options_for(case: BubbleCase) -> dict:
                         "fluid's own, Adami et al. 2012) | symmetric (periodic side axes: for a bubble centred "
                         "between the side walls the planes of symmetry, i.e. exact free slip)",
                         lambda v: v in ("walls", "symmetric"), "walls | symmetric"),
+        "side_push": Option("normal", str, "pressure of the free-slip side walls on the fluid: normal (along the "
+                            "wall's normal only, as a continuum free-slip wall) | full (the dummy particles' own "
+                            "pair force, with the tangential part of their lattice)",
+                            lambda v: v in ("normal", "full"), "normal | full"),
         "path_top": Option(float(case.path_top), float, "graded models: top of the refined rise path [m]",
                            positive, "> 0"),
         "path_width": Option(1.3, float, "graded models: half-width of the refined rise path, in bubble radii "
@@ -188,7 +192,9 @@ def build_bubble(case: BubbleCase, given: dict):
     b.phase(inside_spheres(centres, r0), 1, pressure=light_p)
     free_slip = _boundaries(b, case, opts, lo, hi, centres, dx, roi)
     terms = scene_terms(opts)
-    stages = multiphase_stages(terms, walls=not case.periodic, surface_tension=True, free_slip=free_slip)
+    inner = (tuple(lo), tuple(hi)) if free_slip and opts["side_push"] == "normal" else ()
+    stages = multiphase_stages(terms, walls=not case.periodic, surface_tension=True, free_slip=free_slip,
+                               inner=inner)
     nf, dx_min = b.n_fluid, b.dx
 
     def diagnostics(frame):

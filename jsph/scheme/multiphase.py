@@ -38,9 +38,10 @@ class SurfaceForce(AbstractStage):
         return ctx.replace(derivatives=ctx.derivatives.add("acceleration", acc))
 
 
-def multiphase_stages(terms, *, walls: bool = True, surface_tension: bool = True, free_slip=(),
+def multiphase_stages(terms, *, walls: bool = True, surface_tension: bool = True, free_slip=(), inner=(),
                       eps: float = 0.01) -> tuple:
-    """The stages above for ``terms`` (density-rate terms first, the rest in the force stage)."""
+    """The stages above for ``terms`` (density-rate terms first, the rest in the force stage); ``free_slip`` and
+    ``inner`` (the tank's inner box: free-slip side walls push along their normal only) for ``WallBoundary``."""
     terms = tuple(terms)
     for t in terms:
         if t.reads:
@@ -50,7 +51,7 @@ def multiphase_stages(terms, *, walls: bool = True, surface_tension: bool = True
     forces = tuple(t for t in terms if t.produces != "density_rate")
     stages = [PairStage("density", density), DensityUpdate(), EquationOfState()]
     if walls:
-        stages.append(WallBoundary(free_slip=tuple(free_slip)))
+        stages.append(WallBoundary(free_slip=tuple(free_slip), inner=tuple(tuple(map(float, v)) for v in inner)))
     if surface_tension:
         stages += [PairStage("colour", (ColourGradient(),)), PairStage("curvature", (CurvatureSums(eps=eps),)),
                    SurfaceForce(eps=eps)]

@@ -27,7 +27,7 @@ from ..physics.free_surface import (GRADIENT_CORRECTION, KERNEL_GRADIENT, SURFAC
 from ..physics.pairs import pair_sum
 from ..physics.term import AbstractTerm, total
 from ..physics.viscous_correction import LAPLACIAN_MOMENT, VISCOUS_CORRECTION, viscous_correction
-from ..physics.walls import wall_state, wall_sums
+from ..physics.walls import WALL_PUSH_AXES, side_wall_axes, wall_state, wall_sums
 from .context import DERIVATIVE_FIELDS, Context
 
 
@@ -147,20 +147,30 @@ class WallBoundary(AbstractStage):
     ``free_slip``: ((axis, lo, hi), ...) wall regions that are free-slip whatever ``Scheme.wall_bc`` says:
     wall rows with x_axis < lo or x_axis > hi (the side walls of a tank whose inner box spans [lo, hi] on
     that axis, their corner blocks included) show the viscous terms the fluid's own average velocity
-    vtilde, so no shear stress acts on the fluid there (Hysing et al. 2009's free-slip side walls)."""
+    vtilde, so no shear stress acts on the fluid there (Hysing et al. 2009's free-slip side walls).
+
+    ``inner``: the tank's inner box (lo, hi) (with ``free_slip``): the side-wall rows (outside it on one
+    free-slip axis only; corners excluded) then push the fluid along that axis alone: aux ``wall_push_axes``,
+    read by the pressure terms (``physics.walls.push_axes``), so the free-slip walls exert no tangential
+    force at all."""
 
     free_slip: tuple = eqx.field(static=True, default=())
+    inner: tuple = eqx.field(static=True, default=())
 
     def __check_init__(self):
         for region in self.free_slip:
             if len(region) != 3 or not float(region[1]) < float(region[2]):
                 raise ValueError(f"free_slip: expected (axis, lo, hi) triples with lo < hi, got {region!r}")
+        if self.inner and (len(self.inner) != 2 or len(self.inner[0]) != len(self.inner[1])
+                           or not all(float(a) < float(b) for a, b in zip(*self.inner))):
+            raise ValueError(f"inner: expected the inner box (lo, hi) with lo < hi on every axis, got {self.inner!r}")
 
     def geometry_rows(self):
         return ("boundary",)
 
     def describe(self) -> str:
-        return "WallBoundary" + (f"(free_slip={list(self.free_slip)})" if self.free_slip else "")
+        return "WallBoundary" + (f"(free_slip={list(self.free_slip)}, normal push: {bool(self.inner)})"
+                                 if self.free_slip else "")
 
     def _slip_rows(self, x):
         """[n_rows] bool: rows in a free-slip side region (outside [lo, hi] on its axis)."""
@@ -189,7 +199,10 @@ class WallBoundary(AbstractStage):
         rho_w = scheme.eos.density(p_w, params.rho0[mat], params.c0[mat], params.gamma[mat], p_b)
         p = eqx.tree_at(lambda q: (q.density, q.pressure), p,
                         (p.density.at[rows].set(rho_w), p.pressure.at[rows].set(p_w)))
-        return ctx.replace(particles=p, v_visc=ctx.v.at[rows].set(v_ghost))
+        aux = ctx.aux
+        if self.free_slip and self.inner:
+            aux = {**aux, WALL_PUSH_AXES: side_wall_axes(p.position, lay.n_fluid, self.free_slip, self.inner)}
+        return ctx.replace(particles=p, v_visc=ctx.v.at[rows].set(v_ghost), aux=aux)
 
 
 class BodyLoads(AbstractStage):

@@ -128,8 +128,9 @@ def test_gradients_of_the_bubble_centroid_wrt_surface_tension_and_viscosity_matc
 
 def test_short_tc1_run_rises_like_the_reference(outdir):
     """hysing_tc1 at r0/dx = 8 to t = 0.3: the bubble accelerates as the MooNMD series does; rise velocity at
-    t = 0.3 within 20 % of the reference 0.134 (the coarse run is slower: measured at r0/dx = 10 -13 %,
-    see docs/tables/validation_bubble.md), centroid above its start, mass per material unchanged."""
+    t = 0.3 within 20 % of the reference 0.134 (the coarse run is slower: measured at r0/dx = 10 -13 % with the
+    side walls' full push, -7 % with the normal push of session 15; the velocity rings with the box's acoustic
+    mode by +-0.01, docs/multiphase.md), centroid above its start, mass per material unchanged."""
     scene = jsph.make_scene("hysing_tc1", dx=0.25 / 8, t_end=0.3)
     s = run_quiet(scene, outdir, n_frames=6)
     assert s.stopped is None

@@ -96,7 +96,7 @@ def _boundaries(b, case: BubbleCase, opts: dict, lo, hi, centres, dx: float, roi
         b.domain(lo, hi, periodic=(True,) * dim)
         return ()
     if opts["sides"] == "symmetric" and case.free_slip_axes:
-        side = check_symmetric_sides(case, opts, size, centres, dx, b.graded)
+        side = check_symmetric_sides(case, size, centres, dx, b.graded)
         periodic = tuple(a in side for a in range(dim))
         b.tank(lo, hi, open_top=False, open_axes=side)
         pad = (b.layers + 2) * dx + 2.0 * r0
@@ -112,7 +112,7 @@ def _boundaries(b, case: BubbleCase, opts: dict, lo, hi, centres, dx: float, roi
     return tuple((a, 0.0, float(size[a])) for a in case.free_slip_axes)
 
 
-def check_symmetric_sides(case: BubbleCase, opts: dict, size, centres, dx: float, graded: float) -> tuple:
+def check_symmetric_sides(case: BubbleCase, size, centres, dx: float, graded: float) -> tuple:
     """The side axes of ``sides="symmetric"`` after checking that periodic side axes are the free-slip walls'
     exact equivalent: every bubble centred between the side walls (then x = 0 and x = W are planes of
     symmetry of the periodic flow: zero normal velocity and zero shear, Hysing's free slip), a uniform

@@ -198,17 +198,19 @@ def performance(a):
     rows = []
     tc2 = jsph.make_scene("hysing_tc2")
     n = tc2.particles.n
-    tgv = jsph.make_scene("taylor_green", dx=1.0 / round(np.sqrt(n)))
+    # the single-phase step of the earlier tables: symmetric pressure, plain viscosity (the default since session 16
+    # adds the corrected viscosity's moment pass, which would flatter the ratio)
+    tgv = jsph.make_scene("taylor_green", dx=1.0 / round(np.sqrt(n)), pressure="symmetric", viscous_correction=False)
     res = {"hysing_tc2": [], "taylor_green": []}
-    for _ in range(3):  # interleaved rounds
-        res["hysing_tc2"] += _rate(tc2, a.steps, 1)
-        res["taylor_green"] += _rate(tgv, a.steps, 1)
+    for _ in range(3):  # interleaved rounds, three timed rollouts each (the host's load moves single ones by 2x)
+        res["hysing_tc2"] += _rate(tc2, a.steps, 3)
+        res["taylor_green"] += _rate(tgv, a.steps, 3)
     med = {}
     for name, sc in (("hysing_tc2", tc2), ("taylor_green", tgv)):
-        t = float(np.median(res[name]))
+        t = float(np.median(res[name]))  # median of 9
         med[name] = sc.particles.n * a.steps / t
         rows.append([name, sc.particles.n, a.steps, t, med[name] / 1e6])
-    text = md_table(["scene", "particles", "steps", "CPU s (median of 3)", "M particle-steps/s"], rows)
+    text = md_table(["scene", "particles", "steps", "CPU s (median of 9)", "M particle-steps/s"], rows)
     text += (f"\n\nA multiphase step costs {med['taylor_green'] / med['hysing_tc2']:.2f}x a single-phase step "
              "per particle (target <= 1.6x).")
     # graded vs uniform cost per step at the same dx_min (TC1, r0/dx = 20; the same fixed dt: the graded model's

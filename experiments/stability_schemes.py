@@ -7,7 +7,9 @@ Taylor-Green vortex (periodic, dx = 1/25, t = 3, Re = 100 and 1000) with
   * no shift, p_b = 0           (the plain WCSPH: negative pressure in the vortex cores, tensile instability),
   * no shift, p_b = rho U^2      (the classic cure: a background pressure, no shift),
   * former: plain shift, p_b = rho U^2, no delta-SPH (the scene's scheme before session 8),
-  * consistent shift, p_b = 0, delta-SPH 0.1 (the scene default since session 8);
+  * consistent shift, p_b = 0, delta-SPH 0.1 (the scene default of sessions 8-15),
+  * no shift with the difference-form pressure gradient (exact for a uniform pressure, no repulsion of its own),
+  * the consistent shift with the difference form and the corrected viscosity (the default since session 16);
 dam break (Martin & Moyce, dx = a/15, T <= 3.2) with
   * no shift (the scene default),
   * the consistent shift WITHOUT the free-surface rule (du at the surface points out of the fluid),
@@ -29,11 +31,14 @@ import sys
 import numpy as np
 import validate_lib as vl
 
+SYM = {"pressure": "symmetric", "viscous_correction": False}  # the momentum-conserving pressure form, plain viscosity
 TGV = {
-    "no shift, p_b = 0": {"shifting": False, "background_pressure": 0.0, "delta": 0.1},
-    "no shift, p_b = rho U^2": {"shifting": False, "background_pressure": 1.0, "delta": 0.1},
-    "former: plain shift, p_b = rho U^2, no delta": {"background_pressure": 1.0, "ale": False, "delta": 0.0},
-    "consistent shift, p_b = 0, delta 0.1 (default)": {},
+    "no shift, p_b = 0": {"shifting": False, "background_pressure": 0.0, "delta": 0.1, **SYM},
+    "no shift, p_b = rho U^2": {"shifting": False, "background_pressure": 1.0, "delta": 0.1, **SYM},
+    "former: plain shift, p_b = rho U^2, no delta": {"background_pressure": 1.0, "ale": False, "delta": 0.0, **SYM},
+    "consistent shift, p_b = 0, delta 0.1 (sessions 8-15)": SYM,
+    "no shift, difference-form pressure": {"shifting": False},
+    "consistent shift + difference-form pressure + corrected viscosity (default)": {},
 }
 DAM = ("no shift (default)", "consistent shift, no free-surface rule", "consistent shift + free-surface rule")
 A = 0.05715
@@ -121,7 +126,7 @@ def main(argv=None):
                     else "A changes sign (no decay rate)")
             rows.append([f"Taylor-Green Re {re:g}", name, ends, f"{np.std(_nearest(x, 1.0) / dx):.3f}",
                          f"{_noise(x, rho, m, h, 1.0, 1.0):.2e}",
-                         f"A err {ev['amplitude_rel_error_final']:.1%} at t = 3, {rate}"])
+                         f"A err {ev['amplitude_rel_error_final']:.1%} at t = {t:.2g}, {rate}"])
             print(" | ".join(rows[-1]), flush=True)
     for name in DAM:
         n = 15
@@ -139,8 +144,8 @@ def main(argv=None):
         print(" | ".join(rows[-1]), flush=True)
     header = ["flow", "scheme", "run", "disorder std(d_nn/dx) at the end", "density noise / rho0", "accuracy"]
     text = "\n".join(["### Stability over schemes: where the former schemes fail", "",
-                      "Taylor-Green dx = 1/25 to t = 3 (mode amplitude error at t = 3); dam break dx = a/15 to "
-                      "T = 3.2 (front lead for T <= 3; mean nearest-neighbour distance over dx, 1 for a packed "
+                      "Taylor-Green dx = 1/25 to t = 3 (mode amplitude error at the last frame: t = 3 unless the "
+                      "run stopped); dam break dx = a/15 to T = 3.2 (front lead for T <= 3; mean nearest-neighbour distance over dx, 1 for a packed "
                       "fluid, > 1 when it swells). Last frame.", "", vl.md_table(header, rows)])
     vl.write_table("stability_schemes", text, "python experiments/stability_schemes.py "
                    + " ".join(argv if argv is not None else sys.argv[1:]))

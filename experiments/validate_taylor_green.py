@@ -7,8 +7,9 @@
                                                                 #   side by side, error vs CPU time (~15 min)
 
 Reference: ``../shared/reference/05_analytic/taylor_green_2d_Re100_decay.csv`` (exact decay of
-max|u| / U). Scene defaults (``jsph/scenes/taylor_green.py``): c0 = 10 U, background pressure
-rho U^2 (Tait, gamma = 7), Morris laminar viscosity, particle shifting, cubic spline h = 1.23 dx.
+max|u| / U). Scene defaults (``jsph/scenes/taylor_green.py``): c0 = 10 U, no background pressure
+(Tait, gamma = 7), difference-form pressure gradient, Laplacian-corrected Morris viscosity, consistent
+particle shifting, delta-SPH 0.1, cubic spline h = 1.23 dx.
 Measured per resolution, at t_end and as the maximum over the run:
   * u_max / u_max(0) against the exact decay (the issue's figure; a one-particle statistic);
   * the mode amplitude A (least-squares projection of the velocities on the TGV mode) against
@@ -31,11 +32,14 @@ RE = 100.0
 B = -8 * math.pi**2 / RE
 
 
-#: the schemes compared by --compare (scene options); "consistent" is the scene's default
+#: the schemes compared by --compare (scene options); the last is the scene's default
+_SYMMETRIC = {"pressure": "symmetric", "viscous_correction": False}  # the momentum-conserving pressure form
 SCHEMES = {
-    "former (p_b = rho U^2, plain shift, no delta)": {"background_pressure": 1.0, "ale": False, "delta": 0.0},
-    "plain shift, p_b = 0, delta 0.1": {"background_pressure": 0.0, "ale": False, "delta": 0.1},
-    "consistent shift (ALE), p_b = 0, delta 0.1": {},
+    "former (p_b = rho U^2, plain shift, no delta)": {"background_pressure": 1.0, "ale": False, "delta": 0.0,
+                                                       **_SYMMETRIC},
+    "plain shift, p_b = 0, delta 0.1": {"background_pressure": 0.0, "ale": False, "delta": 0.1, **_SYMMETRIC},
+    "consistent shift (ALE), p_b = 0, delta 0.1": _SYMMETRIC,
+    "consistent shift + difference-form pressure + corrected viscosity (default)": {},
 }
 
 
@@ -119,7 +123,12 @@ def sensitivity(command: str):
 
     base = scene()
     variants = [
-        ("default (consistent shift Ma = U / c0, p_b = 0, delta 0.1, c0 = 10 U, float32)", base),
+        ("default (difference-form pressure, corrected viscosity, consistent shift Ma = U / c0, p_b = 0, "
+         "delta 0.1, c0 = 10 U, float32)", base),
+        ("symmetric pressure form (momentum-conserving)", scene(pressure="symmetric")),
+        ("plain Morris viscosity", scene(viscous_correction=False)),
+        ("symmetric pressure + plain viscosity (default of sessions 8-15)",
+         scene(pressure="symmetric", viscous_correction=False)),
         ("shifting x0.25", base.with_params(shifting=base.params.shifting * 0.25)),
         ("shifting x0.5", base.with_params(shifting=base.params.shifting * 0.5)),
         ("shifting x2", base.with_params(shifting=base.params.shifting * 2)),
@@ -141,9 +150,12 @@ def sensitivity(command: str):
             sc = scene(dtype="float64")
         s = vl.run(sc, "taylor_green_sensitivity", f"v{k}", n_frames=10)
         v = s.validation
-        rows.append(
-            [label, v["umax_rel_error_final"], v["amplitude_rel_error_final"], v["decay_rate_rel_error"]]
-        )
+        if v is None:  # the run stopped (blow-up, lost particles): say where instead of the errors
+            rows.append([label, f"stopped: {s.stopped}", "-", "-"])
+        else:
+            rows.append(
+                [label, v["umax_rel_error_final"], v["amplitude_rel_error_final"], v["decay_rate_rel_error"]]
+            )
         print(" | ".join(vl.fmt(c) for c in rows[-1]), flush=True)
     text = "\n".join(
         [

@@ -111,9 +111,10 @@ def test_pair_forces_antisymmetric(dtype, kernel, h_average):
 
 
 def _tgv(dx, dtype="float64", drift=(0.3, -0.2), **kw):
-    # the plain shift with a background pressure: every momentum term antisymmetric (the consistent
-    # shift's ALE correction (grad u) du is not a pair force: test_ale.py measures its momentum change)
-    kw = {"ale": False, "background_pressure": 1.0, **kw}
+    # the plain shift with a background pressure and the symmetric pressure form: every momentum term
+    # antisymmetric (the consistent shift's ALE correction (grad u) du is not a pair force: test_ale.py measures
+    # its momentum change; nor is the scene's default difference-form pressure gradient)
+    kw = {"ale": False, "background_pressure": 1.0, "pressure": "symmetric", **kw}
     scene = jsph.make_scene("taylor_green", dx=dx, dtype=dtype, **kw)
     p = scene.particles
     v = p.velocity + jnp.asarray(drift, p.velocity.dtype)

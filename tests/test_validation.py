@@ -1,9 +1,11 @@
 """Validation at small resolution against ``../shared/reference`` (analytic solutions, experiments).
 
 Each tolerance has a criterion that does not come from the code's own output:
-* Taylor-Green: half the effect of the smallest viscosity error the test must detect (x 1.2, measured
-  at dx = 1/20: decay rate +18.5 % -> 0.09; mode amplitude at t = 0.5 -7.2 % -> 0.036; the max speed,
-  noisier (one particle), 0.12); negative control: viscosity x 1.2 fails.
+* Taylor-Green: about half the effect of the smallest viscosity error the test must detect (x 1.2, measured
+  at dx = 1/20 with the symmetric pressure form of sessions 8-15: decay rate +18.5 % -> 0.09; mode amplitude at
+  t = 0.5 -7.2 % -> 0.036; the max speed, noisier (one particle), 0.12; with the difference form of session 16
+  x 1.2 gives 16.7 % / 6.5 %, so the same bounds still sit near half of it); negative control: viscosity x 1.2
+  fails.
 * lid-driven cavity: at dx = 1/25, t = 8 the centre-line RMS errors against Ghia's Re = 100 table are
   2.3 % / 2.7 % of U (measured; 3.5 % allowed: the coarse run's boundary layer under the lid); the
   same profiles against Ghia's Re = 400 table must fail (the check tells the Reynolds number apart).
@@ -35,14 +37,16 @@ from jsph.io.hdf5 import read_diagnostics
 pytestmark = needs_reference
 
 # ---------------------------------------------------------------- Taylor-Green (Re = 100)
-#: dx = 1/20, t = 0.5 (consistent shifting, no background pressure, delta 0.1): measured u_max error 4.8 %
-#: (noisy: one particle's speed), mode amplitude 0.9 % at most, fitted decay rate 0.03 %; viscosity x1.2:
-#: 7.2 % / 18.5 % (the former scheme, p_b = rho U^2 and the plain shift: 4.2 % / 9.6 % at x1.0)
+#: dx = 1/20, t = 0.5, the scene default (difference-form pressure, corrected viscosity, consistent shifting, no
+#: background pressure, delta 0.1): measured u_max error 4.2 % (noisy: one particle's speed), mode amplitude 0.8 %
+#: at most, fitted decay rate 2.3 % (too slow: this coarse run's error, which converges at order 1.6, docs);
+#: viscosity x1.2: amplitude 6.5 %, rate 16.7 % (the symmetric form of sessions 8-15: 0.9 % / 0.03 % at x1.0,
+#: 7.2 % / 18.5 % at x1.2; the former scheme, p_b = rho U^2 and the plain shift: 4.2 % / 9.6 % at x1.0)
 TGV = {"dx": 1 / 20, "t_end": 0.5, "umax_max": 0.12, "amp_max": 0.036, "rate": 0.09}
 
 
-def _tgv_errors(outdir, viscosity_factor=1.0):
-    scene = jsph.make_scene("taylor_green", dx=TGV["dx"], t_end=TGV["t_end"])
+def _tgv_errors(outdir, viscosity_factor=1.0, dx=TGV["dx"]):
+    scene = jsph.make_scene("taylor_green", dx=dx, t_end=TGV["t_end"])
     if viscosity_factor != 1.0:
         scene = scene.with_params(viscosity=scene.params.viscosity * viscosity_factor)
     s = run_quiet(scene, outdir, n_frames=10)
@@ -69,6 +73,20 @@ def test_taylor_green_decay(tmp_path):
     broken = _tgv_errors(str(tmp_path / "broken"), 1.2)
     print("TGV dx=1/20, viscosity x1.2:", broken)
     assert not _tgv_passes(broken)
+
+
+def test_taylor_green_converges(tmp_path):
+    """The default scheme's decay error falls with dx (issue: errors halve or better per halving of dx).
+    Measured at t = 0.5: decay rate 2.3 % (1/20) -> 0.58 % (1/40), mode amplitude (t = 0.5) 0.79 % -> 0.24 %, i.e.
+    order ~1.7-2 (to t = 1: 1.96 / 0.59 / 0.20 % at 1/25, 1/50, 1/100, docs/validation.md). Bound: at least
+    halving (order >= 1), the issue's criterion; the symmetric form of sessions 8-15 failed it (its error grew
+    from 0.25 % at 1/50 to 1.0 % at 1/100)."""
+    coarse = _tgv_errors(str(tmp_path / "c"), dx=1 / 20)
+    fine = _tgv_errors(str(tmp_path / "f"), dx=1 / 40)
+    print(f"\nTGV t=0.5 decay-rate error {coarse['decay_rate_rel_error']:.4f} -> {fine['decay_rate_rel_error']:.4f}, "
+          f"A error {coarse['amplitude_rel_error_final']:.4f} -> {fine['amplitude_rel_error_final']:.4f}")
+    assert fine["decay_rate_rel_error"] < 0.5 * coarse["decay_rate_rel_error"], (coarse, fine)
+    assert fine["amplitude_rel_error_final"] < 0.5 * coarse["amplitude_rel_error_final"], (coarse, fine)
 
 
 # ---------------------------------------------------------------- lid-driven cavity (Ghia et al. 1982)

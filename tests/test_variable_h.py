@@ -277,9 +277,10 @@ def test_graded_tgv_conserves_momentum(h_mode, h_average):
     with per-particle h, ``test_pair_forces_antisymmetric``; no wall or body force acts). Mass is not
     asserted: no code path of a run writes it (it is checked where something could change it: the
     output round trip and resume, tests/test_conservation.py)."""
-    # the plain shift (every momentum term a pair force; the consistent shift's ALE correction is not one)
+    # the plain shift and the symmetric pressure form (every momentum term a pair force; neither the consistent
+    # shift's ALE correction nor the difference-form pressure gradient is one)
     scene = jsph.make_scene("taylor_green", dx=1 / 24, graded=2.0, growth=1.2, h_mode=h_mode, h_average=h_average,
-                            dtype="float64", ale=False)
+                            dtype="float64", ale=False, pressure="symmetric")
     p = scene.particles
     sp = np.asarray(p.spacing)
     assert sp.max() / sp.min() > 1.8

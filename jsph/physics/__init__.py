@@ -8,7 +8,7 @@ from .eos import Tait
 from .free_surface import KernelGradient, PositionMoment
 from .modes import HAverage, HMode, WallBC
 from .multiphase import MultiphasePressure, MultiphaseViscosity, PhaseArtificialViscosity, PhaseDensityDiffusion
-from .pressure import CorrectedPressureGradient, PressureGradient
+from .pressure import CorrectedPressureGradient, DifferencePressureGradient, PressureGradient
 from .shifting import ParticleShifting
 from .surface_tension import ColourGradient, CurvatureSums
 from .term import AbstractTerm
@@ -16,7 +16,7 @@ from .viscosity import ArtificialViscosity, LaminarViscosity
 from .viscous_correction import CorrectedLaminarViscosity, LaplacianMoment
 
 __all__ = ["ALEDensity", "ALEVelocity", "AbstractTerm", "ArtificialViscosity", "ColourGradient", "Continuity",
-           "CorrectedLaminarViscosity", "CorrectedPressureGradient",
+           "CorrectedLaminarViscosity", "CorrectedPressureGradient", "DifferencePressureGradient",
            "CurvatureSums", "DensityDiffusion", "EnergyEquation", "HAverage", "HMode", "KernelGradient", "LaminarViscosity",
            "LaplacianMoment",
            "MultiphasePressure", "MultiphaseViscosity", "ParticleShifting", "PhaseArtificialViscosity",

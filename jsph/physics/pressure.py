@@ -4,6 +4,12 @@
 
 (the stress sigma = -p I of the seed's momentum equation). The pair value is antisymmetric in
 (i, j) up to the mass factor, so sum_i m_i dv_i/dt = 0: linear momentum is conserved.
+
+The price of that symmetry: a uniform pressure p0 gives -p0 sum_j m_j (1/rho_i + 1/rho_j)/rho_j ... grad_i W_ij,
+zero only where the particles sit on a lattice. On disordered particles it is a zero-order error force
+proportional to the pressure level, which keeps turning flow energy into particle noise (the Taylor-Green
+vortex's decay error grew with c0 and with resolution, docs/validation.md). The difference form
+(``DifferencePressureGradient``) is exact for a uniform pressure and does not conserve momentum exactly.
 """
 
 from __future__ import annotations
@@ -46,3 +52,24 @@ class CorrectedPressureGradient(AbstractTerm):
     def pair(self, pi, pj, g, params):
         lg = dot(0.5 * (pi.aux[GRADIENT_CORRECTION] + pj.aux[GRADIENT_CORRECTION]), g.grad_w)  # L @ grad W
         return push_axes(pj, -pj.m * (pi.p + pj.p) / (pi.rho * pj.rho) * lg)
+
+
+def difference_pressure_acceleration(pi, pj, g):
+    """One pair's -(1/rho_i) V_j (p_j - p_i) grad_i W_ij, shape [d] (free-slip side walls j: normal part only)."""
+    return push_axes(pj, -pj.m * (pj.p - pi.p) / (pi.rho * pj.rho) * g.grad_w)
+
+
+class DifferencePressureGradient(AbstractTerm):
+    """-(1/rho_i) sum_j V_j (p_j - p_i) grad_i W_ij, V_j = m_j / rho_j: the pressure gradient in the difference
+    form of the SPH gradient (Monaghan 1992, Annu. Rev. Astron. Astrophys. 30:543; Price 2012, J. Comput. Phys.
+    231:759), with the pair kernel at h_ij as in the seed. It is exact for a uniform pressure on any
+    particle arrangement (the zero-order error of the symmetric form is gone) but the pair value is not
+    antisymmetric, so linear momentum is conserved only to the discretisation error (as with the consistent
+    shift's ALE terms). Without a uniform-pressure repulsion it does not keep particles apart by itself: use
+    it with particle shifting (the Taylor-Green scene's default). Every neighbour."""
+
+    produces: ClassVar[str] = "acceleration"
+    neighbours: ClassVar[str] = "all"
+
+    def pair(self, pi, pj, g, params):
+        return difference_pressure_acceleration(pi, pj, g)

@@ -2,13 +2,17 @@
 
 u = -U e^{bt} cos(2 pi x) sin(2 pi y), v = U e^{bt} sin(2 pi x) cos(2 pi y), b = -8 pi^2 / Re;
 initial pressure p = -(rho U^2/4)(cos 4 pi x + cos 4 pi y) through the EOS (Tait, gamma = 7).
-Scheme (defaults): continuity + delta-SPH (0.1), pressure gradient, Morris laminar viscosity and
-consistent particle shifting (the shift as a transport velocity with its ALE corrections, Sun et al.
-2019, ``physics/ale.py``) with NO background pressure: a background pressure p_b in the momentum
-equation is a zero-order error force p_b sum_j (V_i^2 + V_j^2) grad W on disordered particles that
-turns the vortex's kinetic energy into noise (the decay was 5-6 % too fast at every resolution with
-p_b = rho U^2); the shift, not p_b, keeps the distribution regular. ``background_pressure=1 ale=false
-delta=0`` is the former scheme.
+Scheme (defaults): continuity + delta-SPH (0.1), the pressure gradient in the DIFFERENCE form
+(``physics.pressure.DifferencePressureGradient``: exact for a uniform pressure), the Laplacian-corrected
+Morris viscosity and consistent particle shifting (the shift as a transport velocity with its ALE
+corrections, Sun et al. 2019, ``physics/ale.py``) with NO background pressure. Why: any uniform part of the
+pressure enters the symmetric (momentum-conserving) form as a zero-order error force on disordered particles
+that turns the vortex's kinetic energy into noise. With p_b = rho U^2 the decay was 5-6 % too fast at every
+resolution; with p_b = 0 the vortex's own pressure (+-rho U^2 / 2) still does it, and the decay error grew with
+resolution and with c0 (0.1 / 0.25 / 1.0 % at dx = 1/25, 1/50, 1/100). The difference form removes that error
+and the errors converge (docs/validation.md); the shift keeps the distribution regular.
+``pressure=symmetric viscous_correction=false`` is the previous default, ``background_pressure=1 ale=false
+delta=0 pressure=symmetric viscous_correction=false`` the former scheme.
 Validation: max|u|(t) against U exp(-8 pi^2 t / Re) (``../shared/reference/05_analytic/
 taylor_green_2d_Re100_decay.csv``). Default dx = 1/50 (2500 particles), t_end = 0.5.
 """
@@ -38,9 +42,13 @@ OPTIONS = {
                   "(Sun et al. 2019; physics/ale.py); false: the plain displacement after each step"),
     "alpha": Option(0.0, float, "artificial viscosity alpha", lambda v: 0 <= v <= 2, "0..2"),
     "delta": Option(0.1, float, "delta-SPH density diffusion coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
-    "viscous_correction": Option(False, bool, "Laplacian-corrected Morris viscosity (s_i = d / tr B_i, "
-                                 "physics.viscous_correction; off by default: no gain measured on the disordered "
-                                 "vortex, docs/validation.md); false: the plain Morris operator"),
+    "pressure": Option("difference", str, "pressure gradient: difference (-sum V_j (p_j - p_i) grad W / rho_i, exact "
+                       "for a uniform pressure; physics.pressure.DifferencePressureGradient) or symmetric (the seed's "
+                       "momentum-conserving (p_i + p_j) form)", lambda v: v in ("difference", "symmetric"),
+                       "difference | symmetric"),
+    "viscous_correction": Option(True, bool, "Laplacian-corrected Morris viscosity (s_i = d / tr B_i, "
+                                 "physics.viscous_correction; it removes the plain operator's 1.35 % low lattice "
+                                 "viscosity); false: the plain Morris operator"),
 }
 
 GAMMA = 7.0
@@ -50,8 +58,8 @@ def build(**given) -> Scene:
     opts = resolve_options("taylor_green", OPTIONS, given)
     preflight("taylor_green", opts, [0.0, 0.0], [1.0, 1.0], opts["dx"] or 1.0 / 50, length=1.0,
               minimum=10)  # before the solver loads
-    from ..physics import (ArtificialViscosity, Continuity, CorrectedLaminarViscosity, DensityDiffusion, LaminarViscosity,
-                           ParticleShifting, PressureGradient)
+    from ..physics import (ArtificialViscosity, Continuity, CorrectedLaminarViscosity, DensityDiffusion,
+                           DifferencePressureGradient, LaminarViscosity, ParticleShifting, PressureGradient)
     from ..physics.ale import ale_shifting_terms
     from ._analytic import KineticEnergyDecay
     from ._builder import SceneBuilder
@@ -86,8 +94,9 @@ def build(**given) -> Scene:
     # no gravity: the Fourtakas correction is exactly zero, so it is not evaluated (same result to round-off;
     # a gravity set later with --param / with_params would run without it)
     diffusion = [DensityDiffusion(hydrostatic=False)] if opts["delta"] > 0 else []
+    pressure = DifferencePressureGradient() if opts["pressure"] == "difference" else PressureGradient()
     scene = b.build(t_end=0.5, dt=dt, alpha=opts["alpha"], shifting=U / c0, delta=opts["delta"],
-                    terms=(Continuity(), *diffusion, PressureGradient(),
+                    terms=(Continuity(), *diffusion, pressure,
                            *([ArtificialViscosity()] if opts["alpha"] > 0 else []), viscosity, *shift),
                     diagnostics=diagnostics, validate=validate, analytic_loss=loss)
     from ._scene import DISORDER_SLACK  # the vortex disorders the lattice: K = 30, not 25 (no reallocation)

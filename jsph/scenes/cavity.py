@@ -33,6 +33,10 @@ OPTIONS = {
     "background_pressure": Option(0.0, float, "background pressure in units of rho U^2", lambda v: v >= 0, ">= 0"),
     "delta": Option(0.1, float, "delta-SPH coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
     "ale": Option(True, bool, "consistent shifting (Sun et al. 2019); false: the plain shift after each step"),
+    "pressure": Option("symmetric", str, "pressure gradient: symmetric (the seed's momentum-conserving (p_i + p_j) "
+                       "form) or difference (-sum V_j (p_j - p_i) grad W / rho_i, exact for a uniform pressure; "
+                       "physics.pressure.DifferencePressureGradient)", lambda v: v in ("difference", "symmetric"),
+                       "difference | symmetric"),
     "viscous_correction": Option(False, bool, "Laplacian-corrected Morris viscosity (s_i = d / tr B_i, "
                                  "physics.viscous_correction; off by default: not measured on the cavity); "
                                  "false: the plain Morris operator"),
@@ -48,8 +52,8 @@ def build(**given) -> Scene:
     opts = resolve_options("cavity", OPTIONS, given)
     preflight("cavity", opts, [0.0, 0.0], [L, L], opts["dx"] or L / 50, length=L, minimum=10)
     from ..integrator.motion import SlidingWall
-    from ..physics import (Continuity, CorrectedLaminarViscosity, DensityDiffusion, LaminarViscosity, ParticleShifting,
-                           PressureGradient)
+    from ..physics import (Continuity, CorrectedLaminarViscosity, DensityDiffusion, DifferencePressureGradient,
+                           LaminarViscosity, ParticleShifting, PressureGradient)
     from ..physics.ale import ale_shifting_terms
     from ._builder import SceneBuilder
 
@@ -77,7 +81,8 @@ def build(**given) -> Scene:
     shift = ale_shifting_terms() if opts["ale"] else (ParticleShifting(),)
     # no gravity: the Fourtakas correction is exactly zero, so it is not evaluated (same result to round-off;
     # a gravity set later with --param / with_params would run without it)
-    terms = (Continuity(), *([DensityDiffusion(hydrostatic=False)] if opts["delta"] > 0 else []), PressureGradient(),
+    pressure = DifferencePressureGradient() if opts["pressure"] == "difference" else PressureGradient()
+    terms = (Continuity(), *([DensityDiffusion(hydrostatic=False)] if opts["delta"] > 0 else []), pressure,
              (CorrectedLaminarViscosity() if opts["viscous_correction"] else LaminarViscosity()), *shift)
     scene = b.build(t_end=20.0, dt=dt, delta=opts["delta"], shifting=U / opts["c0"], terms=terms,
                     motions=(SlidingWall("lid", (U, 0.0)),), diagnostics=diagnostics, validate=validate)

@@ -73,3 +73,7 @@ class DifferencePressureGradient(AbstractTerm):
 
     def pair(self, pi, pj, g, params):
         return difference_pressure_acceleration(pi, pj, g)
+
+
+#: the pressure-gradient forms by the name scenes use for them (the ``pressure`` scene option)
+PRESSURE_FORMS = {"symmetric": PressureGradient, "difference": DifferencePressureGradient}

@@ -80,6 +80,15 @@ def positive(v):
     return v > 0 and math.isfinite(v)
 
 
+def pressure_form_option(default: str) -> Option:
+    """The ``pressure`` option of scenes that offer both pressure-gradient forms
+    (``physics.pressure.PRESSURE_FORMS``)."""
+    return Option(default, str, "pressure gradient: symmetric (the seed's momentum-conserving (p_i + p_j) "
+                  "form) or difference (-sum V_j (p_j - p_i) grad W / rho_i, exact for a uniform pressure, not "
+                  "momentum-conserving, needs a shift; physics.pressure.DifferencePressureGradient)",
+                  lambda v: v in ("difference", "symmetric"), "difference | symmetric")
+
+
 #: options every scene has (scene modules add their own)
 COMMON_OPTIONS: dict[str, Option] = {
     "dx": Option(0.0, float, "particle spacing (0 = the scene's default)", lambda v: v >= 0 and math.isfinite(v),

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._options import Option, preflight, resolve_options
+from ._options import Option, preflight, pressure_form_option, resolve_options
 
 if TYPE_CHECKING:
     from ._scene import Scene
@@ -33,10 +33,7 @@ OPTIONS = {
     "background_pressure": Option(0.0, float, "background pressure in units of rho U^2", lambda v: v >= 0, ">= 0"),
     "delta": Option(0.1, float, "delta-SPH coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
     "ale": Option(True, bool, "consistent shifting (Sun et al. 2019); false: the plain shift after each step"),
-    "pressure": Option("symmetric", str, "pressure gradient: symmetric (the seed's momentum-conserving (p_i + p_j) "
-                       "form) or difference (-sum V_j (p_j - p_i) grad W / rho_i, exact for a uniform pressure; "
-                       "physics.pressure.DifferencePressureGradient)", lambda v: v in ("difference", "symmetric"),
-                       "difference | symmetric"),
+    "pressure": pressure_form_option("symmetric"),
     "viscous_correction": Option(False, bool, "Laplacian-corrected Morris viscosity (s_i = d / tr B_i, "
                                  "physics.viscous_correction; off by default: not measured on the cavity); "
                                  "false: the plain Morris operator"),
@@ -52,9 +49,9 @@ def build(**given) -> Scene:
     opts = resolve_options("cavity", OPTIONS, given)
     preflight("cavity", opts, [0.0, 0.0], [L, L], opts["dx"] or L / 50, length=L, minimum=10)
     from ..integrator.motion import SlidingWall
-    from ..physics import (Continuity, CorrectedLaminarViscosity, DensityDiffusion, DifferencePressureGradient,
-                           LaminarViscosity, ParticleShifting, PressureGradient)
+    from ..physics import Continuity, CorrectedLaminarViscosity, DensityDiffusion, LaminarViscosity, ParticleShifting
     from ..physics.ale import ale_shifting_terms
+    from ..physics.pressure import PRESSURE_FORMS
     from ._builder import SceneBuilder
 
     b = SceneBuilder("cavity", OPTIONS, given, dim=2, default_dx=L / 50, description=DESCRIPTION)
@@ -81,7 +78,7 @@ def build(**given) -> Scene:
     shift = ale_shifting_terms() if opts["ale"] else (ParticleShifting(),)
     # no gravity: the Fourtakas correction is exactly zero, so it is not evaluated (same result to round-off;
     # a gravity set later with --param / with_params would run without it)
-    pressure = DifferencePressureGradient() if opts["pressure"] == "difference" else PressureGradient()
+    pressure = PRESSURE_FORMS[opts["pressure"]]()
     terms = (Continuity(), *([DensityDiffusion(hydrostatic=False)] if opts["delta"] > 0 else []), pressure,
              (CorrectedLaminarViscosity() if opts["viscous_correction"] else LaminarViscosity()), *shift)
     scene = b.build(t_end=20.0, dt=dt, delta=opts["delta"], shifting=U / opts["c0"], terms=terms,

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._options import Option, preflight, resolve_options
+from ._options import Option, preflight, pressure_form_option, resolve_options
 
 if TYPE_CHECKING:
     from ._scene import Scene
@@ -42,10 +42,7 @@ OPTIONS = {
                   "(Sun et al. 2019; physics/ale.py); false: the plain displacement after each step"),
     "alpha": Option(0.0, float, "artificial viscosity alpha", lambda v: 0 <= v <= 2, "0..2"),
     "delta": Option(0.1, float, "delta-SPH density diffusion coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
-    "pressure": Option("difference", str, "pressure gradient: difference (-sum V_j (p_j - p_i) grad W / rho_i, exact "
-                       "for a uniform pressure; physics.pressure.DifferencePressureGradient) or symmetric (the seed's "
-                       "momentum-conserving (p_i + p_j) form)", lambda v: v in ("difference", "symmetric"),
-                       "difference | symmetric"),
+    "pressure": pressure_form_option("difference"),
     "viscous_correction": Option(True, bool, "Laplacian-corrected Morris viscosity (s_i = d / tr B_i, "
                                  "physics.viscous_correction; it removes the plain operator's 1.35 % low lattice "
                                  "viscosity); false: the plain Morris operator"),
@@ -59,8 +56,9 @@ def build(**given) -> Scene:
     preflight("taylor_green", opts, [0.0, 0.0], [1.0, 1.0], opts["dx"] or 1.0 / 50, length=1.0,
               minimum=10)  # before the solver loads
     from ..physics import (ArtificialViscosity, Continuity, CorrectedLaminarViscosity, DensityDiffusion,
-                           DifferencePressureGradient, LaminarViscosity, ParticleShifting, PressureGradient)
+                           LaminarViscosity, ParticleShifting)
     from ..physics.ale import ale_shifting_terms
+    from ..physics.pressure import PRESSURE_FORMS
     from ._analytic import KineticEnergyDecay
     from ._builder import SceneBuilder
 
@@ -94,7 +92,7 @@ def build(**given) -> Scene:
     # no gravity: the Fourtakas correction is exactly zero, so it is not evaluated (same result to round-off;
     # a gravity set later with --param / with_params would run without it)
     diffusion = [DensityDiffusion(hydrostatic=False)] if opts["delta"] > 0 else []
-    pressure = DifferencePressureGradient() if opts["pressure"] == "difference" else PressureGradient()
+    pressure = PRESSURE_FORMS[opts["pressure"]]()
     scene = b.build(t_end=0.5, dt=dt, alpha=opts["alpha"], shifting=U / c0, delta=opts["delta"],
                     terms=(Continuity(), *diffusion, pressure,
                            *([ArtificialViscosity()] if opts["alpha"] > 0 else []), viscosity, *shift),

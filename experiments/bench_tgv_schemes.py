@@ -5,9 +5,10 @@
 The former scheme (background pressure, plain shift, no delta-SPH: the workload of bench_solver.py and
 of its peer comparison), the plain shift with delta-SPH and no background pressure, the consistent shift
 (physics/ale.py; the default of sessions 8-15) and the scene's default since session 16 (the same with the
-difference-form pressure gradient and the Laplacian-corrected viscosity, whose moment pass it adds). Fixed dt, one compiled chunk of STEPS
-steps per variant (warm-up first), then ROUNDS rounds interleaved across the variants; CPU time
-(process_time) of each chunk; median particle-steps/s and the ratio to the former scheme.
+difference-form pressure gradient and the Laplacian-corrected viscosity, whose moment pass it adds).
+Fixed dt, one compiled chunk of STEPS steps per variant (warm-up first), then ROUNDS rounds interleaved
+across the variants; CPU time (process_time) of each chunk; median particle-steps/s and the ratio to the
+former scheme.
 Writes docs/tables/bench_tgv_schemes.md (shown by docs/benchmarks.md).
 """
 
@@ -22,7 +23,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.join(os.path.dirname(HERE), "docs", "tables", "bench_tgv_schemes.md")
 _SESSION8 = dict(pressure="symmetric", viscous_correction=False)
 VARIANTS = {
-    "former (p_b = rho U^2, plain shift, no delta)": dict(background_pressure=1.0, ale=False, delta=0.0, **_SESSION8),
+    "former (p_b = rho U^2, plain shift, no delta)": dict(background_pressure=1.0, ale=False, delta=0.0,
+                                                         **_SESSION8),
     "plain shift, p_b = 0, delta 0.1": dict(ale=False, **_SESSION8),
     "consistent shift, p_b = 0, delta 0.1 (default of sessions 8-15)": _SESSION8,
     "default: + difference-form pressure, corrected viscosity": {},

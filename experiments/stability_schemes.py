@@ -31,11 +31,12 @@ import sys
 import numpy as np
 import validate_lib as vl
 
-SYM = {"pressure": "symmetric", "viscous_correction": False}  # the momentum-conserving pressure form, plain viscosity
+SYM = {"pressure": "symmetric", "viscous_correction": False}  # momentum-conserving pressure, plain viscosity
 TGV = {
     "no shift, p_b = 0": {"shifting": False, "background_pressure": 0.0, "delta": 0.1, **SYM},
     "no shift, p_b = rho U^2": {"shifting": False, "background_pressure": 1.0, "delta": 0.1, **SYM},
-    "former: plain shift, p_b = rho U^2, no delta": {"background_pressure": 1.0, "ale": False, "delta": 0.0, **SYM},
+    "former: plain shift, p_b = rho U^2, no delta": {"background_pressure": 1.0, "ale": False, "delta": 0.0,
+                                                     **SYM},
     "consistent shift, p_b = 0, delta 0.1 (sessions 8-15)": SYM,
     "no shift, difference-form pressure": {"shifting": False},
     "consistent shift + difference-form pressure + corrected viscosity (default)": {},
@@ -145,7 +146,8 @@ def main(argv=None):
     header = ["flow", "scheme", "run", "disorder std(d_nn/dx) at the end", "density noise / rho0", "accuracy"]
     text = "\n".join(["### Stability over schemes: where the former schemes fail", "",
                       "Taylor-Green dx = 1/25 to t = 3 (mode amplitude error at the last frame: t = 3 unless the "
-                      "run stopped); dam break dx = a/15 to T = 3.2 (front lead for T <= 3; mean nearest-neighbour distance over dx, 1 for a packed "
+                      "run stopped); dam break dx = a/15 to T = 3.2 (front lead for T <= 3; mean "
+                      "nearest-neighbour distance over dx, 1 for a packed "
                       "fluid, > 1 when it swells). Last frame.", "", vl.md_table(header, rows)])
     vl.write_table("stability_schemes", text, "python experiments/stability_schemes.py "
                    + " ".join(argv if argv is not None else sys.argv[1:]))

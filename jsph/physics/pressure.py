@@ -5,11 +5,12 @@
 (the stress sigma = -p I of the seed's momentum equation). The pair value is antisymmetric in
 (i, j) up to the mass factor, so sum_i m_i dv_i/dt = 0: linear momentum is conserved.
 
-The price of that symmetry: a uniform pressure p0 gives -p0 sum_j m_j (1/rho_i + 1/rho_j)/rho_j ... grad_i W_ij,
-zero only where the particles sit on a lattice. On disordered particles it is a zero-order error force
-proportional to the pressure level, which keeps turning flow energy into particle noise (the Taylor-Green
-vortex's decay error grew with c0 and with resolution, docs/validation.md). The difference form
-(``DifferencePressureGradient``) is exact for a uniform pressure and does not conserve momentum exactly.
+The price of that symmetry: a uniform pressure p0 gives dv_i/dt = -(2 p0 / rho_i) sum_j V_j grad_i W_ij
+(V_j = m_j / rho_j), zero only where the neighbours sit symmetrically (a lattice). On disordered particles it
+is a zero-order error force proportional to the pressure level, which keeps turning flow energy into particle
+noise (the Taylor-Green vortex's decay error grew with c0 and with resolution, docs/validation.md). The
+difference form (``DifferencePressureGradient``) is exact for a uniform pressure and does not conserve
+momentum exactly.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Accuracy against cost, old and new schemes (issue 12, item 5): hydrostatic tank and dam break.
+"""Accuracy against cost, old and new schemes (issue 12, item 5): hydrostatic tank, dam break, Taylor-Green.
 
 Four models per scene, each a curve over resolutions, all in one process and interleaved by
 resolution (every model at its k-th resolution, then the (k+1)-th) so that machine load affects
@@ -32,6 +32,12 @@ Dam break (``--scene dam_break``): old = the scene default (delta-SPH 0.1 + Mona
     |peak / peak_exp - 1| of the P1 record smoothed by a centred moving average over 0.05 in
     t sqrt(g/H) (``error``; the raw peak's error is ``error_raw``). Graded: the whole floor fine
     (``fine_floor = 0``, the default), so that the downstream wall's foot, where P1 is, is fine.
+Taylor-Green (``--scene taylor_green``, Re = 100, t = 0-1, 40 frames): old = the scheme of the issue's first
+  measurements (``background_pressure=1 ale=false delta=0 pressure=symmetric viscous_correction=false``), new =
+  the default (difference-form pressure, corrected viscosity, consistent shift, p_b = 0); n = 1 / dx_min;
+  error = the mode amplitude's |A / A_exact - 1| at t = 1 (``scenes.taylor_green.decay_errors``; the decay-rate
+  and u_max errors beside it). Graded: fine at the unit cell's faces, coarse in its middle (the scene's region
+  of interest; the flow has no preferred region, so this tests the graded model, not a saving).
 Cost: the process CPU time (``time.process_time``) of the time stepping, compilation excluded
 (``experiments/_vh_loop.py``: a warm-up chunk first), pinned to one core: run it with
 ``taskset -c 1``. Every run is timed ``--repeat`` times (default 2; repeats in further interleaved
@@ -44,6 +50,7 @@ is outside that curve's range or the curve does not decrease there.
 
     taskset -c 1 python experiments/cost_accuracy_schemes.py --scene hydrostatic
     taskset -c 1 python experiments/cost_accuracy_schemes.py --scene dam_break
+    taskset -c 1 python experiments/cost_accuracy_schemes.py --scene taylor_green
     taskset -c 1 python experiments/cost_accuracy_schemes.py --scene hydrostatic --quick   # smoke run
 Outputs: docs/tables/cost_accuracy_schemes_<scene>.{md,csv}, docs/figures/cost_accuracy_schemes_<scene>.png
 (``--quick``: ``..._quick``).
@@ -75,16 +82,22 @@ GRADED = dict(graded=3.0, growth=1.2, h_mode="fixed")
 SCHEME_OPTIONS = {
     "hydrostatic": {"old": dict(gradient_correction=False, quiet_start=False), "new": {}},
     "dam_break": {"old": {}, "new": dict(shifting="consistent")},
+    # old: the scheme of the issue's first measurements (background pressure, plain shift, no delta-SPH);
+    # new: the default since session 16 (difference-form pressure, corrected viscosity, consistent shift)
+    "taylor_green": {"old": dict(background_pressure=1.0, ale=False, delta=0.0, pressure="symmetric",
+                                 viscous_correction=False), "new": {}},
 }
 #: resolutions n per scene, measure and model kind ("uniform" / "graded")
 LEVELS = {
     "hydrostatic": {"hydro": {"uniform": (10, 15, 20, 30, 40), "graded": (15, 20, 30, 40, 60)}},
     "dam_break": {"front": {"uniform": (15, 20, 30, 40), "graded": (15, 20, 30, 40)},
                   "p1": {"uniform": (20, 30), "graded": (20, 30, 40)}},
+    "taylor_green": {"tgv": {"uniform": (25, 50, 100), "graded": (25, 50, 100)}},
 }
 QUICK = {
     "hydrostatic": {"hydro": {"uniform": (10, 15), "graded": (15,)}},
     "dam_break": {"front": {"uniform": (10,), "graded": (12,)}, "p1": {"uniform": (10,), "graded": ()}},
+    "taylor_green": {"tgv": {"uniform": (20,), "graded": (20,)}},
 }
 
 # --- hydrostatic -------------------------------------------------------------------------------------------------
@@ -235,7 +248,38 @@ def p1_case(model, n):
     return row
 
 
-CASES = {"hydro": hydro_case, "front": front_case, "p1": p1_case}
+# --- Taylor-Green ------------------------------------------------------------------------------------------------
+TGV_T_END, TGV_FRAMES = 1.0, 40
+
+
+def tgv_case(model, n):
+    """Mode-amplitude error at t = 1 against exp(-8 pi^2 t / Re) (``scenes.taylor_green.decay_errors``); graded:
+    fine at the unit cell's faces, coarse in its middle (the scene's region of interest), dx_min = 1 / n."""
+    import jsph
+    from jsph.scenes.taylor_green import decay_errors, mode_amplitude
+
+    opts = {**SCHEME_OPTIONS["taylor_green"][_scheme(model)], **_grid_options(model)}
+    scene = jsph.make_scene("taylor_green", dx=1.0 / n, **opts)
+
+    def amp(state):
+        p = state.particles
+        x, v, m = (np.asarray(a, np.float64) for a in (p.position, p.velocity, p.mass))
+        return {"time": float(state.time), "amplitude": mode_amplitude(x, v, m),
+                "umax": float(np.max(np.linalg.norm(v, axis=1)))}
+
+    res = run(scene, TGV_T_END, TGV_FRAMES, callback=amp, warmup=True)
+    if res["stopped"]:
+        err = {}
+    else:
+        err = decay_errors({k: np.asarray([d[k] for d in res["diags"]]) for k in ("time", "amplitude", "umax")}, 100.0)
+    row = _row(scene, model, n, res, error=err.get("amplitude_rel_error_final", float("nan")),
+               decay_rate_error=err.get("decay_rate_rel_error", float("nan")),
+               umax_error=err.get("umax_rel_error_final", float("nan")))
+    row["_retime"] = lambda: run(scene, TGV_T_END, TGV_FRAMES, warmup=False)
+    return row
+
+
+CASES = {"hydro": hydro_case, "front": front_case, "p1": p1_case, "tgv": tgv_case}
 
 
 def _row(scene, model, n, res, **kw):
@@ -270,13 +314,16 @@ def add_ratios(rows):
 
 
 COLS = ["measure", "model", "n", "dx_min", "n_particles", "n_fluid", "n_steps", "cpu_step", "settle_cpu",
-        "settle_cpu_first", "cost", "timings", "error", "error_max", "error_signed", "error_raw", "peak_smoothed",
+        "settle_cpu_first", "cost", "timings", "error", "error_max", "error_signed", "error_raw", "decay_rate_error",
+        "umax_error", "peak_smoothed",
         "peak_raw", "t_peak", "min_after_raw", "min_after_smoothed", "cpu_ratio_vs_old_uniform",
         "cpu_ratio_vs_new_uniform", "stopped"]
-YLABEL = {"hydro": "worst interior RMS of (p - rho0 g (H-y)) / (rho0 g H) over the run",
+YLABEL = {"tgv": "mode-amplitude error at t = 1 (|A / A_exact - 1|)",
+          "hydro": "worst interior RMS of (p - rho0 g (H-y)) / (rho0 g H) over the run",
           "front": "surge-front error vs Martin & Moyce (mean |Z - Z_exp| / Z_exp)",
           "p1": "P1 peak error |peak/peak_exp - 1| (smoothed 0.05 t sqrt(g/H))"}
-TITLE = {"hydro": "hydrostatic tank, t = 0-0.5 s", "front": "dam break: surge front (Martin & Moyce 1952)",
+TITLE = {"tgv": "Taylor-Green vortex, Re = 100, t = 0-1", "hydro": "hydrostatic tank, t = 0-0.5 s",
+         "front": "dam break: surge front (Martin & Moyce 1952)",
          "p1": "dam break: P1 impact peak (Lobovsky et al. 2014, H = 300 mm)"}
 STYLE = {"old uniform": ("k", "o", "--"), "old graded": ("tab:red", "s", "--"),
          "new uniform": ("tab:blue", "o", "-"), "new graded": ("tab:green", "s", "-")}
@@ -305,7 +352,7 @@ def write_outputs(rows, scene_name, out, quick, command, notes=""):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    measures = [m for m in ("hydro", "front", "p1") if any(r["measure"] == m for r in rows)]
+    measures = [m for m in ("hydro", "front", "p1", "tgv") if any(r["measure"] == m for r in rows)]
     fig, axes = plt.subplots(1, len(measures), figsize=(5.6 * len(measures), 4.3), squeeze=False)
     for ax, m in zip(axes[0], measures):
         for model in MODELS:
@@ -343,7 +390,7 @@ def read_table(path):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--scene", default="dam_break", choices=("dam_break", "hydrostatic"))
+    ap.add_argument("--scene", default="dam_break", choices=("dam_break", "hydrostatic", "taylor_green"))
     ap.add_argument("--quick", action="store_true", help="one or two coarse resolutions per model (smoke run)")
     ap.add_argument("--repeat", type=int, default=2, help="timing passes per run (smallest CPU time kept)")
     ap.add_argument("--repeat-p1", type=int, default=1, help="timing passes of the P1 runs")
@@ -399,6 +446,10 @@ def main(argv=None):
     rows.sort(key=lambda r: (list(CASES).index(r["measure"]), MODELS.index(r["model"]), r["n"]))
     add_ratios(rows)
     notes = ""
+    if args.scene == "taylor_green":
+        notes = ("error: mode-amplitude error at t = 1; decay_rate_error: of the rate fitted to log A over the run; "
+                 "umax_error: max |u| at t = 1 (all against exp(-8 pi^2 t / Re), Re = 100). old = background "
+                 "pressure rho U^2, plain shift, no delta-SPH, symmetric pressure; new = the scene default.")
     if args.scene == "dam_break":
         pk, tp, mn = p1_reference()
         notes = (f"P1 experiment (digitised, window {P1_WINDOW}): peak {pk:.3f} rho g H at t sqrt(g/H) = {tp:.2f}, "

@@ -10,8 +10,12 @@ never at import; a cache directory the user configured in JAX themselves
 Why opt-in: with jax/jaxlib 0.10.1 on CPU, writing an entry (``LoadedExecutable.serialize()`` inside JAX's
 ``put_executable_and_time``) crashed a process with a segmentation fault, intermittently, after many
 earlier compilations in the same process (seen twice in the test suite, in different tests, never in a
-fresh process). A crash of a long run is worse than its compile time, so the cache is off unless asked
-for. Entries are keyed by JAX on the compiled program, the JAX/XLA versions and the backend, so a stale
+fresh process; a 600-compile stress run with the cache on did not reproduce it, session 16). A crash of a
+long run is worse than its compile time, so the cache is off unless asked for. Also, on some x86 hosts (AMD
+EPYC here) jaxlib 0.10.1 prints two long ``cpu_aot_loader.cc`` "Target machine feature +prefer-no-gather is not
+supported on the host machine" errors for every entry it loads, spurious for an entry written on the same
+machine; ``TF_CPP_MIN_LOG_LEVEL=3`` in the environment before JAX loads silences them (and every other C++
+log line). Entries are keyed by JAX on the compiled program, the JAX/XLA versions and the backend, so a stale
 entry is never used; XLA compiles of >= 1 s are stored (JAX's default threshold). A process killed while
 JAX writes an entry can leave it torn: JAX then warns ("Error reading persistent compilation cache
 entry") and compiles again; deleting the directory clears it.

@@ -50,8 +50,9 @@ def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
         # comparison (background pressure, plain shift, no delta-SPH), not the scene's newer default
         # (consistent shift + delta-SPH, difference-form pressure, corrected viscosity: docs/validation.md; its
         # cost is measured in docs/benchmarks.md)
-        opts.update(background_pressure=1.0, ale=False, delta=0.0, pressure="symmetric",
-                    viscous_correction=False)
+        from jsph.scenes.taylor_green import FORMER_SCHEME
+
+        opts.update(FORMER_SCHEME)
     sc = jsph.make_scene(scene_name, time_step="fixed", **opts)  # the same steps as the peers' fixed dt
     import dataclasses  # the per-step rate of a long run: two neighbour tiers (what "auto" takes from 5e7 steps)
 

@@ -21,12 +21,12 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.join(os.path.dirname(HERE), "docs", "tables", "bench_tgv_schemes.md")
-_SESSION8 = dict(pressure="symmetric", viscous_correction=False)
+from jsph.scenes.taylor_green import FORMER_SCHEME, PREVIOUS_DEFAULT  # noqa: E402  (options only)
+
 VARIANTS = {
-    "former (p_b = rho U^2, plain shift, no delta)": dict(background_pressure=1.0, ale=False, delta=0.0,
-                                                         **_SESSION8),
-    "plain shift, p_b = 0, delta 0.1": dict(ale=False, **_SESSION8),
-    "consistent shift, p_b = 0, delta 0.1 (default of sessions 8-15)": _SESSION8,
+    "former (p_b = rho U^2, plain shift, no delta)": FORMER_SCHEME,
+    "plain shift, p_b = 0, delta 0.1": dict(ale=False, **PREVIOUS_DEFAULT),
+    "consistent shift, p_b = 0, delta 0.1 (default of sessions 8-15)": PREVIOUS_DEFAULT,
     "default: + difference-form pressure, corrected viscosity": {},
 }
 STEPS, ROUNDS, DX = 200, 5, 0.01

@@ -26,8 +26,9 @@ from validate_lib import write_rows
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.join(os.path.dirname(HERE), "docs", "tables", "xla_options")
-TGV_BENCH = dict(background_pressure=1.0, ale=False, delta=0.0, pressure="symmetric", viscous_correction=False,
-                 time_step="fixed")  # bench_solver's workload
+from jsph.scenes.taylor_green import FORMER_SCHEME  # noqa: E402  (options only: no solver import)
+
+TGV_BENCH = dict(**FORMER_SCHEME, time_step="fixed")  # bench_solver's workload
 CASES = {  # name -> (scene, options, steps per chunk)
     "tgv2.5k": ("taylor_green", dict(dx=1 / 50, **TGV_BENCH), 100),
     "tgv10k": ("taylor_green", dict(dx=1 / 100, **TGV_BENCH), 50),

@@ -200,8 +200,9 @@ def performance(a):
     n = tc2.particles.n
     # the single-phase step of the earlier tables: symmetric pressure, plain viscosity (the default since
     # session 16 adds the corrected viscosity's moment pass, which would flatter the ratio)
-    tgv = jsph.make_scene("taylor_green", dx=1.0 / round(np.sqrt(n)), pressure="symmetric",
-                          viscous_correction=False)
+    from jsph.scenes.taylor_green import PREVIOUS_DEFAULT
+
+    tgv = jsph.make_scene("taylor_green", dx=1.0 / round(np.sqrt(n)), **PREVIOUS_DEFAULT)
     res = {"hysing_tc2": [], "taylor_green": []}
     for _ in range(3):  # interleaved rounds, three timed rollouts each (the host's load moves single ones by 2x)
         res["hysing_tc2"] += _rate(tc2, a.steps, 3)

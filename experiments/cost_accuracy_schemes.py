@@ -73,6 +73,8 @@ from _vh_loop import run  # noqa: E402
 from cost_accuracy import _fmt  # noqa: E402
 from validate_lobovsky import _smooth as smooth  # noqa: E402  (centred moving average)
 
+from jsph.scenes.taylor_green import FORMER_SCHEME as TGV_FORMER  # noqa: E402  (options only)
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 G, RHO0 = 9.81, 1000.0
 
@@ -84,8 +86,7 @@ SCHEME_OPTIONS = {
     "dam_break": {"old": {}, "new": dict(shifting="consistent")},
     # old: the scheme of the first measurements (background pressure, plain shift, no delta-SPH);
     # new: the default since session 16 (difference-form pressure, corrected viscosity, consistent shift)
-    "taylor_green": {"old": dict(background_pressure=1.0, ale=False, delta=0.0, pressure="symmetric",
-                                 viscous_correction=False), "new": {}},
+    "taylor_green": {"old": TGV_FORMER, "new": {}},
 }
 #: resolutions n per scene, measure and model kind ("uniform" / "graded")
 LEVELS = {

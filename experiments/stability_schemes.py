@@ -31,12 +31,11 @@ import sys
 import numpy as np
 import validate_lib as vl
 
-SYM = {"pressure": "symmetric", "viscous_correction": False}  # momentum-conserving pressure, plain viscosity
+from jsph.scenes.taylor_green import FORMER_SCHEME, PREVIOUS_DEFAULT as SYM  # noqa: E402  (options only)
 TGV = {
     "no shift, p_b = 0": {"shifting": False, "background_pressure": 0.0, "delta": 0.1, **SYM},
     "no shift, p_b = rho U^2": {"shifting": False, "background_pressure": 1.0, "delta": 0.1, **SYM},
-    "former: plain shift, p_b = rho U^2, no delta": {"background_pressure": 1.0, "ale": False, "delta": 0.0,
-                                                     **SYM},
+    "former: plain shift, p_b = rho U^2, no delta": FORMER_SCHEME,
     "consistent shift, p_b = 0, delta 0.1 (sessions 8-15)": SYM,
     "no shift, difference-form pressure": {"shifting": False},
     "consistent shift + difference-form pressure + corrected viscosity (default)": {},

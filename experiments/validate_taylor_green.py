@@ -33,12 +33,12 @@ B = -8 * math.pi**2 / RE
 
 
 #: the schemes compared by --compare (scene options); the last is the scene's default
-_SYMMETRIC = {"pressure": "symmetric", "viscous_correction": False}  # the momentum-conserving pressure form
+from jsph.scenes.taylor_green import FORMER_SCHEME, PREVIOUS_DEFAULT  # noqa: E402  (options only)
+
 SCHEMES = {
-    "former (p_b = rho U^2, plain shift, no delta)": {"background_pressure": 1.0, "ale": False, "delta": 0.0,
-                                                       **_SYMMETRIC},
-    "plain shift, p_b = 0, delta 0.1": {"background_pressure": 0.0, "ale": False, "delta": 0.1, **_SYMMETRIC},
-    "consistent shift (ALE), p_b = 0, delta 0.1": _SYMMETRIC,
+    "former (p_b = rho U^2, plain shift, no delta)": FORMER_SCHEME,
+    "plain shift, p_b = 0, delta 0.1": {"background_pressure": 0.0, "ale": False, "delta": 0.1, **PREVIOUS_DEFAULT},
+    "consistent shift (ALE), p_b = 0, delta 0.1": PREVIOUS_DEFAULT,
     "consistent shift + difference-form pressure + corrected viscosity (default)": {},
 }
 

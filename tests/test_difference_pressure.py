@@ -88,3 +88,15 @@ def test_difference_form_does_not_see_the_pressure_level():
     s0 = _acc(PressureGradient(), x, spacing, rho, m, background=0.0)[0]
     s1 = _acc(PressureGradient(), x, spacing, rho, m, background=1e3)[0]
     assert np.abs(s1 - s0).max() > 10 * scale  # the level swamps the physical gradient in the symmetric form
+
+
+def test_pressure_option_names_the_forms_of_the_map():
+    """The scenes' ``pressure`` option (checked before the solver loads, so it spells the names itself) accepts
+    exactly the keys of ``physics.pressure.PRESSURE_FORMS``, and each builds its own term."""
+    from jsph.physics.pressure import PRESSURE_FORMS
+    from jsph.scenes._options import pressure_form_option
+
+    opt = pressure_form_option("symmetric")
+    names = ("symmetric", "difference", "asymmetric", "")
+    assert {n for n in names if opt.check(n)} == set(PRESSURE_FORMS)
+    assert PRESSURE_FORMS["difference"] is DifferencePressureGradient and PRESSURE_FORMS["symmetric"] is PressureGradient

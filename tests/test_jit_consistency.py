@@ -26,12 +26,12 @@ from conftest import evaluate, tol
 
 import jsph
 from jsph.integrator import kick_drift_kick
+from jsph.scenes.taylor_green import PREVIOUS_DEFAULT
 
 
 @pytest.fixture(scope="module")
 def big_tgv():
-    scene = jsph.make_scene("taylor_green", dx=1 / 150, dtype="float32", pressure="symmetric",
-                            viscous_correction=False)
+    scene = jsph.make_scene("taylor_green", dx=1 / 150, dtype="float32", **PREVIOUS_DEFAULT)
     assert scene.particles.n > 20_000
     p = scene.particles
     # jitter the lattice by 0.1 dx: on a perfect lattice the shifting sum cancels to round-off noise

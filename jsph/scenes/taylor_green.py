@@ -50,6 +50,12 @@ OPTIONS = {
 
 GAMMA = 7.0
 
+#: scene options that give the earlier schemes (benchmarks and comparisons pin their workload with them):
+#: the default of sessions 8-15 (symmetric pressure form, plain Morris viscosity), and the former scheme
+#: (also a background pressure rho U^2, the plain shift, no delta-SPH: the workload of the peer benchmarks)
+PREVIOUS_DEFAULT = {"pressure": "symmetric", "viscous_correction": False}
+FORMER_SCHEME = {"background_pressure": 1.0, "ale": False, "delta": 0.0, **PREVIOUS_DEFAULT}
+
 
 def build(**given) -> Scene:
     opts = resolve_options("taylor_green", OPTIONS, given)

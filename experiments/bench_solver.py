@@ -53,6 +53,8 @@ def worker(case: str, dx: float, steps: int, dtype: str, profile: bool):
         from jsph.scenes.taylor_green import FORMER_SCHEME
 
         opts.update(FORMER_SCHEME)
+    if case == "db":  # the dam break of the earlier tables (delta-SPH + artificial viscosity), not the Riemann default
+        opts["scheme"] = "standard"
     sc = jsph.make_scene(scene_name, time_step="fixed", **opts)  # the same steps as the peers' fixed dt
     import dataclasses  # the per-step rate of a long run: two neighbour tiers (what "auto" takes from 5e7 steps)
 

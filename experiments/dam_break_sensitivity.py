@@ -3,9 +3,10 @@
     taskset -c 1 python experiments/dam_break_sensitivity.py          # dx = a/25, T <= 3.2 (~12 min CPU)
     taskset -c 1 python experiments/dam_break_sensitivity.py --n 15   # coarser (~5 min)
 
-The scene ``dam_break`` (a = 2.25 in, column a x 2a, tank 5a) at its defaults (artificial viscosity
-alpha = 0.02 with the no-slip ghost velocity of the walls, delta-SPH 0.1, c0 = 10 sqrt(2 g 2a), cubic
-spline at h = 1.23 dx, no shifting) and one change at a time: the viscosity model and magnitude (alpha,
+The scene ``dam_break`` (a = 2.25 in, column a x 2a, tank 5a) with ``scheme=standard`` (the default before
+session 17; the Riemann-based default is one more row, Zhang, Hu & Adams 2017, ``physics/riemann.py``):
+artificial viscosity alpha = 0.02 with the no-slip ghost velocity of the walls, delta-SPH 0.1, c0 = 10 sqrt(2 g 2a), cubic
+spline at h = 1.23 dx, no shifting, and one change at a time: the viscosity model and magnitude (alpha,
 the laminar viscosity of water nu = 1e-6 m^2/s with or without alpha), the walls' friction (free-slip
 ghost velocity), the free-surface treatment and particle regularity (the consistent shift of Sun et al.
 2019 with the delta+-SPH free-surface rule, ``physics/free_surface.py``), compressibility (c0 x 2), the
@@ -47,7 +48,7 @@ def _variant(name: str, n: int):
     from jsph.physics.ale import ale_shifting_terms
     from jsph.scheme import wcsph_stages
 
-    opts = {"dx": A / n}
+    opts = {"dx": A / n, "scheme": "riemann" if name == RIEMANN else "standard"}
     opts.update({"alpha 0": {"alpha": 0.0}, "alpha 0.05": {"alpha": 0.05}, "alpha 0.1": {"alpha": 0.1},
                  "c0 x 2": {"c0_factor": 20.0}, "delta off": {"delta": 0.0},
                  "Wendland C2": {"kernel": "wendland"}}.get(name, {}))
@@ -69,7 +70,8 @@ def _variant(name: str, n: int):
     return scene
 
 
-VARIANTS = ("baseline", "alpha 0", "alpha 0.05", "alpha 0.1", "+ water viscosity", "water viscosity, alpha 0",
+RIEMANN = "Riemann scheme (the default since session 17)"
+VARIANTS = ("baseline", RIEMANN, "alpha 0", "alpha 0.05", "alpha 0.1", "+ water viscosity", "water viscosity, alpha 0",
             "free-slip walls", "consistent shift + free-surface rule", "c0 x 2", "delta off", "Wendland C2")
 
 

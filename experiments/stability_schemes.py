@@ -11,7 +11,8 @@ Taylor-Green vortex (periodic, dx = 1/25, t = 3, Re = 100 and 1000) with
   * no shift with the difference-form pressure gradient (exact for a uniform pressure, no repulsion of its own),
   * the consistent shift with the difference form and the corrected viscosity (the default since session 16);
 dam break (Martin & Moyce, dx = a/15, T <= 3.2) with
-  * no shift (the scene default),
+  * the standard scheme (delta-SPH + artificial viscosity), no shift (the scene default before session 17),
+  * the Riemann-based scheme (Zhang, Hu & Adams 2017; the scene default since session 17), no shift,
   * the consistent shift WITHOUT the free-surface rule (du at the surface points out of the fluid),
   * the consistent shift with the delta+-SPH free-surface rule (``physics/free_surface.py``).
 Measured: whether the run ends (a blow-up flag stops it: "blew up at t"), the particle disorder at the end
@@ -40,7 +41,8 @@ TGV = {
     "no shift, difference-form pressure": {"shifting": False},
     "consistent shift + difference-form pressure + corrected viscosity (default)": {},
 }
-DAM = ("no shift (default)", "consistent shift, no free-surface rule", "consistent shift + free-surface rule")
+DAM = ("no shift (standard scheme)", "Riemann scheme, no shift (default)", "consistent shift, no free-surface rule",
+       "consistent shift + free-surface rule")
 A = 0.05715
 
 
@@ -52,7 +54,7 @@ def _dam_scene(name: str, n: int):
     from jsph.physics.ale import ale_shifting_terms
     from jsph.scheme import wcsph_stages
 
-    scene = jsph.make_scene("dam_break", dx=A / n)
+    scene = jsph.make_scene("dam_break", dx=A / n, scheme="riemann" if name.startswith("Riemann") else "standard")
     if name.startswith("consistent"):
         rule = "+ free-surface rule" in name
         terms = (Continuity(), DensityDiffusion(), PressureGradient(), ArtificialViscosity(),

@@ -6,9 +6,14 @@ tank's 150 mm width is absent) with probes on the downstream wall at z = 3 mm (P
 digitised P1 record (``03_dam_break/lobovsky_2014_H300mm_sensor_P1.csv``, t sqrt(g/H), p/(rho g H)):
 the first impact peak (raw probe, and smoothed by a centred moving average over 0.05 in t sqrt(g/H),
 about the sensor's and the digitisation's resolution), its time, and the lowest pressure after the
-impact (tension) in units of rho g H. Resolutions H/20, H/40, H/60; t sqrt(g/H) <= 7.
+impact (tension) in units of rho g H. Resolutions H/20, H/40, H/60 (and H/80 for the Riemann scheme);
+t sqrt(g/H) <= 7. Each resolution with
+the scene's two pair schemes: ``standard`` (continuity + delta-SPH 0.1, symmetric pressure + artificial
+viscosity 0.02, the default) and ``riemann`` (``--set scheme=riemann``: Zhang, Hu & Adams 2017's
+low-dissipation Riemann solver, ``physics/riemann.py``).
 
-    taskset -c 1 python experiments/validate_lobovsky.py      # ~6 min on one core
+    taskset -c 1 python experiments/validate_lobovsky.py                     # ~8 min on one core
+    taskset -c 1 python experiments/validate_lobovsky.py --schemes riemann   # one scheme
 """
 
 from __future__ import annotations
@@ -28,7 +33,12 @@ T_SCALE = math.sqrt(G / H)
 REF = "03_dam_break/lobovsky_2014_H300mm_sensor_P1.csv"
 
 
-def _scene(n_h: int):
+SCHEMES = ("standard", "riemann")
+#: H/dx per scheme: the Riemann scheme also at H/80 (3 min), where its smoothed peak has settled
+RESOLUTIONS = {"standard": (20, 40, 60), "riemann": (20, 40, 60, 80)}
+
+
+def _scene(n_h: int, scheme: str = "standard"):
     import jsph
 
     dx = H / n_h
@@ -36,7 +46,8 @@ def _scene(n_h: int):
     L = round(TANK / A * n_a) * (A / n_a)  # the scene's own rounding of the tank length
     probes = ";".join(f"{L},{z}" for z in (0.003, 0.03, 0.08))
     return jsph.make_scene("dam_break", a=A, height=0.5, tank_length=TANK / A, tank_height=2.0, dx=dx,
-                           probes=probes, probe_dt=2.5e-4, t_end=7.0 / T_SCALE), L
+                           probes=probes, probe_dt=2.5e-4, t_end=7.0 / T_SCALE,
+                           **({} if scheme == "standard" else {"scheme": scheme})), L
 
 
 def _smooth(t, p, width):
@@ -56,30 +67,35 @@ def _figures(t, p):
             float("nan")}
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--schemes", nargs="+", choices=SCHEMES, default=list(SCHEMES))
+    args = ap.parse_args(argv)
     from jsph.io.hdf5 import read_probes
     from jsph.reference import read
 
     ref = read(REF)
     t_ref, p_ref = ref["t_sqrt_g_over_H"], ref["p_over_rho_g_H"]
     exp = _figures(t_ref, p_ref)
-    rows = ["| model | particles | steps | CPU-ish wall [s] | P1 peak raw | peak smoothed | t of peak | min after impact (raw / smoothed) |",
-            "|---|---|---|---|---|---|---|---|",
-            f"| experiment (digitised) | | | | {exp['peak']:.2f} | | {exp['t_peak']:.2f} | {exp['min_after']:.2f} |"]
+    rows = ["| scheme | model | particles | steps | CPU-ish wall [s] | P1 peak raw | peak smoothed | t of peak | min after impact (raw / smoothed) |",
+            "|---|---|---|---|---|---|---|---|---|",
+            f"| | experiment (digitised) | | | | {exp['peak']:.2f} | | {exp['t_peak']:.2f} | {exp['min_after']:.2f} |"]
     curves = []
-    for n_h in (20, 40, 60):
-        scene, L = _scene(n_h)
-        s = run(scene, "lobovsky", f"H{n_h}")
+    for scheme, n_h in [(sch, n) for sch in args.schemes for n in RESOLUTIONS[sch]]:
+        scene, L = _scene(n_h, scheme)
+        s = run(scene, "lobovsky", f"H{n_h}" + ("" if scheme == "standard" else f"_{scheme}"))
         pr = read_probes(s.h5_path)
         t, p = pr["time"] * T_SCALE, pr["pressure"][:, 0] / (RHO * G * H)
         ps = _smooth(t, p, 0.05)
         raw, sm = _figures(t, p), _figures(t, ps)
-        rows.append(f"| H/{n_h} | {scene.particles.n:,} | {s.n_steps:,} | {s.wall_time:.0f} | {raw['peak']:.2f} "
+        rows.append(f"| {scheme} | H/{n_h} | {scene.particles.n:,} | {s.n_steps:,} | {s.wall_time:.0f} | {raw['peak']:.2f} "
                     f"({(raw['peak'] / exp['peak'] - 1) * 100:+.0f} %) | {sm['peak']:.2f} "
                     f"({(sm['peak'] / exp['peak'] - 1) * 100:+.0f} %) | {raw['t_peak']:.2f} | "
                     f"{raw['min_after']:.2f} / {sm['min_after']:.2f} |")
         print(rows[-1], flush=True)
-        curves.append((n_h, t, ps))
+        curves.append((scheme, n_h, t, ps))
     with open(os.path.join(TABLES, "validation_lobovsky.md"), "w") as fh:
         fh.write("<!-- written by experiments/validate_lobovsky.py -->\n" + "\n".join(rows) + "\n")
     import matplotlib
@@ -87,14 +103,17 @@ def main() -> int:
     matplotlib.use("Agg")  # a script, not a notebook
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    ax.plot(t_ref, p_ref, "k.", label="Lobovsky et al. 2014 (P1, digitised)")
-    for n_h, t, ps in curves:
-        ax.plot(t, ps, label=f"jsph H/{n_h} (smoothed 0.05)")
-    ax.set_xlim(1.5, 7.0)
-    ax.set_xlabel("t sqrt(g/H)")
-    ax.set_ylabel("p / (rho g H) at P1")
-    ax.legend(fontsize=8)
+    fig, axes = plt.subplots(1, len(args.schemes), figsize=(7 * len(args.schemes), 3.5), squeeze=False, sharey=True)
+    for ax, scheme in zip(axes[0], args.schemes):
+        ax.plot(t_ref, p_ref, "k.", label="Lobovsky et al. 2014 (P1, digitised)")
+        for sch, n_h, t, ps in curves:
+            if sch == scheme:
+                ax.plot(t, ps, label=f"jsph H/{n_h} (smoothed 0.05)")
+        ax.set_xlim(1.5, 7.0)
+        ax.set_title(f"scheme = {scheme}", fontsize=9)
+        ax.set_xlabel("t sqrt(g/H)")
+        ax.legend(fontsize=8)
+    axes[0][0].set_ylabel("p / (rho g H) at P1")
     fig.tight_layout()
     fig.savefig(os.path.join(FIGURES, "validation_lobovsky.png"), dpi=120)
     print("wrote docs/tables/validation_lobovsky.md and docs/figures/validation_lobovsky.png")

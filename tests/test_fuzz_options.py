@@ -77,6 +77,15 @@ def _check_outcome(scene, opts):
     return "ran"
 
 
+def _valid_example(scene):
+    """An option set that must run: alpha = 0.1 where the scene has it (with the scheme that reads it: the
+    dam break's Riemann default refuses alpha), else a larger neighbour skin."""
+    spec = scene_options(scene)
+    if "alpha" not in spec:
+        return {"skin": 0.5}
+    return {"alpha": 0.1, **({"scheme": "standard"} if "scheme" in spec else {})}
+
+
 @pytest.mark.parametrize("scene", sorted(COARSE))
 def test_random_options_run_or_refuse(scene):
     outcomes = []
@@ -84,7 +93,7 @@ def test_random_options_run_or_refuse(scene):
     @settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
               suppress_health_check=list(HealthCheck))
     @given(_options(scene))
-    @example({"alpha": 0.1} if "alpha" in scene_options(scene) else {"skin": 0.5})  # a valid one always runs
+    @example(_valid_example(scene))  # a valid one always runs
     def check(opts):
         outcomes.append(_check_outcome(scene, opts))
 

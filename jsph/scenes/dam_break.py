@@ -2,8 +2,14 @@
 
 Column [0, a] x [0, H], H = height * a (default 2a), at the left wall of a tank [0, L] x [0, tank_height * H]
 (L = tank_length * a, default 5a; tank_height default 1.5), walls of dummy particles (Adami et al. 2012,
-no-slip), Tait EOS (gamma = 7), c0 = c0_factor * sqrt(2 g H), artificial viscosity alpha = 0.02,
-delta-SPH 0.1, g = 9.81. Initial density is hydrostatic (no pressure shock). Pressure sensors are the
+no-slip), Tait EOS (gamma = 7), c0 = c0_factor * sqrt(2 g H), g = 9.81. Initial density is hydrostatic (no
+pressure shock). Pair scheme (``scheme``): ``riemann`` (the default) is the low-dissipation Riemann-based WCSPH of
+Zhang, Hu & Adams (2017, ``physics/riemann.py``): its interface pressure damps approaching pairs and its
+interface velocity diffuses the density, so it needs neither artificial viscosity nor delta-SPH;
+``standard`` is the seed's scheme (continuity + delta-SPH ``delta`` = 0.1, symmetric pressure + Monaghan
+viscosity ``alpha`` = 0.02; the default before session 17). The Riemann scheme wins on every dam-break
+measure (docs/validation.md): Lobovsky's P1 impact peak (smoothed +13 % at H/60 against +49 %, no tension),
+the Martin & Moyce front (0.2-0.8 points closer), the wet-bed bore, and it costs less per step. Pressure sensors are the
 common ``probes`` option (points on the walls, e.g. the downstream wall x = L). ``shifting="consistent"``
 adds the consistent particle shift (Sun et al. 2019) with the delta+-SPH free-surface rule (Sun et al. 2017):
 a regular particle distribution instead of the pairing of the unshifted scheme (docs/validation.md,
@@ -56,6 +62,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..checks import ValidationError
 from ..geometry import BoxSurface
 from . import _dam_break_extras as extras
 from ._dam_break_extras import parse_box
@@ -74,11 +81,15 @@ OPTIONS = {
     "tank_height": Option(1.5, float, "tank wall height in units of the column height", lambda v: 1 <= v <= 10,
                           "1 <= tank_height <= 10"),
     "c0_factor": Option(10.0, float, "c0 = factor * sqrt(2 g H)", lambda v: 2 <= v <= 1e4, "2 <= c0_factor <= 1e4"),
-    "alpha": Option(0.02, float, "artificial viscosity alpha", lambda v: 0 <= v <= 2, "0..2"),
-    "delta": Option(0.1, float, "delta-SPH coefficient (0 = off)", lambda v: 0 <= v <= 1, "0..1"),
+    "alpha": Option(0.02, float, "artificial viscosity alpha (scheme=standard)", lambda v: 0 <= v <= 2, "0..2"),
+    "delta": Option(0.1, float, "delta-SPH coefficient (0 = off; scheme=standard)", lambda v: 0 <= v <= 1, "0..1"),
     "shifting": Option("none", str, "particle regularisation: none | consistent (the consistent shift of Sun et al. "
                        "2019 with the delta+-SPH free-surface rule, Ma = 1 / c0_factor; physics/free_surface.py)",
                        lambda v: v in ("none", "consistent"), "none | consistent"),
+    "scheme": Option("riemann", str, "pair scheme: standard (continuity + delta-SPH, symmetric pressure + "
+                     "artificial viscosity) | riemann (Zhang, Hu & Adams 2017: the low-dissipation Riemann solver "
+                     "replaces delta-SPH and the artificial viscosity; physics/riemann.py)",
+                     lambda v: v in ("standard", "riemann"), "standard | riemann"),
     "fine_faces": Option("+x,-y", str, "graded model: column faces kept at dx_min (comma-separated of "
                          "+x,-x,+y,-y, or 'all')", lambda v: _faces(v) is not None,
                          "'all' or a comma-separated subset of +x,-x,+y,-y"),
@@ -110,6 +121,11 @@ REFERENCE = "03_dam_break/martin_moyce_1952_surge_front_a2.25in_n2_2.csv"
 
 def build(**given) -> Scene:
     opts = resolve_options("dam_break", OPTIONS, given)
+    if opts["scheme"] == "riemann":
+        for name in ("alpha", "delta"):
+            if name in given:
+                raise ValidationError(f"{name}: not used with scheme=riemann (its Riemann solver replaces delta-SPH "
+                                      "and the artificial viscosity); leave it unset or use scheme=standard")
     a = opts["a"]
     dx = opts["dx"] or a / 25
     H = opts["height"] * a
@@ -168,7 +184,9 @@ def build(**given) -> Scene:
         return surge_front_error(dg["T"], dg["front_Z_over_a"], t_max=3.0)
 
     shift = 1.0 / opts["c0_factor"] if opts["shifting"] == "consistent" else 0.0  # Ma = U_ref / c0
-    scene = b.build(t_end=3.2 / t_scale, alpha=opts["alpha"], delta=opts["delta"], u_ref=math.sqrt(2 * G * H),
+    standard = opts["scheme"] == "standard"  # the Riemann scheme reads neither coefficient: stored as 0
+    scene = b.build(t_end=3.2 / t_scale, alpha=opts["alpha"] if standard else 0.0,
+                    delta=opts["delta"] if standard else 0.0, u_ref=math.sqrt(2 * G * H),
                     shifting=shift, terms=_terms(opts), diagnostics=diagnostics,
                     validate=validate)
     from ._scene import DISORDER_SLACK  # the collapse disorders the lattice: K = 30, not 25 (no reallocation)
@@ -233,10 +251,13 @@ def surge_front_error(T_sim, Z_sim, *, t_max: float = 3.0) -> dict:
 
 def _terms(opts: dict) -> tuple:
     """Continuity (+ delta-SPH when delta > 0), pressure gradient, Monaghan viscosity (+ the consistent shift
-    with the free-surface rule when ``shifting`` is "consistent")."""
+    with the free-surface rule when ``shifting`` is "consistent"); scheme=riemann: the two Riemann terms."""
     from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, PressureGradient
     from ..physics.ale import ale_shifting_terms
+    from ..physics.riemann import RiemannContinuity, RiemannPressureGradient
 
     shift = ale_shifting_terms(free_surface=True) if opts["shifting"] == "consistent" else ()
+    if opts["scheme"] == "riemann":
+        return (RiemannContinuity(), RiemannPressureGradient(), *shift)
     return (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),
             ArtificialViscosity(), *shift)

@@ -62,7 +62,8 @@ def cases():
 def build(n: int, mode: str, opts: dict, change):
     import jsph
 
-    scene = jsph.make_scene("dam_break", dx=A / n, time_step=mode, **opts)
+    # the study's scheme: the standard one (delta-SPH + alpha 0.02), the dam break's default until session 17
+    scene = jsph.make_scene("dam_break", dx=A / n, time_step=mode, **{"scheme": "standard", **opts})
     if change is None:
         return scene
     what, k = change

@@ -90,7 +90,8 @@ def _options(scene_name: str, model: str) -> dict:
 
 
 def dam_break_case(model: str, n: int) -> dict:
-    scene = jsph.make_scene("dam_break", dx=A / n, nnps=_nnps(model), **_options("dam_break", model))
+    # the standard scheme of this chart's table (the dam break's default until session 17, before the Riemann one)
+    scene = jsph.make_scene("dam_break", dx=A / n, nnps=_nnps(model), scheme="standard", **_options("dam_break", model))
     nf = scene.scheme.n_fluid
     dx = scene.options["dx"]
     t_scale = math.sqrt(2 * G / A)

@@ -19,9 +19,10 @@ Hydrostatic tank (``--scene hydrostatic``, H = W = 1 m, t_end = 0.5 s, a frame e
   bottom and from the surface), ``error_max`` = the worst |e| of any fluid particle in any frame.
   Cost of the new scheme = time stepping + the quiet start (``settle_cpu``: the relaxation's CPU
   time, measured warm, i.e. its second call, compilation excluded like the stepping's).
-Dam break (``--scene dam_break``): old = the scene default (delta-SPH 0.1 + Monaghan alpha 0.02,
-  no shift), new = ``shifting=consistent`` (consistent/ALE shift with the delta+-SPH free-surface
-  rule). Two measures, two sets of runs:
+Dam break (``--scene dam_break``): old = ``scheme=standard`` (delta-SPH 0.1 + Monaghan alpha 0.02,
+  no shift: the scene default until session 17), new = the default since session 17 (``scheme=riemann``:
+  the low-dissipation Riemann solver of Zhang, Hu & Adams 2017, no shift; before session 17 "new" was
+  ``shifting=consistent``, which lost on P1: docs/validation.md). Two measures, two sets of runs:
   * front: the Martin & Moyce column (a = 2.25 in, tank 5a), n = a / dx_min, to T = t sqrt(2g/a) =
     2.6; error = mean |Z - Z_exp| / Z_exp at the experiment's times (``surge_front_error``); graded:
     ``fine_floor = 4`` as in cost_accuracy.py;
@@ -83,7 +84,7 @@ MODELS = ("old uniform", "old graded", "new uniform", "new graded")
 GRADED = dict(graded=3.0, growth=1.2, h_mode="fixed")
 SCHEME_OPTIONS = {
     "hydrostatic": {"old": dict(gradient_correction=False, quiet_start=False), "new": {}},
-    "dam_break": {"old": {}, "new": dict(shifting="consistent")},
+    "dam_break": {"old": dict(scheme="standard"), "new": {}},
     # old: the scheme of the first measurements (background pressure, plain shift, no delta-SPH);
     # new: the default since session 16 (difference-form pressure, corrected viscosity, consistent shift)
     "taylor_green": {"old": TGV_FORMER, "new": {}},

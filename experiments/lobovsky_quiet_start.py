@@ -34,7 +34,7 @@ def main(argv=None) -> int:
     for n_h in levels:
         scene, _ = VL._scene(n_h)
         dx = VL.H / n_h
-        keep = {k: scene.options[k] for k in ("a", "height", "tank_length", "tank_height", "dx", "probes",
+        keep = {k: scene.options[k] for k in ("a", "height", "tank_length", "tank_height", "dx", "probes", "scheme",
                                              "probe_dt", "t_end")}
         gated = jsph.make_scene("dam_break", obstacle=f"1.0,0.0,{1.0 + 3 * dx / VL.A},0.75", **keep)
         c0 = time.process_time()

@@ -70,7 +70,7 @@ A_DAM = 0.05715
 SCENES = {
     "taylor_green": (dict(dx=1 / 30), 0.3, 15, None),
     "hydrostatic": (dict(dx=1 / 30), 0.2, 15, 1.0),
-    "dam_break": (dict(dx=A_DAM / 16, fine_faces="all"), 1.5 / math.sqrt(2 * G / A_DAM), 8, 2 * A_DAM),
+    "dam_break": (dict(dx=A_DAM / 16, fine_faces="all", scheme="standard"), 1.5 / math.sqrt(2 * G / A_DAM), 8, 2 * A_DAM),
 }
 
 

@@ -47,7 +47,7 @@ def _scene(n_h: int, scheme: str = "standard"):
     probes = ";".join(f"{L},{z}" for z in (0.003, 0.03, 0.08))
     return jsph.make_scene("dam_break", a=A, height=0.5, tank_length=TANK / A, tank_height=2.0, dx=dx,
                            probes=probes, probe_dt=2.5e-4, t_end=7.0 / T_SCALE,
-                           **({} if scheme == "standard" else {"scheme": scheme})), L
+                           scheme=scheme), L
 
 
 def _smooth(t, p, width):

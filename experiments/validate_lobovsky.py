@@ -6,13 +6,13 @@ tank's 150 mm width is absent) with probes on the downstream wall at z = 3 mm (P
 digitised P1 record (``03_dam_break/lobovsky_2014_H300mm_sensor_P1.csv``, t sqrt(g/H), p/(rho g H)):
 the first impact peak (raw probe, and smoothed by a centred moving average over 0.05 in t sqrt(g/H),
 about the sensor's and the digitisation's resolution), its time, and the lowest pressure after the
-impact (tension) in units of rho g H. Resolutions H/20, H/40, H/60 (and H/80 for the Riemann scheme);
-t sqrt(g/H) <= 7. Each resolution with
+impact (tension) in units of rho g H. Resolutions H/20, H/40, H/60, H/80; t sqrt(g/H) <= 7. Each resolution with
 the scene's two pair schemes: ``standard`` (continuity + delta-SPH 0.1, symmetric pressure + artificial
 viscosity 0.02, the default) and ``riemann`` (``--set scheme=riemann``: Zhang, Hu & Adams 2017's
 low-dissipation Riemann solver, ``physics/riemann.py``).
 
-    taskset -c 1 python experiments/validate_lobovsky.py                     # ~8 min on one core
+    taskset -c 1 python experiments/validate_lobovsky.py                     # ~17 min on one core
+    taskset -c 1 python experiments/validate_lobovsky.py --reuse             # only the runs not on disk
     taskset -c 1 python experiments/validate_lobovsky.py --schemes riemann   # one scheme
 """
 
@@ -25,7 +25,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from validate_lib import FIGURES, TABLES, run  # noqa: E402
+from validate_lib import FIGURES, RUNS, TABLES, previous_run, run  # noqa: E402
 
 H, G, RHO = 0.3, 9.81, 1000.0
 A, TANK = 2 * H, 1.61
@@ -34,8 +34,8 @@ REF = "03_dam_break/lobovsky_2014_H300mm_sensor_P1.csv"
 
 
 SCHEMES = ("standard", "riemann")
-#: H/dx per scheme: the Riemann scheme also at H/80 (3 min), where its smoothed peak has settled
-RESOLUTIONS = {"standard": (20, 40, 60), "riemann": (20, 40, 60, 80)}
+#: H/dx per scheme (H/80: 3-5 min on one core)
+RESOLUTIONS = {"standard": (20, 40, 60, 80), "riemann": (20, 40, 60, 80)}
 
 
 def _scene(n_h: int, scheme: str = "standard"):
@@ -72,6 +72,7 @@ def main(argv=None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--schemes", nargs="+", choices=SCHEMES, default=list(SCHEMES))
+    ap.add_argument("--reuse", action="store_true", help="take the runs whose files exist from the last run")
     args = ap.parse_args(argv)
     from jsph.io.hdf5 import read_probes
     from jsph.reference import read
@@ -85,7 +86,9 @@ def main(argv=None) -> int:
     curves = []
     for scheme, n_h in [(sch, n) for sch in args.schemes for n in RESOLUTIONS[sch]]:
         scene, L = _scene(n_h, scheme)
-        s = run(scene, "lobovsky", f"H{n_h}" + ("" if scheme == "standard" else f"_{scheme}"))
+        tag = f"H{n_h}" + ("" if scheme == "standard" else f"_{scheme}")
+        done = os.path.exists(os.path.join(RUNS, "lobovsky", tag, f"{scene.name}.h5"))
+        s = previous_run(scene, "lobovsky", tag) if args.reuse and done else run(scene, "lobovsky", tag)
         pr = read_probes(s.h5_path)
         t, p = pr["time"] * T_SCALE, pr["pressure"][:, 0] / (RHO * G * H)
         ps = _smooth(t, p, 0.05)

@@ -181,18 +181,19 @@ def test_coarse_wet_bed_against_stoker_with_an_obstacle_and_a_wrong_gravity(tmp_
     coarsest H/dx = 12 (d = 3 rows), in a tank of 11 H with an obstacle [9.5H, 10H] x [0, 0.75H] at the
     far end (the bore reaches it after the fit window), to t = 9.5 sqrt(H/g), frames every 0.1:
     * bore speed over 4 <= t sqrt(g/H) <= 7.44 (after the collapse, until the bore is 2H from the far
-      wall) within 10 % of Stoker's U = 0.9406 sqrt(gH). The speed over this short window scatters with
-      the bore's breaking: +0.3 / +0.3 / +7.6 % at H/dx = 12 / 16 / 24 in the validation's runs (frames
-      every 0.25), -4.9 / -4.3 / -0.2 % over the longer window to 10.1 there;
+      wall) within 10 % of Stoker's U = 0.9406 sqrt(gH) (measured -3.3 % with the Riemann default, +0.3 %
+      with the standard scheme). The speed over this short window scatters with the bore's breaking: +0.3 /
+      +0.3 / +7.6 % at H/dx = 12 / 16 / 24 in the validation's runs of the standard scheme (frames every 0.25),
+      -4.9 / -4.3 / -0.2 % over the longer window to 10.1 there (Riemann: -5.4 / -2.8 / -0.6 %);
     * the obstacle's upstream face stands in still water until the bore comes: the probe at y = d/2
       (mid-depth: the fluid rows in its support are symmetric, so the linear hydrostatic field is
       exact at t = 0) reads rho g (d/2) within 5 % of rho g d per sample for t sqrt(g/H) <= 5
       (measured 1.2 %: the acoustic noise of the release, cf. the hydrostatic tank's 2.5 %,
-      tests/test_probes.py), the mean within 1.5 % (measured 0.89 %); after impact (t >= 8.5) the face
-      is loaded above hydrostatic by > 0.2 rho g d (measured 1.8);
+      tests/test_probes.py), the mean within 1.5 % (measured 1.0 %, standard scheme 0.89 %); after impact
+      (t >= 8.5) the face is loaded above hydrostatic by > 0.2 rho g d (measured 1.9, standard 1.8);
     * no fluid more than dx/2 inside the obstacle in any frame, the mass the same in every frame.
     Negative control: the same scene with gravity x 0.6 (U ~ sqrt(g): 23 % slower) fails the speed bound
-    (measured -22 %) and the hydrostatic one (19 %: its initial density is in balance with 9.81)."""
+    (measured -22.5 %) and the hydrostatic one (19 %: its initial density is in balance with 9.81)."""
     a, H, d, t_scale = 0.6, 0.3, 0.075, math.sqrt(0.3 / G)
     scene = jsph.make_scene("dam_break", dx=a / 24, tank_length=5.5, t_end=9.5 * t_scale, obstacle="4.75,0,5,0.375",
                             probes=f"{4.75 * a},{d / 2}", probe_dt=0.05 * t_scale, **WET)

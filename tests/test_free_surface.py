@@ -109,9 +109,10 @@ def test_flat_surface_keeps_the_tangential_shift_only():
 
 def test_dam_break_consistent_shift_keeps_the_particles_regular():
     """``dam_break --set shifting=consistent`` (a/10, T ~ 2): the fluid's nearest-neighbour distance stays near
-    dx (mean > 0.9 dx, std < 0.08 dx; measured 0.971 / 0.038) where the unshifted default pairs its particles
-    (measured 0.755 / 0.146: it must fail the same bound), and the surge front moves by less than 5 % (measured
-    2 %; docs/validation.md, "Stability over schemes")."""
+    dx (mean > 0.9 dx, std < 0.08 dx; measured 0.970 / 0.041 on the Riemann default, 0.971 / 0.038 on the standard
+    scheme) where the unshifted default pairs its particles (measured 0.765 / 0.147, standard 0.755 / 0.146: it
+    must fail the same bound), and the surge front moves by less than 5 % (measured 1.7 %, standard 2 %;
+    docs/validation.md, "Stability over schemes")."""
     from scipy.spatial import cKDTree
 
     import jsph

@@ -153,3 +153,32 @@ def test_dam_break_scheme_option():
             jsph.make_scene("dam_break", dx=0.05715 / 8, scheme="riemann", **{name: 0.05})
     with pytest.raises(ValidationError, match="scheme"):
         jsph.make_scene("dam_break", dx=0.05715 / 8, scheme="godunov")
+
+
+def test_gradient_through_the_riemann_terms_matches_finite_differences():
+    """d/d(c0) and d/d(velocity scale) of a scalar of one right-hand side (sum of a^2 + (d rho/dt)^2) by jax.grad
+    against central differences (float64, step 1e-6 relative): the limiter's min/max and the |grad W| quotient
+    differentiate cleanly away from their kinks (the cloud's pairs sit away from them). Tolerance 1e-6 relative:
+    the FD truncation error at this step."""
+    import jax
+
+    x, spacing, rho, m, v = _cloud()
+    n = len(x)
+    bx = Box((0, 0), (1, 1), periodic=(True, True))
+    scheme = Scheme(box=bx, layout=Layout.from_counts(n, 0),
+                    stages=wcsph_stages((RiemannContinuity(), RiemannPressureGradient()), walls=False))
+    p = Particles.create(x, spacing=spacing, density=rho, mass=m, velocity=v, kind=np.full(n, FLUID), dtype=jnp.float64)
+    nbrs = AllPairs(bx, kappa=2.0).allocate(p.position, p.h)
+
+    def loss(c0, scale):
+        params = Params.create(dim=2, c0=c0, rho0=RHO0, gamma=GAMMA, dtype=jnp.float64)
+        q, _ = scheme.rhs(p, nbrs, params, p.velocity, None)
+        q = eqx.tree_at(lambda s: s.pressure, p, q.pressure)
+        _, d = scheme.rhs(q, nbrs, params, scale * q.velocity, None)
+        return jnp.sum(d.acceleration**2) + jnp.sum(d.density_rate**2)
+
+    grad = jax.grad(loss, argnums=(0, 1))(C0, 1.0)
+    for k, (args_p, args_m, step) in enumerate((((C0 * (1 + 1e-6), 1.0), (C0 * (1 - 1e-6), 1.0), 2e-6 * C0),
+                                                ((C0, 1 + 1e-6), (C0, 1 - 1e-6), 2e-6))):
+        fd = (loss(*args_p) - loss(*args_m)) / step
+        np.testing.assert_allclose(float(grad[k]), float(fd), rtol=1e-6)

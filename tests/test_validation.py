@@ -252,7 +252,8 @@ def test_hydrostatic_pressure_profile(tmp_path):
 
 
 # ---------------------------------------------------------------- 2D dam break vs Martin & Moyce (1952)
-#: dx = a/10, T <= 3: measured signed mean +7.1 % (primary) / +8.4 % (alt), max 9.5 % / 12.8 %
+#: dx = a/10, T <= 3, the Riemann default: measured signed mean +6.6 % (primary) / +7.6 % (alt), max 9.9 % / 10.9 %
+#: (the standard scheme: +7.1 % / +8.4 %, max 9.5 % / 12.8 %)
 DB = {"n": 10, "lead_min": -0.02, "lead_max": 0.20, "max_err": 0.20}
 
 

@@ -281,7 +281,8 @@ def _check_active(scene, names):
         raise ValueError(f"--param {body[0]}: scene {scene.name!r} has no rigid body")
     if "alpha" in names and not kinds & {ArtificialViscosity, EnergyEquation}:
         raise ValueError("--param alpha: this scene was built without artificial viscosity (alpha = 0 switches the "
-                         "term off); build it with alpha > 0, e.g. --set alpha=0.05")
+                         "term off); build it with alpha > 0, e.g. --set alpha=0.05 (dam_break: with --set "
+                         "scheme=standard)")
     if "viscosity" in names and LaminarViscosity not in kinds:
         raise ValueError("--param viscosity: this scene has no laminar viscosity term")
     if "delta" in names and DensityDiffusion not in kinds:

@@ -9,6 +9,7 @@ from .free_surface import KernelGradient, PositionMoment
 from .modes import HAverage, HMode, WallBC
 from .multiphase import MultiphasePressure, MultiphaseViscosity, PhaseArtificialViscosity, PhaseDensityDiffusion
 from .pressure import CorrectedPressureGradient, DifferencePressureGradient, PressureGradient
+from .riemann import RiemannContinuity, RiemannPressureGradient
 from .shifting import ParticleShifting
 from .surface_tension import ColourGradient, CurvatureSums
 from .term import AbstractTerm
@@ -20,4 +21,5 @@ __all__ = ["ALEDensity", "ALEVelocity", "AbstractTerm", "ArtificialViscosity", "
            "CurvatureSums", "DensityDiffusion", "EnergyEquation", "HAverage", "HMode", "KernelGradient", "LaminarViscosity",
            "LaplacianMoment",
            "MultiphasePressure", "MultiphaseViscosity", "ParticleShifting", "PhaseArtificialViscosity",
-           "PhaseDensityDiffusion", "PositionMoment", "PressureGradient", "ShiftingVelocity", "Tait", "WallBC"]
+           "PhaseDensityDiffusion", "PositionMoment", "PressureGradient", "RiemannContinuity",
+           "RiemannPressureGradient", "ShiftingVelocity", "Tait", "WallBC"]

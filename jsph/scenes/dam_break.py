@@ -7,9 +7,11 @@ pressure shock). Pair scheme (``scheme``): ``riemann`` (the default) is the low-
 Zhang, Hu & Adams (2017, ``physics/riemann.py``): its interface pressure damps approaching pairs and its
 interface velocity diffuses the density, so it needs neither artificial viscosity nor delta-SPH;
 ``standard`` is the seed's scheme (continuity + delta-SPH ``delta`` = 0.1, symmetric pressure + Monaghan
-viscosity ``alpha`` = 0.02; the default before session 17). The Riemann scheme wins on every dam-break
-measure (docs/validation.md): Lobovsky's P1 impact peak (smoothed +13 % at H/60 against +49 %, no tension),
-the Martin & Moyce front (0.2-0.8 points closer), the wet-bed bore, and it costs less per step. Pressure sensors are the
+viscosity ``alpha`` = 0.02; the default before session 17). Why the Riemann scheme (docs/validation.md):
+Lobovsky's P1 impact pressure (smoothed peak settling at +13 / +17 % at H/60 / H/80, no tension after the
+impact; the standard scheme +20 / +49 %, not converging, tension to -1.6 rho g H), the Martin & Moyce front
+0.2-0.8 points closer, the wet-bed bore as close (mixed by resolution, both converging), and a cheaper step
+(no per-pair power of delta-SPH: 0.73-0.86x the standard run's time). Pressure sensors are the
 common ``probes`` option (points on the walls, e.g. the downstream wall x = L). ``shifting="consistent"``
 adds the consistent particle shift (Sun et al. 2019) with the delta+-SPH free-surface rule (Sun et al. 2017):
 a regular particle distribution instead of the pairing of the unshifted scheme (docs/validation.md,

@@ -38,7 +38,7 @@ SCHEMES = ("standard", "riemann")
 RESOLUTIONS = {"standard": (20, 40, 60, 80), "riemann": (20, 40, 60, 80)}
 
 
-def _scene(n_h: int, scheme: str = "standard"):
+def _scene(n_h: int, scheme: str = "standard", c0_factor: float = 10.0):
     import jsph
 
     dx = H / n_h
@@ -47,7 +47,7 @@ def _scene(n_h: int, scheme: str = "standard"):
     probes = ";".join(f"{L},{z}" for z in (0.003, 0.03, 0.08))
     return jsph.make_scene("dam_break", a=A, height=0.5, tank_length=TANK / A, tank_height=2.0, dx=dx,
                            probes=probes, probe_dt=2.5e-4, t_end=7.0 / T_SCALE,
-                           scheme=scheme), L
+                           scheme=scheme, c0_factor=c0_factor), L
 
 
 def _smooth(t, p, width):
@@ -73,6 +73,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--schemes", nargs="+", choices=SCHEMES, default=list(SCHEMES))
     ap.add_argument("--reuse", action="store_true", help="take the runs whose files exist from the last run")
+    ap.add_argument("--c0-factor", type=float, default=10.0,
+                    help="c0 = factor sqrt(2 g H) (default 10, the scene's; other values write validation_lobovsky_c0F.md)")
     args = ap.parse_args(argv)
     from jsph.io.hdf5 import read_probes
     from jsph.reference import read
@@ -84,9 +86,10 @@ def main(argv=None) -> int:
             "|---|---|---|---|---|---|---|---|---|",
             f"| | experiment (digitised) | | | | {exp['peak']:.2f} | | {exp['t_peak']:.2f} | {exp['min_after']:.2f} |"]
     curves = []
+    suffix = "" if args.c0_factor == 10.0 else f"_c0{args.c0_factor:g}"
     for scheme, n_h in [(sch, n) for sch in args.schemes for n in RESOLUTIONS[sch]]:
-        scene, L = _scene(n_h, scheme)
-        tag = f"H{n_h}" + ("" if scheme == "standard" else f"_{scheme}")
+        scene, L = _scene(n_h, scheme, args.c0_factor)
+        tag = f"H{n_h}" + ("" if scheme == "standard" else f"_{scheme}") + suffix
         done = os.path.exists(os.path.join(RUNS, "lobovsky", tag, f"{scene.name}.h5"))
         s = previous_run(scene, "lobovsky", tag) if args.reuse and done else run(scene, "lobovsky", tag)
         pr = read_probes(s.h5_path)
@@ -99,8 +102,9 @@ def main(argv=None) -> int:
                     f"{raw['min_after']:.2f} / {sm['min_after']:.2f} |")
         print(rows[-1], flush=True)
         curves.append((scheme, n_h, t, ps))
-    with open(os.path.join(TABLES, "validation_lobovsky.md"), "w") as fh:
-        fh.write("<!-- written by experiments/validate_lobovsky.py -->\n" + "\n".join(rows) + "\n")
+    with open(os.path.join(TABLES, f"validation_lobovsky{suffix}.md"), "w") as fh:
+        fh.write("<!-- written by experiments/validate_lobovsky.py" + (f" --c0-factor {args.c0_factor:g}" if suffix else "")
+                 + " -->\n" + "\n".join(rows) + "\n")
     import matplotlib
 
     matplotlib.use("Agg")  # a script, not a notebook
@@ -118,8 +122,8 @@ def main(argv=None) -> int:
         ax.legend(fontsize=8)
     axes[0][0].set_ylabel("p / (rho g H) at P1")
     fig.tight_layout()
-    fig.savefig(os.path.join(FIGURES, "validation_lobovsky.png"), dpi=120)
-    print("wrote docs/tables/validation_lobovsky.md and docs/figures/validation_lobovsky.png")
+    fig.savefig(os.path.join(FIGURES, f"validation_lobovsky{suffix}.png"), dpi=120)
+    print(f"wrote docs/tables/validation_lobovsky{suffix}.md and docs/figures/validation_lobovsky{suffix}.png")
     return 0
 
 

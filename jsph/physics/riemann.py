@@ -8,8 +8,8 @@ solution with the averages rho_bar = (rho_i + rho_j)/2, c_bar = (c_i + c_j)/2 gi
     U* = (U_L + U_R)/2 + (p_L - p_R) / (2 rho_bar c_bar)
     P* = (p_L + p_R)/2 + rho_bar beta (U_L - U_R) / 2,   beta = min(eta max(U_L - U_R, 0), c_bar)
 
-(the low-dissipation limiter of the paper, eta = 3: no dissipation in expansion, full acoustic
-dissipation rho c (U_L - U_R) / 2 only for a closing speed of c / eta). The equations are
+(the low-dissipation limiter of the paper, eta = 3: no dissipation in expansion, the full acoustic
+dissipation rho c (U_L - U_R) / 2 only from a closing speed of c / eta on). The equations are
 
     d rho_i / dt = 2 rho_i sum_j V_j (v_i - v*) . grad_i W_ij,   v* = U* e_ij + (vbar - Ubar e_ij)
     d v_i / dt   = -2 sum_j m_j P* / (rho_i rho_j) grad_i W_ij
@@ -31,6 +31,10 @@ Two choices of this implementation (stated, not the paper's):
   particles carry the Adami et al. 2012 extrapolated pressure, already a hydrostatic balance);
 * a wall or body neighbour enters with its own velocity (continuity and the dissipation's U_R) and its
   extrapolated pressure and density, as in the seed's terms (Zhang et al. mirror the fluid state instead).
+
+The density term reads the state's pressures: in a run they are the equation of state of the current densities
+(the previous evaluation's ``EquationOfState`` stage, or the initialisation), so the stage order of
+``wcsph_stages`` (density before the EOS) needs no extra pass.
 """
 
 from __future__ import annotations

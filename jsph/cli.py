@@ -173,6 +173,13 @@ def scene_from_case(case: dict):
     if settles and options.get("quiet_start", True) is not False:
         print(f"note: quiet start: relaxing {sc['name']}'s initial state onto the scheme's equilibrium "
               "(jsph.run.settle; --set quiet_start=false skips it)", flush=True)
+    if not sc.get("path") and "jsph_version" in case.get("case", {}):  # a resolved case written by jsph
+        from .scenes import scene_options
+        from .scenes._options import with_legacy
+
+        options, notes = with_legacy(scene_options(sc["name"]), options)
+        for line in notes:
+            print("note: " + line, flush=True)
     scene = make_scene(sc.get("path") or sc["name"], **options)  # a path: the file's scene(**options)
     params = case.get("params", {})
     if params:

@@ -140,7 +140,7 @@ def test_hydrostatic_column_is_not_diffused():
 
 
 def test_dam_break_scheme_option():
-    """``--set scheme=riemann`` builds the two Riemann terms (no delta-SPH, no artificial viscosity); setting
+    """``--set scheme=riemann`` builds the two Riemann terms (no delta-SPH, no artificial viscosity); a changed
     alpha or delta with it is a one-line error naming the parameter."""
     import jsph
     from jsph.checks import ValidationError
@@ -182,3 +182,30 @@ def test_gradient_through_the_riemann_terms_matches_finite_differences():
                                                 ((C0, 1 + 1e-6), (C0, 1 - 1e-6), 2e-6))):
         fd = (loss(*args_p) - loss(*args_m)) / step
         np.testing.assert_allclose(float(grad[k]), float(fd), rtol=1e-6)
+
+
+def test_resolved_case_files_rerun_with_their_scheme(capsys):
+    """A resolved case file of the Riemann default carries alpha / delta at their defaults: it reruns (only a
+    changed value is refused). A resolved file without the ``scheme`` option was written before it existed, when
+    the dam break ran the standard scheme: ``scene_from_case`` fills in the option's legacy value and says so.
+    A hand-written case (no [case] section) gets today's default."""
+    import jsph
+    from jsph.checks import ValidationError
+    from jsph.cli import scene_from_case
+    from jsph.io.case import case_from_scene, parse_case, to_toml
+
+    dx = 0.05715 / 8
+    names = lambda sc: [t.name for t in sc.scheme.terms()]  # noqa: E731
+    riemann = jsph.make_scene("dam_break", dx=dx)
+    case = parse_case(to_toml(case_from_scene(riemann)))
+    assert case["options"]["alpha"] == 0.02 and case["options"]["scheme"] == "riemann"
+    assert names(scene_from_case(case)) == names(riemann) == ["RiemannContinuity", "RiemannPressureGradient"]
+    old = parse_case(to_toml(case_from_scene(jsph.make_scene("dam_break", dx=dx, scheme="standard"))))
+    del old["options"]["scheme"]  # as written before session 17
+    rebuilt = scene_from_case(old)
+    assert "ArtificialViscosity" in names(rebuilt) and float(rebuilt.params.alpha) == pytest.approx(0.02)
+    assert "scheme: not in this case file" in capsys.readouterr().out
+    hand = {"scene": {"name": "dam_break"}, "options": {"dx": dx}, "params": {}, "output": {}}
+    assert names(scene_from_case(hand)) == names(riemann)
+    with pytest.raises(ValidationError, match="^alpha: not used with scheme=riemann"):
+        jsph.make_scene("dam_break", dx=dx, alpha=0.05)

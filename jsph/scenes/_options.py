@@ -39,13 +39,16 @@ NNPS_METHODS = ("adt", "all_pairs", "improved_linked_list", "linked_list")
 
 @dataclasses.dataclass(frozen=True)
 class Option:
-    """One documented scene option: default value, Python type, help line and validity check."""
+    """One documented scene option: default value, Python type, help line and validity check; ``legacy``: the
+    value that reproduces a resolved case file written before the option existed (None: the default does;
+    ``jsph.cli.scene_from_case`` fills it in for such files)."""
 
     default: Any
     type: type
     help: str
     check: Callable[[Any], bool] | None = None
     valid: str = ""
+    legacy: Any = None
 
     def parse(self, name: str, value):
         if isinstance(value, str) and self.type is not str:
@@ -64,6 +67,18 @@ class Option:
         if self.check is not None and not self.check(value):
             raise ValidationError(f"{name}: {value!r} is out of range; valid: {self.valid}")
         return value
+
+
+def with_legacy(spec: dict, options: dict) -> tuple[dict, list[str]]:
+    """(options, notes) for a resolved case file: it holds every option its scene had when it was written, so an
+    option it lacks is newer than the file, and the option's ``legacy`` value is what the file ran with."""
+    out, notes = dict(options), []
+    for key, opt in spec.items():
+        if key not in out and opt.legacy is not None:
+            out[key] = opt.legacy
+            notes.append(f"{key}: not in this case file (written before the option existed): {opt.legacy!r}, what "
+                         f"it ran with (the default is now {opt.default!r})")
+    return out, notes
 
 
 def _parse_str(s: str, typ):

@@ -91,7 +91,8 @@ OPTIONS = {
     "scheme": Option("riemann", str, "pair scheme: standard (continuity + delta-SPH, symmetric pressure + "
                      "artificial viscosity) | riemann (Zhang, Hu & Adams 2017: the low-dissipation Riemann solver "
                      "replaces delta-SPH and the artificial viscosity; physics/riemann.py)",
-                     lambda v: v in ("standard", "riemann"), "standard | riemann"),
+                     lambda v: v in ("standard", "riemann"), "standard | riemann",
+                     legacy="standard"),  # resolved case files from before session 17 ran the standard scheme
     "fine_faces": Option("+x,-y", str, "graded model: column faces kept at dx_min (comma-separated of "
                          "+x,-x,+y,-y, or 'all')", lambda v: _faces(v) is not None,
                          "'all' or a comma-separated subset of +x,-x,+y,-y"),
@@ -123,9 +124,9 @@ REFERENCE = "03_dam_break/martin_moyce_1952_surge_front_a2.25in_n2_2.csv"
 
 def build(**given) -> Scene:
     opts = resolve_options("dam_break", OPTIONS, given)
-    if opts["scheme"] == "riemann":
+    if opts["scheme"] == "riemann":  # a resolved case file carries the defaults: only a changed value is refused
         for name in ("alpha", "delta"):
-            if name in given:
+            if name in given and opts[name] != OPTIONS[name].default:
                 raise ValidationError(f"{name}: not used with scheme=riemann (its Riemann solver replaces delta-SPH "
                                       "and the artificial viscosity); leave it unset or use scheme=standard")
     a = opts["a"]

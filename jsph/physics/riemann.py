@@ -51,9 +51,9 @@ from .walls import push_axes
 LIMITER_ETA = 3.0
 
 
-def _grad_norm(g):
-    """|grad_i W_ij| = -x_ij . grad_i W_ij / r_ij (zero on masked slots and at r = 0)."""
-    return -dot(g.dx, g.grad_w) / jnp.where(g.r > 0, g.r, 1.0)
+def _along(g, vector):
+    """-x_ij . vector / r_ij: the component along e_ij = (x_j - x_i) / r_ij (0 at r = 0 for a vector that is)."""
+    return -dot(g.dx, vector) / jnp.where(g.r > 0, g.r, 1.0)
 
 
 def riemann_density_rate(pi, pj, g, gravity):
@@ -61,7 +61,7 @@ def riemann_density_rate(pi, pj, g, gravity):
     rho_bar = 0.5 * (pi.rho + pj.rho)
     c_bar = 0.5 * (pi.c + pj.c)
     jump = (pi.p - pj.p) - rho_bar * dot(gravity, g.dx)  # relative to hydrostatics
-    diffusion = pi.fluid * pj.fluid * jump * _grad_norm(g) / (rho_bar * c_bar)
+    diffusion = pi.fluid * pj.fluid * jump * _along(g, g.grad_w) / (rho_bar * c_bar)  # |grad W| = e . grad W
     return pj.m * pi.rho / pj.rho * (dot(pi.v - pj.v, g.grad_w) - diffusion)
 
 
@@ -69,7 +69,7 @@ def riemann_pressure_acceleration(pi, pj, g, eta=LIMITER_ETA):
     """One pair's -m_j 2 P* / (rho_i rho_j) grad_i W_ij, shape [d] (free-slip side walls j: normal part)."""
     rho_bar = 0.5 * (pi.rho + pj.rho)
     c_bar = 0.5 * (pi.c + pj.c)
-    closing = -dot(pi.v - pj.v, g.dx) / jnp.where(g.r > 0, g.r, 1.0)  # U_L - U_R: > 0 approaching
+    closing = _along(g, pi.v - pj.v)  # U_L - U_R: > 0 approaching
     beta = jnp.minimum(eta * jnp.maximum(closing, 0.0), c_bar)
     p_star2 = pi.p + pj.p + rho_bar * beta * closing
     return push_axes(pj, -pj.m * p_star2 / (pi.rho * pj.rho) * g.grad_w)

@@ -7,7 +7,9 @@ Run pinned to one core (``taskset -c 1``): CPU times are ``time.process_time`` o
         r0/dx = 10, 20, 30 and the graded models at r0/dx_min = 20 (``run --res 20 --graded 2 --h-mode fixed``:
         graded + variable h, ``--h-mode constant``: graded + one constant h); error = |y_c(3) - 1.0813| / 1.0813
         (Hysing's finest-grid value) and, as a shape measure, |c_min - 0.9013| / 0.9013. Writes
-        docs/tables/bubble_speed_accuracy.md and docs/figures/bubble_speed_accuracy.png.
+        docs/tables/bubble_speed_accuracy.md and docs/figures/bubble_speed_accuracy.png; and the bubble_3d runs
+        (``run --scene bubble_3d --res 5 --t-end 1`` [--graded 2 --h-mode fixed|constant], ``--res 4``) against
+        the finest uniform one (no 3D reference series here): docs/tables/bubble_speed_accuracy_3d.md.
     taskset -c 1 python experiments/bubble_study.py stability [--t-end 0.6]
         A TC1-like bubble (r0/dx = 10, mu 10/1, sigma 24.5) at density ratio 1, 10, 100, 1000 (rho_light =
         1000/ratio) x formulation (single: the single-phase terms across the interface; multiphase) x
@@ -95,6 +97,48 @@ def speed_accuracy(a):
     text += "\n\nGraded runs against the uniform run at the same dx(_min):\n\n" + md_table(
         ["run", "model", "CPU / uniform CPU", "y_c(3) err %", "uniform y_c(3) err %"], ref_rows)
     _write("bubble_speed_accuracy", text, "python experiments/bubble_study.py speed_accuracy")
+    speed_accuracy_3d()
+
+
+T3D = 1.0  # the 3D runs' common end (``validate_bubble.py run --scene bubble_3d ... --t-end 1``)
+
+
+def speed_accuracy_3d():
+    """bubble_3d (no published 3D series here): every run against the finest uniform one at t = 1, the
+    centroid height y_c(1) and the rise velocity averaged over the acoustic period at t = 1 (the ringing
+    the 2D table filters the same way), with the CPU time relative to the uniform run at the same dx(_min)."""
+    from validate_bubble import acoustic_period, period_average
+
+    runs = {}
+    for path in sorted(glob.glob(os.path.join(RUNS, "bubble", "bubble_3d_r*", "*.h5"))):
+        tag = os.path.basename(os.path.dirname(path))
+        d, info = _run_info(path)
+        if not info or d["time"][-1] < T3D - 1e-3:
+            continue
+        t = d["time"]
+        v = period_average(t, d["bubble_rise_velocity"], acoustic_period(path))
+        runs[tag] = dict(res=float(tag.split("_r")[1].split("_")[0]), info=info,
+                         y=float(np.interp(T3D, t, d["bubble_centroid"][:, -1])),
+                         v=float(np.interp(T3D, t, v)), vmax=float(np.max(v)),
+                         model="uniform" if "_g" not in tag else ("graded + variable h" if tag.endswith("fixed")
+                                                                  else "graded + constant h"))
+    uniform = {r["res"]: (tag, r) for tag, r in runs.items() if r["model"] == "uniform"}
+    if not uniform:
+        return
+    ref_tag, ref = uniform[max(uniform)]
+    rows = []
+    for tag, r in sorted(runs.items(), key=lambda kv: (-kv[1]["res"], kv[1]["model"])):
+        same = uniform.get(r["res"])
+        rise, ref_rise = r["y"] - 0.5, ref["y"] - 0.5  # the bubble starts at z = 0.5
+        rows.append([tag, r["model"], r["info"]["n_fluid"], r["info"]["steps"], r["info"]["cpu_time"],
+                     r["info"]["cpu_time"] / same[1]["info"]["cpu_time"] if same else float("nan"),
+                     r["y"], 100 * (rise - ref_rise) / ref_rise, r["v"], 100 * (r["v"] - ref["v"]) / ref["v"],
+                     100 * (r["vmax"] - ref["vmax"]) / ref["vmax"]])
+    text = (f"bubble_3d (TC1 fluids in a 1 x 1 x 2 box) to t = {T3D:g}, every run against the finest uniform run "
+            f"({ref_tag}): rise = y_c(1) - 0.5; v averaged over the box's acoustic period (2H/c0).\n\n" + md_table(
+                ["run", "model", "fluid", "steps", "CPU s", "CPU / uniform at the same dx", "y_c(1)",
+                 "rise vs finest uniform %", "v(1)", "v(1) vs finest %", "v_max vs finest %"], rows))
+    _write("bubble_speed_accuracy_3d", text, "python experiments/bubble_study.py speed_accuracy")
 
 
 def _fragments(x, spacing, light):

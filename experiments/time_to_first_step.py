@@ -8,6 +8,8 @@ pinned core when run under ``taskset -c 1``. Writes docs/tables/time_to_first_st
 
     taskset -c 1 python experiments/time_to_first_step.py                       # every built-in scene
     taskset -c 1 python experiments/time_to_first_step.py dam_break taylor_green  # some
+    taskset -c 1 python experiments/time_to_first_step.py --old /tmp/wt_prev     # and a previous checkout's
+                                                                                 # times, interleaved scene by scene
 """
 
 from __future__ import annotations
@@ -25,9 +27,11 @@ def _dt(scene: str) -> float:
     return float(jsph.make_scene(scene).dt)
 
 
-def _run(scene: str, t_end: float, cache: str) -> float:
+def _run(scene: str, t_end: float, cache: str, tree: str | None = None) -> float:
     with tempfile.TemporaryDirectory() as out:
         env = {**os.environ, "JSPH_COMPILE_CACHE": cache, "JAX_PLATFORMS": "cpu"}
+        if tree:  # that checkout's jsph first on the path
+            env["PYTHONPATH"] = os.pathsep.join([tree] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "jsph.cli", "run", scene, "--t-end", repr(t_end), "--frames", "1",
                         "--no-progress", "--out", out], env=env, check=True, capture_output=True, text=True)
@@ -37,14 +41,29 @@ def _run(scene: str, t_end: float, cache: str) -> float:
 def main(argv=None) -> int:
     from jsph.scenes import scene_names
 
-    scenes = (sys.argv[1:] if argv is None else argv) or scene_names()
-    rows = ["| scene | cold [s] | warm [s] | warm / cold |", "|---|---|---|---|"]
+    args = list(sys.argv[1:] if argv is None else argv)
+    old = None
+    if "--old" in args:
+        k = args.index("--old")
+        old = os.path.abspath(args[k + 1])
+        del args[k:k + 2]
+    scenes = args or scene_names()
+    if old:
+        rows = ["| scene | cold [s] | warm [s] | warm / cold | previous cold [s] | previous warm [s] | cold / previous |",
+                "|---|---|---|---|---|---|---|"]
+    else:
+        rows = ["| scene | cold [s] | warm [s] | warm / cold |", "|---|---|---|---|"]
     for scene in scenes:
         t_end = 3 * _dt(scene)
-        with tempfile.TemporaryDirectory() as cache:
-            cold = _run(scene, t_end, cache)
-            warm = _run(scene, t_end, cache)
-        rows.append(f"| {scene} | {cold:.1f} | {warm:.1f} | {warm / cold:.2f} |")
+        times = {}
+        for tree in ([None, old] if old else [None]):  # this checkout first, then the previous one, per scene
+            with tempfile.TemporaryDirectory() as cache:
+                times[tree] = (_run(scene, t_end, cache, tree), _run(scene, t_end, cache, tree))
+        cold, warm = times[None]
+        row = f"| {scene} | {cold:.1f} | {warm:.1f} | {warm / cold:.2f} |"
+        if old:
+            row += f" {times[old][0]:.1f} | {times[old][1]:.1f} | {cold / times[old][0]:.2f} |"
+        rows.append(row)
         print(rows[-1], flush=True)
     path = os.path.join(os.path.dirname(__file__), "..", "docs", "tables", "time_to_first_step.md")
     with open(path, "w") as fh:

@@ -1,6 +1,7 @@
 """Rising bubbles (Hysing et al. 2009) against the reference: runs, table and figure.
 
     taskset -c 1 python experiments/validate_bubble.py run --scene hysing_tc1 --res 10 [--graded 2 --h-mode fixed]
+        [--growth 1.15]   (graded models: the layers' spacing growth; tag ..._g2x1.15_fixed)
     python experiments/validate_bubble.py report
 
 ``run`` simulates one case (r0/dx = res) into results/validation/bubble/<tag>/ and records its CPU time
@@ -32,7 +33,7 @@ TC1_TABLE = {"c_min": 0.9013, "t_c_min": 1.9041, "v_max": 0.2417, "t_v_max": 0.9
 def tag_of(a) -> str:
     t = f"{a.scene}_r{a.res:g}"
     if a.graded > 1:
-        t += f"_g{a.graded:g}_{a.h_mode}"
+        t += f"_g{a.graded:g}" + (f"x{a.growth:g}" if getattr(a, "growth", 0) else "") + f"_{a.h_mode}"
     return t
 
 
@@ -45,6 +46,8 @@ def do_run(a):
     opts = {"dx": 0.25 / a.res}
     if a.graded > 1:
         opts.update(graded=a.graded, h_mode=a.h_mode, nnps="adt")
+        if a.growth:
+            opts["growth"] = a.growth
     if a.t_end:
         opts["t_end"] = a.t_end
     scene = jsph.make_scene(a.scene, **opts)
@@ -245,6 +248,8 @@ def main(argv=None):
     r.add_argument("--h-mode", default="fixed")
     r.add_argument("--t-end", type=float, default=0.0)
     r.add_argument("--frames", type=int, default=150)
+    r.add_argument("--growth", type=float, default=0.0, help="graded models: spacing growth per layer (0: the "
+                   "scene's 1.1; a larger one reaches the stretching ratio in a smaller box)")
     sub.add_parser("report")
     a = ap.parse_args(argv)
     do_run(a) if a.cmd == "run" else report(a)

@@ -343,6 +343,23 @@ def test_overflow_recovered_same_result(how, reference_tgv, tmp_path, monkeypatc
         np.testing.assert_allclose(a[k], b[k], rtol=1e-11, atol=1e-11, err_msg=k)
 
 
+def test_start_state_outgrowing_host_counts_is_rebuilt(reference_tgv, tmp_path, monkeypatch):
+    """Host counts below the device build's (never the case, ``_host_counts`` has a margin; forced here): the
+    start state's own build overflows, so the run's start reallocates from a measured search and recomputes
+    the start state before any step; frames as in the run that never overflowed."""
+    from jsph.neighbors._cell_list import AbstractCellList
+
+    scene, ref = reference_tgv
+    _allocate_with(monkeypatch, slack=3.0)
+    monkeypatch.setattr(AbstractCellList, "_host_counts", lambda self, x, h: np.ones(len(x), np.int32))
+    s = run_quiet(scene, str(tmp_path), t_end=60 * scene.dt, n_frames=6)
+    assert s.n_reallocations == 1 and s.stopped is None and s.n_steps == ref.n_steps
+    a, _ = _final(s.h5_path)
+    b, _ = _final(ref.h5_path)
+    for k in a:  # K differs (3 from the forced counts, then grown from the measured ones): round-off only
+        np.testing.assert_allclose(a[k], b[k], rtol=1e-11, atol=1e-11, err_msg=k)
+
+
 def test_overflow_mid_run_by_compression(tmp_path):
     """Two fluid blocks driven into each other compress the fluid: neighbour counts grow past the
     allocated K during the run; the run reallocates and finishes without a blow-up."""

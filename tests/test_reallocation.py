@@ -167,3 +167,56 @@ def test_allocate_unbuilt_has_the_capacities_and_rebuilds_to_the_same_list(metho
     assert np.array_equal(np.asarray(rebuilt.tail_idx), np.asarray(built.tail_idx))
     tiny = search.allocate(x, h, max_neighbors=3, built=False)  # a K too small is flagged, as when built
     assert int(tiny.overflow) & OVERFLOW_NEIGHBORS
+
+
+# ---- host-side counts for the run's start (``jsph/neighbors/_host_counts.py``) ---------------------------
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("periodic", [False, True])
+@pytest.mark.parametrize("f32", [True, False])
+def test_host_counts_equal_the_device_build(dim, periodic, f32):
+    """One h: the cKDTree radius counts are the device build's counts exactly (random points: no pair within
+    round-off of the cut-off), periodic axes by minimum image (one axis periodic, the others walls)."""
+    rng = np.random.default_rng(dim + 2 * periodic)
+    box = Box([0.0] * dim, [1.0] * dim, periodic=[periodic] + [False] * (dim - 1))
+    n = 1500 if dim == 2 else 2500
+    x = rng.uniform(0, 1, (n, dim)).astype(np.float32 if f32 else np.float64)
+    h = np.full(n, 0.03 if dim == 2 else 0.06, x.dtype)
+    search = make_search("improved_linked_list", box, skin=SKIN)
+    host = search._host_counts(x, h)
+    device = np.asarray(search.allocate(x, h).counts())
+    assert host is not None and host.dtype == np.int32
+    assert np.array_equal(host, device)
+
+
+def test_host_counts_never_below_the_device_at_ties_and_none_for_variable_h():
+    """A lattice whose cut-off is exactly a lattice distance (the device's strict < drops those pairs): the host
+    counts them (its radius is 1e-6 longer), never fewer; variable h and the ADT leave counting to the device."""
+    dx = 0.25
+    g = np.arange(8) * dx
+    x = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
+    h = np.full(len(x), dx)  # kappa h = 2 dx exactly
+    search = make_search("improved_linked_list", Box([0.0, 0.0], [2.0, 2.0]))
+    host, device = search._host_counts(x, h), np.asarray(search.allocate(x, h).counts())
+    assert np.all(host >= device) and np.any(host > device)
+    xv, hv = _points()
+    assert make_search("improved_linked_list", BOX, skin=SKIN)._host_counts(xv, hv) is None
+    assert make_search("adt", BOX, skin=SKIN)._host_counts(xv, np.full(len(xv), 0.025)) is None
+
+
+def test_allocate_unbuilt_cell_list_compiles_no_search(monkeypatch):
+    """``allocate(built=False)`` of a cell list with one h runs no device search (no stage 1, no stage 2) and
+    sizes the list as the built allocation does (same capacities, tiers and needs)."""
+    x = np.random.default_rng(3).uniform(0, 1, (2000, 2))
+    h = np.full(len(x), 0.025)
+    search = make_search("improved_linked_list", BOX, skin=SKIN)
+    built = search.allocate(x, h, tiers=2)
+
+    def refuse(*a, **k):
+        raise AssertionError("the host ran a search stage")
+
+    monkeypatch.setattr(base, "_pairs_jit", refuse)
+    monkeypatch.setattr(base, "_compact_jit", refuse)
+    stale = search.allocate(x, h, tiers=2, built=False)
+    assert stale.capacity == built.capacity and stale.tiers == built.tiers
+    assert np.array_equal(np.asarray(stale.need), np.asarray(built.need))

@@ -77,4 +77,9 @@ def init_run(scene, t_end: float | None = None):
         n_realloc += 1
     check_list_memory(scene, nbrs, f"running {scene.name}")
     state = _start(scheme, search, scene.stepper, tuple(scene.motions), p0, nbrs, params)
+    while int(state.nbrs.overflow):  # host-sized capacities the start's own build outgrew: measure, rebuild
+        nbrs = search.reallocate(p0.position, h0, eqx.tree_at(lambda nb: nb.overflow, nbrs, state.nbrs.overflow))
+        n_realloc += 1
+        check_list_memory(scene, nbrs, f"running {scene.name}")
+        state = _start(scheme, search, scene.stepper, tuple(scene.motions), p0, nbrs, params)
     return state, n_realloc

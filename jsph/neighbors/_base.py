@@ -74,6 +74,11 @@ class AbstractNeighborSearch(eqx.Module):
     def _check_host(self, position: np.ndarray, h: np.ndarray):
         """Host: method-specific input checks (raise ValueError)."""
 
+    def _host_counts(self, position: np.ndarray, h: np.ndarray) -> np.ndarray | None:
+        """Host: the exact neighbour counts [N] (never below the device build's) where the method's capacities
+        need no device run to be known (``allocate(built=False)`` then compiles no search); default None."""
+        return None
+
     # ---- shared machinery ----------------------------------------------------------------
     def cutoff(self, hi, hj):
         """Pair cut-off kappa * h_ij (without skin)."""
@@ -93,10 +98,14 @@ class AbstractNeighborSearch(eqx.Module):
         ``built=False``: the capacities only, as a stale list (no entries, rebuilt by the first ``build`` or
         ``update``) for a caller that rebuilds it at once (the run's start state does): stage 2 is then not
         compiled on the host (~1 s at the default dam break); the overflow bits are those of the counts.
+        Methods whose capacities are host-measured count on the host too (``_host_counts``: the cell lists
+        for one h), so that no device search is compiled here at all; the caller checks its build's bits.
         """
         position, h, pos_np, h_np = self._host_inputs(position, h)
         capacity = self._initial_capacity(pos_np, h_np) if _capacity is None else _capacity
-        capacity, data, counts = self._stage1_until_fits(position, h, pos_np, h_np, capacity, slack, fit=fit)
+        counts = self._host_counts(pos_np, h_np) if not built and _capacity is None else None
+        if counts is None:
+            capacity, data, counts = self._stage1_until_fits(position, h, pos_np, h_np, capacity, slack, fit=fit)
         c_max = int(np.max(counts, initial=0))
         k = max_neighbors or max(1, int(math.ceil(c_max * slack)))
         if max_neighbors is None and k_multiple > 1:

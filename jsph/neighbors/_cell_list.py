@@ -36,6 +36,7 @@ from ._cell_grid import (
     max_cell_occupancy,
     sort_into_cells,
 )
+from ._host_counts import uniform_h_counts
 from ._list import OVERFLOW_CELL, OVERFLOW_CELL_SIZE
 
 #: largest cell capacity served by the block path (one 32-bit word per particle and cell)
@@ -62,6 +63,10 @@ class AbstractCellList(AbstractCandidateSearch):
         shape, edge = grid_spec(self.box, cell_size)
         occ = max_cell_occupancy(self.box, position, shape, edge)
         return self._checked((self._with_slack(occ), cell_size), shape)
+
+    def _host_counts(self, position, h):
+        """The counts for one h on the host (the cell edge and occupancy are measured here already)."""
+        return uniform_h_counts(self.box, position, h, self.kappa, self.skin)
 
     def _checked(self, capacity, shape):
         """The grid spans the whole box: refuse grids whose slot table would not fit int32."""

@@ -13,15 +13,29 @@ normal axis alone for a side-wall row), and the pressure terms multiply neighbou
 (``push_axes``). A continuum free-slip wall exerts normal stress only; the dummy particles' pressure has a
 tangential part from their lattice (a particle sliding past them is pushed to and fro), which at the
 hydrostatic pressure of the Hysing box held the flow along the side walls back (docs/multiphase.md).
+
+Per neighbouring phase (multiphase scenes, ``WallBoundary(per_phase=True)``; issue 10): the sums above are
+taken over the fluid neighbours of each material m separately, so that a wall particle has one state per
+phase, p_w^m (the extrapolation of phase m's own pressure, with its own density in the hydrostatic term),
+rho_w^m = EOS_m^-1(p_w^m), the mass rho0_m V_w (V_w the wall particle's own volume) and phase m's sound
+speed; a fluid particle of material m then sees a wall particle as a particle of its own phase
+(``phase_wall_view``; its viscosity mu_m too). Summed over all phases together, a wall row next to the
+interface mixes the light phase's pressures into the heavy phase's extrapolation without the heavy density's
+hydrostatic correction (an error of order (rho_heavy - rho_light) g h at the contact line), and a light
+particle at a no-slip wall met the liquid's viscosity in the pair mean. Where a wall row has no neighbour
+of phase m, no particle of phase m sees it (the lists are symmetric): its combined state stands in.
 """
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax.numpy as jnp
 
 
 #: auxiliary field [N, d]: the axes along which each particle's pressure pushes its neighbours (see above)
 WALL_PUSH_AXES = "wall_push_axes"
+#: auxiliary field [N, M, 2]: per wall/body row and material m, (rho_w^m, p_w^m) (see above)
+WALL_PHASE = "wall_phase"
 
 
 def push_axes(pj, force):
@@ -50,6 +64,38 @@ def wall_sums(pi, pj, g):
     """One (wall i, particle j) pair's contributions: (W, p W, rho x W [d], v W [d]) from fluid j."""
     w = g.w * pj.fluid
     return w, pj.p * w, pj.rho * g.dx * w, pj.v * w
+
+
+def phase_wall_sums(pi, pj, g, n_materials: int):
+    """One (wall i, particle j) pair's contributions per material of j: (W [M], p W [M], rho x W [M, d])."""
+    w = g.w * pj.fluid * (pj.material == jnp.arange(n_materials)).astype(g.w.dtype)
+    return w, pj.p * w, (pj.rho * w)[:, None] * g.dx
+
+
+def phase_wall_pressure(sums, gravity, wall_acceleration, p_combined):
+    """p_w^m [n_rows, M] from ``phase_wall_sums`` (the combined p_w where a row has no neighbour of phase m)."""
+    sw, spw, srxw = sums
+    has = sw > 0
+    head = jnp.sum((gravity - wall_acceleration)[:, None, :] * srxw, axis=-1)
+    return jnp.where(has, (spw + head) / jnp.where(has, sw, 1.0), p_combined[:, None])
+
+
+def phase_wall_view(pi, pj, params):
+    """Neighbour j as fluid row i's phase sees it: a wall/body row with per-phase states (``WALL_PHASE``)
+    takes phase m = material of i's density, pressure, mass, sound speed and viscosity (its material index and
+    velocities stay, so the same-phase masks and the wall's ghost velocity are unchanged)."""
+    table = pj.aux.get(WALL_PHASE)
+    if table is None:
+        return pj
+    wall = (pj.fluid == 0) & (pj.m > 0)  # the padded dummy row has no mass
+    k = pi.material
+    rho_k, rho0_k = table[k, 0], params.rho0[k]
+    rho = jnp.where(wall, rho_k, pj.rho)
+    p = jnp.where(wall, table[k, 1], pj.p)
+    m = jnp.where(wall, rho0_k * pj.m / pj.rho0, pj.m)  # rho0_k V_w (V_w = m_w / rho0_w, the wall's own volume)
+    c = jnp.where(wall, params.c0[k] * (rho_k / rho0_k) ** (0.5 * (params.gamma[k] - 1.0)), pj.c)  # Tait's c
+    mu = jnp.where(wall, params.viscosity[k], pj.mu)
+    return eqx.tree_at(lambda v: (v.rho, v.p, v.m, v.c, v.mu), pj, (rho, p, m, c, mu))
 
 
 def wall_state(sums, gravity, wall_acceleration, wall_velocity, no_slip: bool, p_background=0.0):

@@ -69,6 +69,12 @@ def options_for(case: BubbleCase) -> dict:
         "formulation": Option("multiphase", str, "multiphase (Hu & Adams 2006 pressure and viscosity, same-phase "
                               "delta-SPH) | single (the single-phase terms applied across the interface)",
                               lambda v: v in ("multiphase", "single"), "multiphase | single"),
+        "wall_phases": Option("per_phase", str, "wall state: per_phase (Adami's extrapolation per neighbouring "
+                              "phase: each phase sees the walls as its own fluid, pressure line, density and "
+                              "viscosity) | together (one state from all fluid neighbours: ~15 % cheaper per step, the "
+                              "same to round-off where the light phase never reaches a wall)",
+                              lambda v: v in ("per_phase", "together"), "per_phase | together",
+                              legacy="together"),  # resolved case files from before session 19 ran "together"
         "viscosity_mean": Option("harmonic", str, "pair viscosity across the interface: harmonic (Hu & Adams 2006) "
                                  "| arithmetic", lambda v: v in ("harmonic", "arithmetic"), "harmonic | arithmetic"),
         "delta": Option(0.1, float, "delta-SPH coefficient, within each phase (0 = off)", lambda v: 0 <= v <= 1,
@@ -194,7 +200,7 @@ def build_bubble(case: BubbleCase, given: dict):
     terms = scene_terms(opts)
     inner = (tuple(lo), tuple(hi)) if free_slip and opts["side_push"] == "normal" else ()
     stages = multiphase_stages(terms, walls=not case.periodic, surface_tension=True, free_slip=free_slip,
-                               inner=inner)
+                               inner=inner, per_phase_walls=opts["wall_phases"] == "per_phase")
     nf, dx_min = b.n_fluid, b.dx
 
     def diagnostics(frame):
@@ -206,8 +212,14 @@ def build_bubble(case: BubbleCase, given: dict):
         return bubble_summary(read_diagnostics(path), case.name)
 
     u_ref = math.sqrt(g * 2 * r0) if g > 0 else math.sqrt(sigma / (rho1 * r0))
-    return b.build(t_end=case.t_end, u_ref=u_ref, alpha=opts["alpha"], delta=opts["delta"], surface_tension=sigma,
-                   terms=terms, stages=stages, diagnostics=diagnostics, validate=validate)
+    scene = b.build(t_end=case.t_end, u_ref=u_ref, alpha=opts["alpha"], delta=opts["delta"], surface_tension=sigma,
+                    terms=terms, stages=stages, diagnostics=diagnostics, validate=validate)
+    if g <= 0:  # a droplet at rest keeps its lattice
+        return scene
+    from ._scene import DISORDER_SLACK  # a rising bubble disorders the lattice: hysing_tc1's largest count grew
+    # from 20 to 28 (K = 25 overflowed at t = 0.32 s: one reallocation, a second compile); K = 30 holds to t = 3
+
+    return dataclasses.replace(scene, neighbor_slack=DISORDER_SLACK)
 
 
 def scene_terms(opts: dict) -> tuple:

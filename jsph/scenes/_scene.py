@@ -43,8 +43,9 @@ class Scene:
     the initial state) and the search's own capacities (``jsph.run.rollout``, ``run_batch`` and ``calibrate``
     take theirs as an argument, default 1.5). Default 1.25; ``DISORDER_SLACK`` = 1.5 where the flow disorders
     the initial lattice: from a lattice count of 20 the default dam break and Taylor-Green runs outgrew K = 25
-    early and reallocated once (a second full compile), with K = 30 they do not. Pair work grows with K, so
-    scenes that keep their lattice keep 1.25. neighbor_tiers: 2 lets the driver split the list into two tiers
+    early and reallocated once (a second full compile), with K = 30 they do not; so did hysing_tc1 (its
+    largest count grows 20 -> 28 as the bubble rises: the rising-bubble scenes take 1.5 since session 19).
+    Pair work grows with K, so scenes that keep their lattice keep 1.25. neighbor_tiers: 2 lets the driver split the list into two tiers
     where that saves pair work (``jsph.neighbors._tiers``), 1 keeps one [N, K] matrix, "auto" (default) takes 2
     for runs of >= 5e7 particle-steps (``driver.chunk.TIERS_MIN_PARTICLE_STEPS``: the tiers compile longer).
     """

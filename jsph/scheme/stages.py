@@ -27,7 +27,8 @@ from ..physics.free_surface import (GRADIENT_CORRECTION, KERNEL_GRADIENT, SURFAC
 from ..physics.pairs import pair_sum
 from ..physics.term import AbstractTerm, total
 from ..physics.viscous_correction import LAPLACIAN_MOMENT, VISCOUS_CORRECTION, viscous_correction
-from ..physics.walls import WALL_PUSH_AXES, side_wall_axes, wall_state, wall_sums
+from ..physics.walls import (WALL_PHASE, WALL_PUSH_AXES, phase_wall_pressure, phase_wall_sums, phase_wall_view,
+                             side_wall_axes, wall_state, wall_sums)
 from .context import DERIVATIVE_FIELDS, Context
 
 
@@ -93,7 +94,13 @@ class PairStage(AbstractStage):
         pi = view.rows(rows)
         groups = self._groups()
 
+        # terms that see wall rows (neighbours "all") see them as their row's phase; the others never do
+        phase_walls = (WALL_PHASE in ctx.aux and self.rows == "fluid"
+                       and any(t.neighbours == "all" for t in self.terms))
+
         def per_pair(a, b, g):
+            if phase_walls:  # a wall row as the fluid row's phase sees it
+                b = phase_wall_view(a, b, params)
             vals = {k: [] for k in groups}
             for i, t in enumerate(self.terms):
                 vals[(t.produces, i if _has_row_scale(t) else None)].append(t.masked_pair(a, b, g, params))
@@ -152,10 +159,14 @@ class WallBoundary(AbstractStage):
     ``inner``: the tank's inner box (lo, hi) (with ``free_slip``): the side-wall rows (outside it on one
     free-slip axis only; corners excluded) then push the fluid along that axis alone: aux ``wall_push_axes``,
     read by the pressure terms (``physics.walls.push_axes``), so the free-slip walls exert no tangential
-    force at all."""
+    force at all.
+
+    ``per_phase``: the wall state per neighbouring phase as well (aux ``wall_phase``, ``physics/walls.py``):
+    a fluid row of material m then sees each wall row as a particle of phase m (``PairStage``)."""
 
     free_slip: tuple = eqx.field(static=True, default=())
     inner: tuple = eqx.field(static=True, default=())
+    per_phase: bool = eqx.field(static=True, default=False)
 
     def __check_init__(self):
         for region in self.free_slip:
@@ -169,8 +180,9 @@ class WallBoundary(AbstractStage):
         return ("boundary",)
 
     def describe(self) -> str:
-        return "WallBoundary" + (f"(free_slip={list(self.free_slip)}, normal push: {bool(self.inner)})"
-                                 if self.free_slip else "")
+        opts = ([f"free_slip={list(self.free_slip)}", f"normal push: {bool(self.inner)}"] if self.free_slip else [])
+        opts += ["per phase"] if self.per_phase else []
+        return "WallBoundary" + (f"({', '.join(opts)})" if opts else "")
 
     def _slip_rows(self, x):
         """[n_rows] bool: rows in a free-slip side region (outside [lo, hi] on its axis)."""
@@ -202,7 +214,19 @@ class WallBoundary(AbstractStage):
         aux = ctx.aux
         if self.free_slip and self.inner:
             aux = {**aux, WALL_PUSH_AXES: side_wall_axes(p.position, lay.n_fluid, self.free_slip, self.inner)}
+        if self.per_phase:
+            aux = {**aux, WALL_PHASE: self._phase_table(scheme, view, geom, ctx, params, rows, p_w)}
         return ctx.replace(particles=p, v_visc=ctx.v.at[rows].set(v_ghost), aux=aux)
+
+    def _phase_table(self, scheme, view, geom, ctx, params, rows, p_w):
+        """[N, M, 2] (rho_w^m, p_w^m) on the wall/body rows, zero on the fluid rows (the pair terms derive the
+        mass rho0_m V_w and Tait's sound speed from them, ``physics.walls.phase_wall_view``)."""
+        n_mat = params.rho0.shape[0]
+        sums = pair_sum(lambda a, b, g: phase_wall_sums(a, b, g, n_mat), view.rows(rows), view.pad(), geom)
+        p_m = phase_wall_pressure(sums, params.gravity, ctx.wall_acceleration, p_w)  # [n_rows, M]
+        rho_m = scheme.eos.density(p_m, params.rho0, params.c0, params.gamma, params.background_pressure)
+        table = jnp.stack([rho_m, p_m], axis=-1)
+        return jnp.zeros((scheme.layout.n,) + table.shape[1:], table.dtype).at[rows].set(table)
 
 
 class BodyLoads(AbstractStage):

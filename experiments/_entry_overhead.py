@@ -11,6 +11,8 @@ its CPU time (``time.process_time`` around ``jsph.simulate``) minus its time ste
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import json
 import os
 import subprocess

@@ -15,6 +15,8 @@ host callback for diagnostics, and timing that separates compilation from time s
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import math
 import time
 

@@ -15,6 +15,8 @@ sequential runs are reported after 20 steps and at the end. Writes docs/tables/b
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import argparse
 import json
 import os

@@ -11,6 +11,8 @@ where the scene has one) come from its summary. Writes ``docs/tables/bench_cli_a
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import argparse
 import json
 import os

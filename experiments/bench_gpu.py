@@ -26,6 +26,8 @@ the table says backend cpu. Writes OUT/gpu_bench.md and OUT/gpu_bench.csv after 
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import argparse
 import csv
 import json

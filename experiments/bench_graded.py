@@ -25,6 +25,8 @@ pinned to one core: CPU time, compile time, reallocations and the front error ag
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import argparse
 import json
 import os

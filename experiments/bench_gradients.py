@@ -18,6 +18,8 @@ Writes docs/tables/grad_memory_time.csv and .md (see docs/gradients.md).
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import argparse
 import json
 import os

@@ -47,6 +47,8 @@ tables and the measured ratios against the issue's targets.
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import argparse
 import importlib.util
 import json

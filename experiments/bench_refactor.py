@@ -13,6 +13,8 @@ as a separate row, with its adaptive step. Writes docs/tables/bench_refactor.md.
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import argparse
 import json
 import os

@@ -17,6 +17,8 @@ Writes docs/tables/bench_solver.md (shown by docs/benchmarks.md).
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import argparse
 import json
 import os

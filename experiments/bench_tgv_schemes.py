@@ -14,6 +14,8 @@ Writes docs/tables/bench_tgv_schemes.md (shown by docs/benchmarks.md).
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import os
 import statistics
 import sys

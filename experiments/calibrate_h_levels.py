@@ -14,6 +14,8 @@ docs/figures/calib_h_levels.png.
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import argparse
 import os
 import time

@@ -12,6 +12,8 @@ docs/tables/calib_tgv_summary.md and docs/figures/calib_tgv.png.
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import argparse
 import json
 import os

@@ -41,6 +41,8 @@ Outputs: docs/figures/vh_cost_accuracy_<scene>.png, docs/tables/vh_cost_accuracy
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import argparse
 import csv
 import math

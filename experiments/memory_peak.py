@@ -12,6 +12,8 @@ above is the intended margin). Writes docs/tables/memory_peak.md.
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import os
 import re
 import resource

@@ -19,6 +19,8 @@ called again and again from the previous chunk's final frame). Recorded per chun
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import argparse
 import csv
 import math

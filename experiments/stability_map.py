@@ -43,6 +43,8 @@ sets have < 2500 particles).
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import argparse
 import csv
 import math

@@ -7,6 +7,8 @@ Each validation script runs jsph scenes at a few resolutions, prints its numbers
 
 from __future__ import annotations
 
+import _timing_env  # noqa: F401,I001  (first: no persistent compilation cache in timed runs)
+
 import math
 import os
 import platform

@@ -8,9 +8,8 @@ liquid (rho 1000, mu 10) below y = 1, the light phase above (rho 100, mu 1: TC1'
 sigma = 0 (a flat interface has no curvature), g = 0.98. Start: each layer in its own hydrostatic state
 (p linear in y with the layer's weight, rho = EOS^-1(p) per phase), at rest. The exact solution stays at rest,
 so the fluid's largest speed is the spurious current; it is reported over 0..t_end with the wall state per
-phase (the multiphase scenes' default since session 19) and with one state from all fluid neighbours
-(``multiphase_stages(per_phase_walls=False)``, the former treatment), and where it occurs (the side walls at
-the interface: the contact line). Writes docs/tables/stratified_walls.md.
+phase (``--set wall_phases=per_phase``) and with one state from all fluid neighbours (``together``, the bubble
+scenes' default), at the contact line (the side walls at the interface), in the tank's centre and overall. Writes docs/tables/stratified_walls.md.
 """
 
 from __future__ import annotations

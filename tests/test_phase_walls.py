@@ -24,7 +24,8 @@ Y_I, TOP = 1.0, 2.0  # interface height, top of the box
 
 
 def _two_layer(dx=0.05):
-    scene = jsph.make_scene("hysing_tc1", dx=dx, dtype="float64", time_step="fixed", sigma=0.0)
+    scene = jsph.make_scene("hysing_tc1", dx=dx, dtype="float64", time_step="fixed", sigma=0.0,
+                            wall_phases="per_phase")
     p, params, nf = scene.particles, scene.params, scene.scheme.n_fluid
     rho0 = np.asarray(params.rho0)
     g0 = -float(np.asarray(params.gravity)[1])
@@ -61,7 +62,7 @@ def _wall_stage(scene, p):
 def test_wall_pressure_per_phase_is_each_phases_own_hydrostatic_line():
     scene, p, hydro = _two_layer()
     ctx, stage, nbrs = _wall_stage(scene, p)
-    assert stage.per_phase, "the multiphase scenes take the wall state per phase"
+    assert stage.per_phase, "wall_phases=per_phase reaches the wall stage"
     rows = scene.scheme.layout.boundary
     table = np.asarray(ctx.aux[WALL_PHASE])[rows]  # [n_walls, 2 materials, (rho, p)]
     y_w = np.asarray(p.position)[rows, 1]
@@ -75,7 +76,8 @@ def test_wall_pressure_per_phase_is_each_phases_own_hydrostatic_line():
         assert near[m].sum() > 20
         err = np.abs(table[near[m], m, 1] - hydro(m, y_w[near[m]]))
         assert err.max() < 1e-9 * scale, (m, err.max())  # exact for a linear field of one density
-    # the one state from both phases together is off where a wall row sees both (the side walls at y ~ 1)
+    # the one state from both phases together (the wall rows' own pressure, the default "together") is off
+    # where a wall row sees both (the side walls at y ~ 1)
     both = near[0] & near[1]
     combined = np.asarray(ctx.particles.pressure)[rows]
     off = np.abs(combined[both] - hydro(0, y_w[both]))

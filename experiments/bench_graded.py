@@ -198,17 +198,25 @@ def cli_table(results: dict) -> str:
     return "\n".join(lines)
 
 
-def run_cli(rounds: int, out: str, dx: float):
-    """The issue's target run: ``jsph run dam_break --dx a/80`` uniform against ``--graded 3``, interleaved."""
+def run_cli(rounds: int, out: str, dx: float, warm: bool = False):
+    """The issue's target run: ``jsph run dam_break --dx a/80`` uniform against ``--graded 3``, interleaved.
+    ``warm``: with a persistent compilation cache (a temporary directory) that one run of each model filled first
+    (a user's second run of the same scene; the graded model with the default search only)."""
     import tempfile
 
     import jax
 
-    results = {label: [] for label, _ in CLI_RUNS}
+    runs = [CLI_RUNS[0], ("graded 3 (default search)", ["--graded", "3"])] if warm else CLI_RUNS
+    results = {label: [] for label, _ in runs}
     t0 = time.time()
     with tempfile.TemporaryDirectory() as tmp:
+        if warm:
+            os.environ["JSPH_COMPILE_CACHE"] = os.path.join(tmp, "xla")
+            for label, extra in runs:
+                res = cli_case(extra, os.path.join(tmp, f"fill_{label[:7].strip()}"), dx)
+                print(f"fill {label:32s} CPU {res['cpu_s']:.1f} s, compile {res['compile_s']:.1f} s", flush=True)
         for r in range(rounds):
-            for label, extra in CLI_RUNS:
+            for label, extra in runs:
                 res = cli_case(extra, os.path.join(tmp, f"{r}_{len(results[label])}_{label[:7].strip()}"), dx)
                 results[label].append(res)
                 print(
@@ -220,15 +228,20 @@ def run_cli(rounds: int, out: str, dx: float):
 
     picked = jsph.make_scene("dam_break", graded=3, **({"dx": dx} if dx > 0 else {})).options["nnps"]
     text = (
-        "<!-- written by `python experiments/bench_graded.py --cli`; do not edit by hand -->\n"
+        f"<!-- written by `python experiments/bench_graded.py --cli{' --warm' if warm else ''}`; do not edit by "
+        "hand -->\n"
         + (f"`jsph run dam_break --dx {dx!r}`" if dx > 0 else "`jsph run dam_break` (the default dx = a/25)")
         + " (t_end the scene's default, T = 3.2) with CLI defaults, "
         "uniform and `--graded 3`, each run pinned to one core, CPU time of the whole process (compiles, "
         f"output and picture included), {rounds} interleaved round(s). The default `--nnps auto` picks "
-        f"`{picked}` for this graded model (``jsph.scenes._scene.auto_nnps``).\n\n"
+        f"`{picked}` for this graded model (``jsph.scenes._scene.auto_nnps``)."
+        + (" WARM: every run finds its programs in a persistent compilation cache that one run of each model "
+           "filled before the rounds (what a user's second run of the scene pays; the cache is on by default)."
+           if warm else "")
+        + "\n\n"
         + cli_table(results)
         + "\n\n"
-        + f"Command: `python experiments/bench_graded.py --cli --rounds {rounds}"
+        + f"Command: `python experiments/bench_graded.py --cli --rounds {rounds}{' --warm' if warm else ''}"
         + (f" --cli-dx {dx!r}" if dx != A80 else "")
         + f"` (jax {jax.__version__}, "
         + f"{os.cpu_count()} CPU cores, {time.strftime('%Y-%m-%d')}, {time.time() - t0:.0f} s).\n"
@@ -278,12 +291,16 @@ def main():
     ap.add_argument("--cli", action="store_true", help="the full CLI runs of the dam break at a/80 instead")
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--cli-dx", type=float, default=A80, help="dx of the --cli runs (0: the scene's default)")
+    ap.add_argument("--warm", action="store_true", help="--cli with a filled persistent compilation cache")
     a = ap.parse_args()
     if a.worker:
         worker(a.worker[0], json.loads(a.worker[1]), int(a.worker[2]))
         return
     if a.cli:
-        run_cli(a.rounds, a.out or (OUT_CLI if a.cli_dx == A80 else OUT_CLI_DEFAULT), a.cli_dx)
+        out = a.out or (OUT_CLI if a.cli_dx == A80 else OUT_CLI_DEFAULT)
+        if a.warm and not a.out:
+            out = out.replace(".md", "_warm.md")
+        run_cli(a.rounds, out, a.cli_dx, warm=a.warm)
         return
     a.out = a.out or OUT
     import jax

@@ -183,5 +183,10 @@ def _forward(read: int, out: int):
 
 
 def _write_all(fd: int, data: bytes):
-    while data:
-        data = data[os.write(fd, data):]
+    """Write all of ``data``; a stderr that cannot be written is given up on (the pipe is still drained, so no
+    writer ever blocks on it)."""
+    try:
+        while data:
+            data = data[os.write(fd, data):]
+    except OSError:
+        pass

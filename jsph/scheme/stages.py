@@ -162,7 +162,8 @@ class WallBoundary(AbstractStage):
     force at all.
 
     ``per_phase``: the wall state per neighbouring phase as well (aux ``wall_phase``, ``physics/walls.py``):
-    a fluid row of material m then sees each wall row as a particle of phase m (``PairStage``)."""
+    a fluid row of material m then sees each wall row as a particle of phase m (``PairStage``). Not for body
+    rows with ``BodyLoads``: the bodies' reaction is summed from the body rows' side, which does not see it."""
 
     free_slip: tuple = eqx.field(static=True, default=())
     inner: tuple = eqx.field(static=True, default=())

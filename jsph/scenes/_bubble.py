@@ -69,11 +69,11 @@ def options_for(case: BubbleCase) -> dict:
         "formulation": Option("multiphase", str, "multiphase (Hu & Adams 2006 pressure and viscosity, same-phase "
                               "delta-SPH) | single (the single-phase terms applied across the interface)",
                               lambda v: v in ("multiphase", "single"), "multiphase | single"),
-        "wall_phases": Option("together", str, "wall state: together (one state from all fluid neighbours: exact "
-                              "where one phase meets a wall, as in these bubble cases) | per_phase (Adami's "
-                              "extrapolation per neighbouring phase: each phase sees the walls as its own fluid, "
-                              "pressure line, density and viscosity; for interfaces that meet a wall; ~1.15x per step)",
-                              lambda v: v in ("per_phase", "together"), "together | per_phase"),
+        "wall_phases": Option("together", str, "wall state: together (one state from all fluid neighbours: the "
+                              "same where only one phase meets a wall, as in these bubble cases) | per_phase "
+                              "(Adami's extrapolation per neighbouring phase: each phase sees the walls as its own "
+                              "fluid, pressure line, density and viscosity; for interfaces that meet a wall; ~1.15x "
+                              "per step)", lambda v: v in ("per_phase", "together"), "together | per_phase"),
         "viscosity_mean": Option("harmonic", str, "pair viscosity across the interface: harmonic (Hu & Adams 2006) "
                                  "| arithmetic", lambda v: v in ("harmonic", "arithmetic"), "harmonic | arithmetic"),
         "delta": Option(0.1, float, "delta-SPH coefficient, within each phase (0 = off)", lambda v: 0 <= v <= 1,

@@ -3,7 +3,7 @@
   1. density stage: continuity (volume form, Shi et al. 2017 = Colagrossi & Landrini 2003) and
      same-phase delta-SPH                                                        -> PairStage
   2. rho^{n+1} = rho^n + dt D; 3. p = EOS(rho) per material (own rho0, c0, gamma, background pressure)
-  4. walls (Adami et al. 2012, optionally per neighbouring phase; free-slip sides as Hysing et al. 2009 ask)
+  4. walls (Adami et al. 2012, per phase optionally; Hysing et al.'s free-slip sides) -> WallBoundary
   5. colour gradient n_i (Adami, Hu & Adams 2010)                               -> PairStage "colour"
   6. curvature sums of the unit normals (reproducing divergence)                -> PairStage "curvature"
   7. continuum surface force sigma kappa n / rho                                -> SurfaceForce
@@ -43,8 +43,8 @@ def multiphase_stages(terms, *, walls: bool = True, surface_tension: bool = True
     """The stages above for ``terms`` (density-rate terms first, the rest in the force stage); ``free_slip`` and
     ``inner`` (the tank's inner box: free-slip side walls push along their normal only) for ``WallBoundary``;
     ``per_phase_walls``: the wall state per neighbouring phase (``physics/walls.py``: for interfaces that meet
-    a wall; ~1.15x per step; False, the default: one state from all fluid neighbours, exact where one phase
-    meets a wall)."""
+    a wall; ~1.15x per step; False, the default: one state from all fluid neighbours, the same as per phase
+    where only one phase meets a wall)."""
     terms = tuple(terms)
     for t in terms:
         if t.reads:

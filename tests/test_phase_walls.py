@@ -64,7 +64,7 @@ def test_wall_pressure_per_phase_is_each_phases_own_hydrostatic_line():
     ctx, stage, nbrs = _wall_stage(scene, p)
     assert stage.per_phase, "wall_phases=per_phase reaches the wall stage"
     rows = scene.scheme.layout.boundary
-    table = np.asarray(ctx.aux[WALL_PHASE])[rows]  # [n_walls, 2 materials, (rho, p)]
+    table = np.asarray(ctx.aux[WALL_PHASE])[rows]  # [n_walls, 2 materials, (rho, p, c)]
     y_w = np.asarray(p.position)[rows, 1]
     dense = np.asarray(nbrs.dense())[rows]
     nf = scene.scheme.n_fluid
@@ -109,7 +109,7 @@ def test_a_fluid_row_sees_a_wall_row_as_its_own_phase_and_fluid_rows_unchanged()
     volume = float(np.asarray(p.mass)[wall]) / rho0[mat[wall]]
     for i, m in ((light, 1), (heavy, 0)):
         seen = phase_wall_view(one(i), one(wall), params)
-        assert (float(seen.rho), float(seen.p)) == tuple(float(v) for v in table[m])
+        assert (float(seen.rho), float(seen.p), float(seen.c)) == tuple(float(v) for v in table[m])
         np.testing.assert_allclose(float(seen.m), rho0[m] * volume, rtol=1e-14)  # rho0_m V_w
         np.testing.assert_allclose(float(seen.c), c0[m] * (table[m, 0] / rho0[m]) ** (0.5 * (gamma[m] - 1)),
                                    rtol=1e-14)  # Tait's sound speed of phase m at rho_w^m

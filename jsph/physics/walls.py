@@ -34,7 +34,7 @@ import jax.numpy as jnp
 
 #: auxiliary field [N, d]: the axes along which each particle's pressure pushes its neighbours (see above)
 WALL_PUSH_AXES = "wall_push_axes"
-#: auxiliary field [N, M, 2]: per wall/body row and material m, (rho_w^m, p_w^m) (see above)
+#: auxiliary field [N, M, 3]: per wall/body row and material m, (rho_w^m, p_w^m, c_w^m) (see above)
 WALL_PHASE = "wall_phase"
 
 
@@ -67,9 +67,10 @@ def wall_sums(pi, pj, g):
 
 
 def phase_wall_sums(pi, pj, g, n_materials: int):
-    """One (wall i, particle j) pair's contributions per material of j: (W [M], p W [M], rho x W [M, d])."""
+    """``wall_sums`` split by the material of j: (W [M], p W [M], rho x W [M, d]) and v W [d] (all phases);
+    added up over M they are ``wall_sums``."""
     w = g.w * pj.fluid * (pj.material == jnp.arange(n_materials)).astype(g.w.dtype)
-    return w, pj.p * w, (pj.rho * w)[:, None] * g.dx
+    return w, pj.p * w, (pj.rho * w)[:, None] * g.dx, pj.v * (g.w * pj.fluid)
 
 
 def phase_wall_pressure(sums, gravity, wall_acceleration, p_combined):
@@ -89,11 +90,8 @@ def phase_wall_view(pi, pj, params):
         return pj
     wall = (pj.fluid == 0) & (pj.m > 0)  # the padded dummy row has no mass
     k = pi.material
-    rho_k, rho0_k = table[k, 0], params.rho0[k]
-    rho = jnp.where(wall, rho_k, pj.rho)
-    p = jnp.where(wall, table[k, 1], pj.p)
-    m = jnp.where(wall, rho0_k * pj.m / pj.rho0, pj.m)  # rho0_k V_w (V_w = m_w / rho0_w, the wall's own volume)
-    c = jnp.where(wall, params.c0[k] * (rho_k / rho0_k) ** (0.5 * (params.gamma[k] - 1.0)), pj.c)  # Tait's c
+    rho, p, c = (jnp.where(wall, table[k, col], old) for col, old in enumerate((pj.rho, pj.p, pj.c)))
+    m = jnp.where(wall, params.rho0[k] * pj.m / pj.rho0, pj.m)  # rho0_k V_w (V_w = m_w / rho0_w: its own volume)
     mu = jnp.where(wall, params.viscosity[k], pj.mu)
     return eqx.tree_at(lambda v: (v.rho, v.p, v.m, v.c, v.mu), pj, (rho, p, m, c, mu))
 

@@ -200,7 +200,13 @@ class WallBoundary(AbstractStage):
         p = ctx.particles
         view = scheme.view(ctx, params)
         geom = ctx.geometry["boundary"]
-        sums = pair_sum(wall_sums, view.rows(rows), view.pad(), geom)
+        if self.per_phase:  # one pass: the sums per phase of the neighbour, added up for the one state
+            n_mat = params.rho0.shape[0]
+            phase_sums = pair_sum(lambda a, b, g: phase_wall_sums(a, b, g, n_mat), view.rows(rows), view.pad(),
+                                  geom)
+            sums = (*(jnp.sum(s, axis=1) for s in phase_sums[:3]), phase_sums[3])
+        else:
+            sums = pair_sum(wall_sums, view.rows(rows), view.pad(), geom)
         mat = p.material[rows]
         p_b = params.background_pressure[mat]
         p_w, v_ghost = wall_state(sums, params.gravity, ctx.wall_acceleration, ctx.v[rows],
@@ -216,17 +222,16 @@ class WallBoundary(AbstractStage):
         if self.free_slip and self.inner:
             aux = {**aux, WALL_PUSH_AXES: side_wall_axes(p.position, lay.n_fluid, self.free_slip, self.inner)}
         if self.per_phase:
-            aux = {**aux, WALL_PHASE: self._phase_table(scheme, view, geom, ctx, params, rows, p_w)}
+            aux = {**aux, WALL_PHASE: self._phase_table(scheme, phase_sums, ctx, params, rows, p_w)}
         return ctx.replace(particles=p, v_visc=ctx.v.at[rows].set(v_ghost), aux=aux)
 
-    def _phase_table(self, scheme, view, geom, ctx, params, rows, p_w):
-        """[N, M, 2] (rho_w^m, p_w^m) on the wall/body rows, zero on the fluid rows (the pair terms derive the
-        mass rho0_m V_w and Tait's sound speed from them, ``physics.walls.phase_wall_view``)."""
-        n_mat = params.rho0.shape[0]
-        sums = pair_sum(lambda a, b, g: phase_wall_sums(a, b, g, n_mat), view.rows(rows), view.pad(), geom)
-        p_m = phase_wall_pressure(sums, params.gravity, ctx.wall_acceleration, p_w)  # [n_rows, M]
+    def _phase_table(self, scheme, phase_sums, ctx, params, rows, p_w):
+        """[N, M, 3] (rho_w^m, p_w^m, c_w^m) on the wall/body rows, zero on the fluid rows (the pair terms derive
+        the mass rho0_m V_w from them, ``physics.walls.phase_wall_view``)."""
+        p_m = phase_wall_pressure(phase_sums[:3], params.gravity, ctx.wall_acceleration, p_w)  # [n_rows, M]
         rho_m = scheme.eos.density(p_m, params.rho0, params.c0, params.gamma, params.background_pressure)
-        table = jnp.stack([rho_m, p_m], axis=-1)
+        c_m = scheme.sound_speed(rho_m, jnp.arange(params.rho0.shape[0]), params)
+        table = jnp.stack([rho_m, p_m, c_m], axis=-1)
         return jnp.zeros((scheme.layout.n,) + table.shape[1:], table.dtype).at[rows].set(table)
 
 

@@ -119,23 +119,28 @@ def quiet_cache_loads():
     import jax
 
     with _lock:
-        active = bool(jax.config.jax_compilation_cache_dir) and _depth == 0
+        outer = _depth == 0
         _depth += 1
-    if not active:
-        try:
+    try:
+        if outer and jax.config.jax_compilation_cache_dir:
+            with _filtered_stderr():
+                yield
+        else:
             yield
-        finally:
-            with _lock:
-                _depth -= 1
-        return
+    finally:
+        with _lock:
+            _depth -= 1
+
+
+@contextlib.contextmanager
+def _filtered_stderr():
+    """File descriptor 2 through ``_forward`` for the block (as it is where there is no descriptor 2)."""
     import faulthandler
 
     _flush()
     try:
         saved = os.dup(2)
     except OSError:  # no file descriptor 2 (a closed or embedded stderr): nothing to filter
-        with _lock:
-            _depth -= 1
         yield
         return
     read, write = os.pipe()
@@ -157,8 +162,6 @@ def quiet_cache_loads():
         if fault_file is not None:
             faulthandler.enable(file=sys.stderr)
             fault_file.close()
-        with _lock:
-            _depth -= 1
 
 
 def _flush():

@@ -66,36 +66,77 @@ def test_symmetric_sides_reject_what_they_cannot_represent():
         jsph.make_scene("hysing_tc1", sides="mirror")
 
 
-def test_free_slip_side_walls_push_along_their_normal_only():
-    """``side_push="normal"`` (default) against "full": one right-hand side of TC1 (r0/dx = 5, float64, a random
-    velocity field). The side walls' pressure loses its tangential (y) part, so the x accelerations agree to
-    round-off everywhere (1e-12 of the largest), the y accelerations too on the fluid rows beyond the walls'
-    reach (x in [2.5 h, 1 - 2.5 h]), and differ next to the side walls; the classification: side rows push along
-    x only, corner / bottom / top rows and fluid rows along both axes."""
+def _rhs_accelerations(name, dx, push, jitter=0.0, **opts):
+    """The first right-hand side's accelerations of ``name`` (float64) with side_push=``push``; the fluid
+    positions jittered by ``jitter`` dx (one fixed random field) and a random velocity field."""
     import jax
     import jax.numpy as jnp
     from jsph.driver.chunk import init_run
-    from jsph.physics.walls import side_wall_axes
 
-    acc = {}
-    for push in ("normal", "full"):
-        scene = jsph.make_scene("hysing_tc1", dx=0.05, dtype="float64", time_step="fixed", side_push=push)
-        state, _ = init_run(scene)
-        v = jax.random.normal(jax.random.PRNGKey(0), state.particles.velocity.shape, jnp.float64) * 0.1
-        _, d = scene.scheme.rhs(state.particles, state.nbrs, scene.params, v, None)
-        acc[push] = np.asarray(d.acceleration)
-    w = _wall_stage(scene)
-    assert w.inner == () and _wall_stage(jsph.make_scene("hysing_tc1", dx=0.05)).inner == ((0.0, 0.0), (1.0, 2.0))
+    scene = jsph.make_scene(name, dx=dx, dtype="float64", time_step="fixed", side_push=push, **opts)
+    nf = scene.scheme.n_fluid
+    x = np.array(scene.particles.position)
+    x[:nf] += jitter * dx * np.asarray(jax.random.uniform(jax.random.PRNGKey(1), (nf, x.shape[1]), jnp.float64,
+                                                          -1.0, 1.0))
+    scene = dataclasses.replace(scene, particles=dataclasses.replace(scene.particles, position=jnp.asarray(x)))
+    state, _ = init_run(scene)
+    v = jax.random.normal(jax.random.PRNGKey(0), state.particles.velocity.shape, jnp.float64) * 0.1
+    _, d = scene.scheme.rhs(state.particles, state.nbrs, scene.params, v, None)
+    return scene, np.asarray(d.acceleration)
+
+
+@pytest.mark.parametrize("name, dx, opts", [("hysing_tc1", 0.05, {}),
+                                            ("bubble_3d", 1 / 12, {"rho_light": 1000.0, "sigma": 0.0})])
+def test_free_slip_side_walls_keep_the_fluids_pressure_gradient(name, dx, opts):
+    """At the lattice start (hydrostatic, at rest) ``side_push="normal"`` gives the right-hand side of "full",
+    the fluid rows next to the side walls, their corners and (3D) the vertical edges included: what the normal
+    push drops is the uniform-pressure part of the tangential force, which a lattice symmetric about the
+    particle sums to zero; the pressure difference's part (the hydrostatic line continued into the wall)
+    stays. Tolerance 0.02 g (measured 0.0043 / 0.0072 m/s^2, tangential only): the uniform part weights p_i by
+    the wall rows' volumes m_j / rho_j, and the walls' Tait densities vary with depth by rho g H / (rho c0^2)
+    ~ 1 %. Before session 20 the normal push dropped the whole tangential force (a fluid row beside a side
+    wall kept only the fluid's share of its vertical pressure gradient) and kept the corner blocks' full
+    force (it pushed the rows at the corners along the other wall): differences of 8.4 / 7.7 m/s^2 here, and
+    0.12 m/s at the 2D box's bottom corners, 0.28 m/s along the 3D box's vertical edges in a box at rest."""
+    scene, normal = _rhs_accelerations(name, dx, "normal", **opts)
+    _, full = _rhs_accelerations(name, dx, "full", **opts)
+    assert _wall_stage(scene).inner and np.max(np.abs(full)) > 0.5, "gravity acts"
+    np.testing.assert_allclose(normal, full, atol=0.02 * 0.98)
+
+
+def test_free_slip_side_walls_push_along_their_normal_only():
+    """``side_push="normal"`` against "full" on a jittered TC1 lattice (r0/dx = 5, float64, positions moved by
+    up to 0.2 dx, a random velocity field): the side walls' tangential (y) uniform-pressure part goes, so the x
+    accelerations agree to round-off everywhere (1e-12 of the largest), the y accelerations too on the fluid
+    rows beyond the walls' reach (x in [2.5 h, 1 - 2.5 h]), and differ next to the side walls."""
+    scene, normal = _rhs_accelerations("hysing_tc1", 0.05, "normal", jitter=0.2)
+    _, full = _rhs_accelerations("hysing_tc1", 0.05, "full", jitter=0.2)
+    assert _wall_stage(scene).inner == ((0.0, 0.0), (1.0, 2.0))
+    assert _wall_stage(jsph.make_scene("hysing_tc1", dx=0.05, side_push="full")).inner == ()
     nf = scene.scheme.n_fluid
     x = np.asarray(scene.particles.position)
-    scale = np.max(np.abs(acc["full"]))
-    np.testing.assert_allclose(acc["normal"][:, 0], acc["full"][:, 0], atol=1e-12 * scale)
+    scale = np.max(np.abs(full))
+    np.testing.assert_allclose(normal[:, 0], full[:, 0], atol=1e-12 * scale)
     h = float(scene.particles.h[0])
     far = (x[:nf, 0] > 2.5 * h) & (x[:nf, 0] < 1 - 2.5 * h)
-    np.testing.assert_allclose(acc["normal"][far, 1], acc["full"][far, 1], atol=1e-12 * scale)
-    assert np.max(np.abs(acc["normal"][~far, 1] - acc["full"][~far, 1])) > 1e-6 * scale, "side walls' tangential part"
-    axes = np.asarray(side_wall_axes(scene.particles.position, nf, ((0, 0.0, 1.0),), ((0.0, 0.0), (1.0, 2.0))))
-    wall = np.arange(len(x)) >= nf
-    side = wall & ((x[:, 0] < 0) | (x[:, 0] > 1)) & (x[:, 1] > 0) & (x[:, 1] < 2)
-    np.testing.assert_array_equal(axes[side], np.tile([1.0, 0.0], (side.sum(), 1)))
-    np.testing.assert_array_equal(axes[~side], np.ones(((~side).sum(), 2)))
+    np.testing.assert_allclose(normal[:nf][far, 1], full[:nf][far, 1], atol=1e-12 * scale)
+    assert np.max(np.abs(normal[:nf][~far, 1] - full[:nf][~far, 1])) > 1e-6 * scale, "side walls' tangential part"
+
+
+def test_side_wall_axes_classify_sides_corners_and_edges():
+    """Rows beyond one free-slip side (with or without the bottom/top) push along its normal alone, rows beyond
+    two free-slip sides (the vertical edges' blocks) along none, every other row (fluid, bottom, top) along
+    every axis; 3D box [0,1]^2 x [0,2], free slip on x and y."""
+    from jsph.physics.walls import side_wall_axes
+
+    pts = np.array([[0.5, 0.5, 1.0],    # fluid
+                    [0.5, 0.5, -0.05],  # bottom
+                    [-0.05, 0.5, 1.0],  # side x
+                    [0.5, 1.05, 1.0],   # side y
+                    [-0.05, 0.5, 2.05],  # side x, top corner block
+                    [1.05, -0.05, 1.0],  # vertical edge block
+                    [1.05, 1.05, -0.05]])  # bottom corner of the edge
+    want = np.array([[1, 1, 1], [1, 1, 1], [1, 0, 0], [0, 1, 0], [1, 0, 0], [0, 0, 0], [0, 0, 0]])
+    free = ((0, 0.0, 1.0), (1, 0.0, 1.0))
+    axes = np.asarray(side_wall_axes(pts, 1, free, ((0.0, 0.0, 0.0), (1.0, 1.0, 2.0))))
+    np.testing.assert_array_equal(axes, want)

@@ -10,10 +10,10 @@ import pytest
 from conftest import run_quiet
 
 import jsph
+from jsph.kernels import CubicSpline
 from jsph.physics.multiphase import multiphase_pressure, multiphase_viscosity
 from jsph.physics.pairs import PairGeometry
 from jsph.physics.view import ParticleView
-from jsph.kernels import CubicSpline
 
 
 def _view(rng, material, dim=2):
@@ -45,11 +45,52 @@ def test_multiphase_pair_forces_are_antisymmetric_with_two_materials(mats):
         xi, xj = rng.uniform(0, 0.01, 2), rng.uniform(0, 0.01, 2)
         gij = _geom(xi, xj, pi.h, pj.h)
         gji = _geom(xj, xi, pj.h, pi.h)
-        for f in (multiphase_pressure, multiphase_viscosity):
-            fij = pi.m * f(pi, pj, gij)
-            fji = pj.m * f(pj, pi, gji)
-            scale = float(jnp.max(jnp.abs(fij))) + 1e-300
-            np.testing.assert_allclose(np.asarray(fij + fji) / scale, 0.0, atol=1e-12)
+        for vol in ("product", "squares"):
+            for f in (multiphase_pressure, multiphase_viscosity):
+                fij = pi.m * f(pi, pj, gij, volumes=vol)
+                fji = pj.m * f(pj, pi, gji, volumes=vol)
+                scale = float(jnp.max(jnp.abs(fij))) + 1e-300
+                np.testing.assert_allclose(np.asarray(fij + fji) / scale, 0.0, atol=1e-12)
+
+
+def _uniform_pressure_response(volumes: str, graded: float):
+    """Fluid rows' first right-hand side (float64, TC1 box at rest, one fluid: the bubble has the liquid's
+    density and EOS, sigma = 0) and its change per 1000 Pa of background pressure."""
+    import dataclasses
+
+    import equinox as eqx
+
+    from jsph.driver.chunk import init_run
+
+    sc = jsph.make_scene("hysing_tc1", dx=0.025, graded=graded, volumes=volumes, rho_light=1000.0, c0_light=14.0,
+                         mu_light=10.0, sigma=0.0, dtype="float64", time_step="fixed")
+
+    def acc(scene):
+        st, _ = init_run(scene)
+        _, d = scene.scheme.rhs(st.particles, st.nbrs, scene.params, st.particles.velocity, None)
+        return np.asarray(d.acceleration)[: scene.scheme.n_fluid]
+
+    pb = sc.params.background_pressure
+    a0 = acc(sc)
+    a1 = acc(dataclasses.replace(sc, params=eqx.tree_at(lambda p: p.background_pressure, sc.params, pb + 1000.0)))
+    return a0, np.linalg.norm(a1 - a0, axis=1)
+
+
+def test_product_volumes_match_hu_adams_on_uniform_models_and_balance_graded_ones_better():
+    """``volumes="product"`` (2 V_i V_j, the default) against Hu & Adams's V_i^2 + V_j^2. Uniform model: the
+    same right-hand side to 0.01 m/s^2 (measured 0.0037, at the walls): the weights differ by (V_i - V_j)^2 /
+    (2 V_i V_j) ~ 5e-5 where a wall row's volume m_w / rho_w is 1 % off the fluid's (its Adami density), times
+    one-sided pair sums of order p / (rho h) ~ 70 m/s^2. Graded model (ratio 3, dx_min = r0 / 10): the push of a uniform pressure (the particle distribution's
+    zeroth-order error) is smaller with the product, whose residual is 2 p_i / rho_i sum_j V_j grad W_ij:
+    measured 90th percentile 1.21 vs 1.33 m/s^2 per 1000 Pa, maximum 2.42 vs 3.07 (in 3D 0.73 vs 1.67);
+    asserted 5 % / 15 % better, well inside the measured 9 % / 21 %."""
+    au, _ = _uniform_pressure_response("product", 1.0)
+    aus, _ = _uniform_pressure_response("squares", 1.0)
+    np.testing.assert_allclose(au, aus, atol=0.01)
+    _, dp = _uniform_pressure_response("product", 3.0)
+    _, ds = _uniform_pressure_response("squares", 3.0)
+    assert np.percentile(dp, 90) < 0.95 * np.percentile(ds, 90)
+    assert dp.max() < 0.85 * ds.max()
 
 
 def _droplet(**kw):

@@ -139,6 +139,46 @@ def test_graded_tank_walls_with_constant_spacing_are_the_uniform_walls():
         np.testing.assert_allclose(g.spacing, 0.1, rtol=1e-12)
 
 
+def test_continued_tank_walls_are_the_uniform_walls_on_a_lattice_and_match_a_graded_fill_cell_for_cell():
+    """``continued_tank_walls`` (3D graded tanks): on a lattice the particles of ``tank_walls`` (2D and 3D, open
+    and closed); on the 3D graded bubble box (ratio 3) every fluid row of the first layer along a face has its
+    wall column (the same tangential position and spacing, ``layers`` cells of its normal width 2 x gap deep),
+    every wall particle lies outside the tank at most ``layers`` of its own spacing beyond a face on each axis,
+    and no two particles of fluid + walls are closer than 0.95 of the smaller spacing (the cells tile)."""
+    from scipy.spatial import cKDTree
+
+    from jsph.geometry import GradedSet, lattice
+    from jsph.scenes._walls import continued_tank_walls, tank_walls
+
+    for lo, hi in (((0.0, 0.0), (1.0, 0.6)), ((0.0, 0.0, 0.0), (1.0, 0.5, 0.7))):
+        for open_top in (True, False):
+            x = lattice(lo, hi, 0.05)
+            g = continued_tank_walls(GradedSet(x, np.full(len(x), 0.05)), lo, hi, 3, open_top=open_top)
+            u = tank_walls(lo, hi, 0.05, 3, open_top=open_top)
+            d, i = cKDTree(u).query(g.position)
+            assert len(g.position) == len(u) and d.max() < 1e-12 and len(set(i)) == len(u)
+    sc = jsph.make_scene("bubble_3d", dx=0.05, graded=3.0)
+    nf = sc.scheme.n_fluid
+    x, s = np.asarray(sc.particles.position, np.float64), np.asarray(sc.particles.spacing, np.float64)
+    xf, sf, xw, sw = x[:nf], s[:nf], x[nf:], s[nf:]
+    lo, hi = np.zeros(3), np.array([1.0, 1.0, 2.0])
+    assert np.ptp(sw) > 0.5 * sw.min(), "graded walls"
+    out = np.maximum(lo - xw, xw - hi)  # [M, 3]: > 0 beyond a face
+    assert np.all(out.max(axis=1) > 0) and np.all(out < 3 * sw[:, None] + 1e-6)
+    tree = cKDTree(xw)
+    for a in range(3):
+        for sign, face in ((-1.0, lo[a]), (1.0, hi[a])):
+            gap = sign * (face - xf[:, a])
+            first = gap < 0.9 * sf
+            mirror = xf[first].copy()
+            mirror[:, a] = face + sign * gap[first]  # the first wall cell of the column
+            d, j = tree.query(mirror)
+            assert first.sum() > 100 and d.max() < 1e-6  # the scene's float32 positions
+            np.testing.assert_allclose(sw[j], sf[first], rtol=1e-6)
+    d, i = cKDTree(x).query(x, k=2)
+    assert np.all(d[:, 1] >= 0.95 * np.minimum(s, s[i[:, 1]]))
+
+
 def test_dam_break_graded_walls_follow_the_fluid():
     """Graded walls: fine (dx_min) under the surge path, each wall cell `layers` of its own spacing
     deep, spacing matched to the fluid beside it, no overlaps, far fewer particles; graded = 1 unchanged."""

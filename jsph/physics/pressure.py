@@ -25,7 +25,8 @@ from .walls import push_axes
 def pressure_acceleration(pi, pj, g):
     """One pair's pressure acceleration on i, shape [d] (free-slip side walls j: their normal part only,
     ``physics.walls.push_axes``)."""
-    return push_axes(pj, -pj.m * (pi.p + pj.p) / (pi.rho * pj.rho) * g.grad_w)
+    return push_axes(pj, -pj.m * (pi.p + pj.p) / (pi.rho * pj.rho) * g.grad_w,
+                     -pj.m * (2.0 * pi.p) / (pi.rho * pj.rho) * g.grad_w)
 
 
 class PressureGradient(AbstractTerm):
@@ -52,12 +53,14 @@ class CorrectedPressureGradient(AbstractTerm):
 
     def pair(self, pi, pj, g, params):
         lg = dot(0.5 * (pi.aux[GRADIENT_CORRECTION] + pj.aux[GRADIENT_CORRECTION]), g.grad_w)  # L @ grad W
-        return push_axes(pj, -pj.m * (pi.p + pj.p) / (pi.rho * pj.rho) * lg)
+        return push_axes(pj, -pj.m * (pi.p + pj.p) / (pi.rho * pj.rho) * lg,
+                         -pj.m * (2.0 * pi.p) / (pi.rho * pj.rho) * lg)
 
 
 def difference_pressure_acceleration(pi, pj, g):
-    """One pair's -(1/rho_i) V_j (p_j - p_i) grad_i W_ij, shape [d] (free-slip side walls j: normal part only)."""
-    return push_axes(pj, -pj.m * (pj.p - pi.p) / (pi.rho * pj.rho) * g.grad_w)
+    """One pair's -(1/rho_i) V_j (p_j - p_i) grad_i W_ij, shape [d] (no uniform-pressure part: free-slip side
+    walls push along every axis, ``physics.walls.push_axes``)."""
+    return -pj.m * (pj.p - pi.p) / (pi.rho * pj.rho) * g.grad_w
 
 
 class DifferencePressureGradient(AbstractTerm):

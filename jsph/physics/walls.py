@@ -6,13 +6,15 @@ For a wall (dummy) particle w, sums over its fluid neighbours f:
     rho_w = EOS^-1(p_w).
 A wall with no fluid neighbour gets the background pressure and the wall velocity. Free-slip uses v_ghost = v_w.
 
-Free-slip side walls (``scheme.stages.WallBoundary(free_slip=..., inner=...)``) also push the fluid along
-their normal only: the stage writes the auxiliary field ``wall_push_axes`` [N, d] (1 on the axes along which a
-particle's pressure acts on its neighbours: every axis for fluid, bottom/top and corner rows, the wall's
-normal axis alone for a side-wall row), and the pressure terms multiply neighbour j's pair force by it
-(``push_axes``). A continuum free-slip wall exerts normal stress only; the dummy particles' pressure has a
-tangential part from their lattice (a particle sliding past them is pushed to and fro), which at the
-hydrostatic pressure of the Hysing box held the flow along the side walls back (docs/multiphase.md).
+Free-slip side walls (``scheme.stages.WallBoundary(free_slip=..., inner=...)``) also push the fluid with the
+uniform-pressure part of their force along their normal only: the stage writes the auxiliary field
+``wall_push_axes`` [N, d] (1 on the axes along which a particle's uniform pressure acts on its neighbours:
+every axis for fluid and bottom/top rows, the wall's normal axis alone for a side-wall row and its corner
+blocks with the bottom/top, none for the edge blocks where two side walls meet; ``side_wall_axes``), and the
+pressure terms drop the uniform-pressure part of neighbour j's pair force (the formula with p_j = p_i) on the
+other axes (``push_axes``). A continuum free-slip wall exerts normal stress only; the dummy particles'
+pressure has a tangential part from their lattice (a particle sliding past them is pushed to and fro), which
+at the hydrostatic pressure of the Hysing box held the flow along the side walls back (docs/multiphase.md).
 
 Per neighbouring phase (multiphase scenes, ``WallBoundary(per_phase=True)``; issue 10): the sums above are
 taken over the fluid neighbours of each material m separately, so that a wall particle has one state per
@@ -38,25 +40,35 @@ WALL_PUSH_AXES = "wall_push_axes"
 WALL_PHASE = "wall_phase"
 
 
-def push_axes(pj, force):
-    """Neighbour j's pair force ``force`` [d] on i restricted to the axes along which j pushes (the normal of a
-    free-slip side wall; unchanged when no stage wrote ``wall_push_axes``)."""
+def push_axes(pj, force, uniform):
+    """Neighbour j's pair force ``force`` [d] on i without its uniform-pressure part ``uniform`` [d] (the same
+    pair formula with p_j = p_i) on the axes along which j does not push (tangential to a free-slip side wall;
+    ``force`` unchanged when no stage wrote ``wall_push_axes``). What stays along those axes is the pressure
+    difference's part, p_j - p_i: the wall's share of the fluid's own pressure gradient (the hydrostatic
+    line continued into the wall), which the fluid rows alone would give only from the part of the kernel
+    support inside the fluid; the uniform part is what pushes a particle sliding past the dummy lattice to
+    and fro."""
     axes = pj.aux.get(WALL_PUSH_AXES)
-    return force if axes is None else force * axes
+    return force if axes is None else force - uniform * (1.0 - axes)
 
 
 def side_wall_axes(x, n_fluid: int, free_slip, inner):
-    """[N, d] ``wall_push_axes``: wall rows outside the inner box ``inner`` = (lo, hi) on exactly one axis,
-    a free-slip one, push along that axis only; every other row along every axis."""
+    """[N, d] ``wall_push_axes``: a wall row outside the inner box ``inner`` = (lo, hi) on a free-slip axis b
+    pushes along b alone, one outside on two free-slip axes (the edge or corner block where two side walls
+    meet) along none; every other row (fluid, bottom/top, their corners with no free-slip axis) along every
+    axis. Why the corner blocks: for a fluid particle near the edge x = 0, y = 0 the rows beyond x = 0
+    (side wall and corner block together) fill a half-space symmetric in y about the particle, so their y
+    forces cancel; dropping the side wall's y part must drop the corner block's as well, or a uniform
+    pressure pushes the particle along the other wall (measured: 0.28 m/s along the vertical edges of the
+    3D bubble box at rest, 0.12 m/s at the 2D box's bottom corners)."""
     n, d = x.shape
     lo, hi = (jnp.asarray(v, x.dtype) for v in inner)
     outside = (x < lo) | (x > hi)  # [N, d]
-    single = jnp.sum(outside, axis=1) == 1
     wall = jnp.arange(n) >= n_fluid
     axes = jnp.ones((n, d), x.dtype)
     for axis in sorted({int(r[0]) for r in free_slip}):
-        side = wall & single & outside[:, axis]
-        axes = jnp.where(side[:, None], jnp.zeros(d, x.dtype).at[axis].set(1.0), axes)
+        side = wall & outside[:, axis]
+        axes = jnp.where(side[:, None], axes * jnp.zeros(d, x.dtype).at[axis].set(1.0), axes)
     return axes
 
 

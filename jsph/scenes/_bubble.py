@@ -76,6 +76,11 @@ def options_for(case: BubbleCase) -> dict:
                               "per step)", lambda v: v in ("per_phase", "together"), "together | per_phase"),
         "viscosity_mean": Option("harmonic", str, "pair viscosity across the interface: harmonic (Hu & Adams 2006) "
                                  "| arithmetic", lambda v: v in ("harmonic", "arithmetic"), "harmonic | arithmetic"),
+        "volumes": Option("product", str, "pair volume weights of the multiphase pressure and viscosity: product "
+                          "(2 V_i V_j) | squares (V_i^2 + V_j^2, Hu & Adams 2006): the same where neighbours have "
+                          "one volume (uniform models); on graded models the squares weigh a coarser neighbour "
+                          "V_j^2 / V_i, not V_j (physics/multiphase.py)",
+                          lambda v: v in ("product", "squares"), "product | squares"),
         "delta": Option(0.1, float, "delta-SPH coefficient, within each phase (0 = off)", lambda v: 0 <= v <= 1,
                         "0..1"),
         "alpha": Option(0.0, float, "artificial viscosity alpha, within each phase", lambda v: 0 <= v <= 2, "0..2"),
@@ -83,9 +88,10 @@ def options_for(case: BubbleCase) -> dict:
                         "fluid's own, Adami et al. 2012) | symmetric (periodic side axes: for a bubble centred "
                         "between the side walls the planes of symmetry, i.e. exact free slip)",
                         lambda v: v in ("walls", "symmetric"), "walls | symmetric"),
-        "side_push": Option("normal", str, "pressure of the free-slip side walls on the fluid: normal (along the "
-                            "wall's normal only, as a continuum free-slip wall) | full (the dummy particles' own "
-                            "pair force, with the tangential part of their lattice)",
+        "side_push": Option("normal", str, "pressure of the free-slip side walls on the fluid: normal (their "
+                            "uniform-pressure part along the wall's normal only: no push of their lattice along "
+                            "the wall; the pressure difference's part, the fluid's own gradient, along every axis) "
+                            "| full (the dummy particles' own pair force)",
                             lambda v: v in ("normal", "full"), "normal | full"),
         "path_top": Option(float(case.path_top), float, "graded models: top of the refined rise path [m]",
                            positive, "> 0"),
@@ -108,10 +114,8 @@ def _boundaries(b, case: BubbleCase, opts: dict, lo, hi, centres, dx: float, roi
         b.domain([lo[a] if periodic[a] else lo[a] - pad for a in range(dim)],
                  [hi[a] if periodic[a] else hi[a] + pad for a in range(dim)], periodic=periodic)
         return ()
-    if b.graded > 1.0 and dim == 2:
+    if b.graded > 1.0:
         b.tank(lo, hi, open_top=False, fine=[roi])
-    elif b.graded > 1.0:
-        b.tank(lo, hi, open_top=False, spacing=b.coarse_wall_spacing(lo, hi, open_top=False))
     else:
         b.tank(lo, hi, open_top=False)
     return tuple((a, 0.0, float(size[a])) for a in case.free_slip_axes)
@@ -228,7 +232,7 @@ def scene_terms(opts: dict) -> tuple:
 
     if opts["formulation"] == "multiphase":
         return default_multiphase_terms(delta=opts["delta"] > 0, artificial=opts["alpha"] > 0,
-                                        viscosity_mean=opts["viscosity_mean"])
+                                        viscosity_mean=opts["viscosity_mean"], volumes=opts["volumes"])
     from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, LaminarViscosity, PressureGradient
 
     return (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),

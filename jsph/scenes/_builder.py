@@ -194,13 +194,11 @@ class SceneBuilder(BodyMixin, PhaseMixin):
 
     def tank(self, lo, hi, *, open_top: bool = True, open_axes=(), fine=None, spacing: float | None = None,
              material: int = 0) -> int:
-        """Dummy-wall tank (Adami et al. 2012) around the inner box [lo, hi], ``layers`` deep; returns
-        the number of wall particles.
+        """Dummy-wall tank (Adami et al. 2012) around the inner box [lo, hi], ``layers`` deep; returns its size.
 
         open_top   no lid (the last axis is open upwards); open_axes: axes without walls (periodic).
-        fine       graded models (graded > 1, 2D): the walls are graded along their faces by the layer
-                   law of the distance from these regions of interest (list; spacing = min over them),
-                   or a callable spacing field; None: uniform walls at dx.
+        fine       graded models (graded > 1): walls graded along their faces by the distance from these
+                   regions of interest (``_parts.graded_walls``; 3D: the fluid's own roi); None: uniform at dx.
         spacing    uniform walls at this spacing instead of dx: a graded model whose fluid is coarse along
                    every wall (3D; e.g. ``coarse_wall_spacing``): coarse fluid next to fine walls would list
                    (h_ij / dx)^3 times the wall neighbours and set the list width of every particle.
@@ -211,8 +209,8 @@ class SceneBuilder(BodyMixin, PhaseMixin):
         lo, hi = check_corners("tank", lo, hi, self.dim)
         open_axes = tuple(int(a) for a in open_axes)
         if fine is not None and self.graded > 1.0:
-            if self.dim != 2 or open_axes:
-                raise ValueError("fine: graded tank walls are 2D, closed tanks only; use fine=None (uniform walls)")
+            if open_axes:
+                raise ValueError("fine: graded tank walls need open_axes=(); use fine=None (uniform walls)")
             g = graded_walls(lo, hi, self.dx, self.layers, fine, self.law, open_top=open_top)
             x, s = g.position, g.spacing
         else:

@@ -11,8 +11,16 @@ import math
 
 import numpy as np
 
-from ..geometry import BoxSurface, GradedSet, graded_fill, graded_spacing, hydrostatic_density, lattice
-from ._walls import graded_tank_walls, tank_walls
+from ..geometry import (
+    AbstractROI,
+    BoxSurface,
+    GradedSet,
+    graded_fill,
+    graded_spacing,
+    hydrostatic_density,
+    lattice,
+)
+from ._walls import continued_tank_walls, graded_tank_walls, tank_walls
 
 
 def _finite(name: str, value, ok, valid: str) -> float:
@@ -132,16 +140,24 @@ def fit_tank_walls(lo, hi, dx: float, layers: int, *, open_top: bool, open_axes=
 
 
 def graded_walls(lo, hi, dx: float, layers: int, fine, law: dict, *, open_top: bool) -> GradedSet:
-    """Graded 2D tank walls whose spacing follows the layer law of the distance from ``fine``
-    (a list of regions of interest: spacing = min over them of graded_spacing) or a callable
-    spacing field ``fine(position [M, 2]) -> [M]``."""
+    """Graded tank walls. 2D: their spacing follows the layer law of the distance from ``fine`` (a list of
+    regions of interest: spacing = min over them of graded_spacing) or a callable spacing field
+    ``fine(position [M, 2]) -> [M]``. 3D: ``fine`` is one region of interest (or a list of one), and the walls
+    continue the cells of the tank's graded fill with it (``_walls.continued_tank_walls``): cell for cell the
+    fluid's own where the fluid fills the tank with that region."""
+    if len(lo) == 3:
+        rois = list(fine) if isinstance(fine, (list, tuple)) else [fine]
+        if len(rois) != 1 or not isinstance(rois[0], AbstractROI):
+            raise ValueError(f"fine: 3D graded tank walls take one region of interest (the fluid's roi), got {fine!r}")
+        cells = graded_fill(lo, hi, roi=rois[0], **law)
+        return continued_tank_walls(cells, lo, hi, layers, open_top=open_top)
     if callable(fine) and not isinstance(fine, (list, tuple)):
         spacing = fine
     else:
         rois = list(fine)
         if not rois:
             raise ValueError("tank fine: give at least one region of interest (or None for uniform walls)")
-        spacing = lambda x: np.min([graded_spacing(x, r, **law) for r in rois], axis=0)  # noqa: E731
+        spacing = lambda x: np.min([graded_spacing(x, r, **law) for r in rois], axis=0)
     return graded_tank_walls(lo, hi, spacing, layers, dx_min=dx, open_top=open_top)
 
 

@@ -87,3 +87,41 @@ def graded_tank_walls(lo, hi, spacing, layers: int, *, dx_min: float, open_top: 
         corner(x0, y1, -1.0, +1.0)
         corner(x1, y1, +1.0, +1.0)
     return GradedSet(np.concatenate(xs), np.concatenate(ss))
+
+
+#: a tiling cell is in the first layer along a face when its centre lies closer to it than this many
+#: spacings (the first layer's centres sit at ~0.5 spacing, the second's at >= ~1.3 for cells of aspect <= 1.3)
+FIRST_LAYER = 0.9
+
+
+def continued_tank_walls(cells: GradedSet, lo, hi, layers: int, *, open_top: bool = True) -> GradedSet:
+    """Graded wall particles around the tank [lo, hi] (2D or 3D) continuing a graded tiling ``cells`` of it
+    (particles at cell centres, e.g. the tank's own graded fill, :func:`jsph.geometry.graded_fill`): each cell of
+    the tiling's first layer along a closed face is continued into the wall as ``layers`` cells of its own
+    shape (tangential position, spacing and normal width 2 x its distance from the face), so along every face
+    the wall matches the fluid next to it cell for cell and is ``layers`` of its own spacing deep (the uniform
+    wall's rule, ``wall_layers_needed``, for the fluid of that spacing). The faces are done axis by axis, and
+    an axis continues the cells of the walls already built as well: the edge and corner blocks are the
+    continuation of the first axes' wall cells (in 2D ``layers`` x ``layers`` cells of the corner cell, as
+    :func:`graded_tank_walls`). The outer boundary steps where the spacing changes, beyond the support of the
+    fluid next to it. A uniform lattice gives :func:`tank_walls`' particles (in another order).
+    Returns ``GradedSet(position [M, d], spacing [M])``."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    d = lo.size
+    x, s = np.asarray(cells.position, float), np.asarray(cells.spacing, float)
+    k = np.arange(layers) + 0.5
+    wx, ws = [], []
+    for a in range(d):
+        base_x = np.concatenate([x, *wx]) if wx else x
+        base_s = np.concatenate([s, *ws]) if ws else s
+        for sign, face in ((-1.0, lo[a]), (1.0, hi[a])):
+            if sign > 0 and open_top and a == d - 1:
+                continue
+            gap = sign * (face - base_x[:, a])  # > 0 inside the tank
+            first = (gap > 0) & (gap < FIRST_LAYER * base_s)
+            c, w = base_x[first], 2.0 * gap[first]
+            pos = np.repeat(c, layers, axis=0)
+            pos[:, a] = (face + sign * k[None, :] * w[:, None]).ravel()
+            wx.append(pos)
+            ws.append(np.repeat(base_s[first], layers))
+    return GradedSet(np.concatenate(wx), np.concatenate(ws))

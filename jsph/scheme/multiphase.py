@@ -64,15 +64,16 @@ def multiphase_stages(terms, *, walls: bool = True, surface_tension: bool = True
 
 
 def default_multiphase_terms(*, delta: bool = True, artificial: bool = False,
-                             viscosity_mean: str = "harmonic") -> tuple:
-    """Continuity, same-phase delta-SPH (optional), Hu & Adams pressure and viscosity, same-phase
-    artificial viscosity (optional)."""
+                             viscosity_mean: str = "harmonic", volumes: str = "product") -> tuple:
+    """Continuity, same-phase delta-SPH (optional), Hu & Adams pressure and viscosity (``volumes``: their pair
+    volume weights, ``physics.multiphase.pair_volumes``), same-phase artificial viscosity (optional)."""
     from ..physics import Continuity
     from ..physics.multiphase import (MultiphasePressure, MultiphaseViscosity, PhaseArtificialViscosity,
                                       PhaseDensityDiffusion)
 
-    return (Continuity(), *([PhaseDensityDiffusion()] if delta else []), MultiphasePressure(),
-            MultiphaseViscosity(mean=viscosity_mean), *([PhaseArtificialViscosity()] if artificial else []))
+    return (Continuity(), *([PhaseDensityDiffusion()] if delta else []), MultiphasePressure(volumes=volumes),
+            MultiphaseViscosity(mean=viscosity_mean, volumes=volumes),
+            *([PhaseArtificialViscosity()] if artificial else []))
 
 
 __all__ = ["SurfaceForce", "default_multiphase_terms", "multiphase_stages"]

@@ -156,10 +156,10 @@ class WallBoundary(AbstractStage):
     that axis, their corner blocks included) show the viscous terms the fluid's own average velocity
     vtilde, so no shear stress acts on the fluid there (Hysing et al. 2009's free-slip side walls).
 
-    ``inner``: the tank's inner box (lo, hi) (with ``free_slip``): the side-wall rows (outside it on one
-    free-slip axis only; corners excluded) then push the fluid along that axis alone: aux ``wall_push_axes``,
-    read by the pressure terms (``physics.walls.push_axes``), so the free-slip walls exert no tangential
-    force at all.
+    ``inner``: the tank's inner box (lo, hi) (with ``free_slip``): the side-wall rows (outside it on a
+    free-slip axis; ``physics.walls.side_wall_axes`` for the corner blocks) then push the fluid with their
+    uniform-pressure part along that axis alone: aux ``wall_push_axes``, read by the pressure terms
+    (``physics.walls.push_axes``), so no lattice push acts along the free-slip walls.
 
     ``per_phase``: the wall state per neighbouring phase as well (aux ``wall_phase``, ``physics/walls.py``):
     a fluid row of material m then sees each wall row as a particle of phase m (``PairStage``). Not for body

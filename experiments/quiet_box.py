@@ -5,8 +5,8 @@ velocities, uniform against graded, per option of the walls' push and the pair v
 
 hysing_tc1 (2D, r0/dx = 10) and bubble_3d (3D, r0/dx = 5) with the bubble given the liquid's density, sound
 speed and viscosity and sigma = 0: a closed box of one fluid in hydrostatic balance, whose exact solution is
-rest. The largest fluid speed over the run, and the 99th percentile / largest speed in the last frame, are
-the spurious currents of the discretisation (walls, corners, the graded fill's spacing transitions): for the
+rest. The largest fluid speed over the run (over its 20 output frames), and the 99th percentile / largest
+speed in the last frame, are the spurious currents of the discretisation (walls, corners, the graded fill's spacing transitions): for the
 uniform model, the graded one (ratio 3, variable h) with the default pair volumes (2 V_i V_j) and with Hu &
 Adams's (V_i^2 + V_j^2), and with the side walls' full push. Writes docs/tables/validation_quiet_box.md; the
 numbers before session 20 (coarse-fluid-next-to-fine-wall 3D graded walls, the side walls' whole tangential

@@ -101,7 +101,8 @@ def test_free_slip_side_walls_keep_the_fluids_pressure_gradient(name, dx, opts):
     scene, normal = _rhs_accelerations(name, dx, "normal", **opts)
     _, full = _rhs_accelerations(name, dx, "full", **opts)
     assert _wall_stage(scene).inner and np.max(np.abs(full)) > 0.5, "gravity acts"
-    np.testing.assert_allclose(normal, full, atol=0.02 * 0.98)
+    g = float(np.max(np.abs(np.asarray(scene.params.gravity))))
+    np.testing.assert_allclose(normal, full, atol=0.02 * g)
 
 
 def test_free_slip_side_walls_push_along_their_normal_only():
@@ -140,3 +141,43 @@ def test_side_wall_axes_classify_sides_corners_and_edges():
     free = ((0, 0.0, 1.0), (1, 0.0, 1.0))
     axes = np.asarray(side_wall_axes(pts, 1, free, ((0.0, 0.0, 0.0), (1.0, 1.0, 2.0))))
     np.testing.assert_array_equal(axes, want)
+    # 2D box [0,1] x [0,2], free slip on x: fluid, bottom, side, bottom corner block, top corner block
+    pts = np.array([[0.5, 1.0], [0.5, -0.05], [1.05, 1.0], [-0.05, -0.05], [1.05, 2.05]])
+    axes = np.asarray(side_wall_axes(pts, 1, ((0, 0.0, 1.0),), ((0.0, 0.0), (1.0, 2.0))))
+    np.testing.assert_array_equal(axes, [[1, 1], [1, 1], [1, 0], [1, 0], [1, 0]])
+
+
+def test_free_slip_wall_rows_exert_no_uniform_pressure_nor_friction_along_the_wall():
+    """For a wall neighbour j with ``wall_push_axes`` [1, 0] (a side wall x = const), p_j = p_i: the pair force
+    of every pressure form (the seed's, Hu & Adams's, the Riemann one with its dissipation) has no component
+    along the wall, whatever the two velocities (the Riemann dissipation rho_bar beta (v_i - v_j) . e_ij would
+    otherwise be a friction on a free-slip wall), and the normal component is the unmodified one."""
+    import jax.numpy as jnp
+
+    from jsph.kernels import CubicSpline
+    from jsph.physics.multiphase import multiphase_pressure
+    from jsph.physics.pairs import PairGeometry
+    from jsph.physics.pressure import pressure_acceleration
+    from jsph.physics.riemann import riemann_pressure_acceleration
+    from jsph.physics.view import ParticleView
+    from jsph.physics.walls import WALL_PUSH_AXES
+
+    rng = np.random.default_rng(3)
+    k = CubicSpline()
+    for _ in range(5):
+        def view(v, axes=None):
+            f = jnp.float64
+            aux = {} if axes is None else {WALL_PUSH_AXES: jnp.asarray(axes, jnp.float64)}
+            return ParticleView(rho=f(1000.0), p=f(1500.0), v=jnp.asarray(v), v_visc=jnp.asarray(v), m=f(0.4),
+                                c=f(14.0), mu=f(10.0), rho0=f(1000.0), fluid=f(1.0 if axes is None else 0.0),
+                                material=jnp.int32(0), h=f(0.025), w_dx=f(1.0), aux=aux)
+        vi, vj = rng.normal(size=2), rng.normal(size=2)
+        dx = jnp.asarray(rng.uniform(-0.03, 0.03, 2))
+        r = jnp.linalg.norm(dx)
+        g = PairGeometry(j=jnp.int32(0), mask=jnp.bool_(True), dx=dx, r=r, h=jnp.float64(0.025),
+                         w=k.w(r, 0.025, 2), grad_w=k.grad_w(dx, r, 0.025, 2))
+        for f in (pressure_acceleration, multiphase_pressure, riemann_pressure_acceleration):
+            free = np.asarray(f(view(vi), view(vj, [1.0, 0.0]), g))
+            full = np.asarray(f(view(vi), view(vj), g))
+            assert abs(full[1]) > 1e-3, "a pair force along the wall to drop"
+            np.testing.assert_allclose(free, [full[0], 0.0], rtol=1e-12, atol=1e-12 * abs(full[1]))

@@ -80,8 +80,9 @@ def test_product_volumes_match_hu_adams_on_uniform_models_and_balance_graded_one
     """``volumes="product"`` (2 V_i V_j, the default) against Hu & Adams's V_i^2 + V_j^2. Uniform model: the
     same right-hand side to 0.01 m/s^2 (measured 0.0037, at the walls): the weights differ by (V_i - V_j)^2 /
     (2 V_i V_j) ~ 5e-5 where a wall row's volume m_w / rho_w is 1 % off the fluid's (its Adami density), times
-    one-sided pair sums of order p / (rho h) ~ 70 m/s^2. Graded model (ratio 3, dx_min = r0 / 10): the push of a uniform pressure (the particle distribution's
-    zeroth-order error) is smaller with the product, whose residual is 2 p_i / rho_i sum_j V_j grad W_ij:
+    one-sided pair sums of order p / (rho h) ~ 70 m/s^2. Graded model (ratio 3, dx_min = r0 / 10): the push
+    of a uniform pressure (the particle distribution's zeroth-order error) is smaller with the product, whose
+    residual is 2 p_i / rho_i sum_j V_j grad W_ij:
     measured 90th percentile 1.21 vs 1.33 m/s^2 per 1000 Pa, maximum 2.42 vs 3.07 (in 3D 0.73 vs 1.67);
     asserted 5 % / 15 % better, well inside the measured 9 % / 21 %."""
     au, _ = _uniform_pressure_response("product", 1.0)
@@ -217,3 +218,16 @@ def test_naive_single_phase_form_fails_where_the_multiphase_form_holds(outdir):
     assert s.stopped is not None
     good = jsph.make_scene("hysing_tc1", dx=0.05, t_end=0.1)
     assert run_quiet(good, outdir, n_frames=2).stopped is None
+
+
+def test_unknown_pair_volumes_are_refused_by_name():
+    """A misspelt ``volumes`` is a one-line error naming the parameter and its values, from the pair function
+    (static: before any tracing), the term and the scene, never a silent fallback to one of the forms."""
+    from jsph.physics.multiphase import MultiphasePressure, pair_volumes
+
+    with pytest.raises(ValueError, match=r"volumes: must be one of squares, product, got 'prod'"):
+        pair_volumes(1.0, 2.0, "prod")
+    with pytest.raises(ValueError, match="volumes: must be one of"):
+        MultiphasePressure(volumes="prod")
+    with pytest.raises(ValueError, match="volumes"):
+        jsph.make_scene("hysing_tc1", volumes="prod")

@@ -157,19 +157,48 @@ def test_continued_tank_walls_are_the_uniform_walls_on_a_lattice_and_match_a_gra
             u = tank_walls(lo, hi, 0.05, 3, open_top=open_top)
             d, i = cKDTree(u).query(g.position)
             assert len(g.position) == len(u) and d.max() < 1e-12 and len(set(i)) == len(u)
-    sc = jsph.make_scene("bubble_3d", dx=0.05, graded=3.0)
+    x = lattice((0.0, 0.0, 0.0), (1.0, 0.5, 0.7), 0.05)
+    x = x[(x[:, 0] > 0.05) | (x[:, 2] < 0.35)]  # the fluid short of the x- face over half its height
+    with pytest.raises(ValueError, match="first layer covers 0.5 of face -x"):
+        continued_tank_walls(GradedSet(x, np.full(len(x), 0.05)), (0.0, 0.0, 0.0), (1.0, 0.5, 0.7), 3)
+    _assert_walls_continue_the_fluid(jsph.make_scene("bubble_3d", dx=0.05, graded=3.0), np.array([1.0, 1.0, 2.0]))
+
+
+def test_graded_3d_bubble_walls_have_no_hole_where_the_rise_path_reaches_a_face():
+    """A wide or tall rise path (its uniform patch reaching the side walls or the lid, edges within dx of a
+    face snapped onto it and widened to whole cells) still gets a wall column behind every first-layer fluid
+    cell: the 3D graded walls continue the fluid's own cells (before, they continued a refill that left the
+    patch out: no x- wall rows for 0.3 < z < 1.3 at path_width 2.1). A patch that cannot tile a box edge (1 m at
+    dx 0.08) is refused by name."""
+    size = np.array([1.0, 1.0, 2.0])
+    for opts in ({"path_width": 2.1}, {"path_width": 1.99, "path_top": 1.98}):
+        sc = jsph.make_scene("bubble_3d", dx=0.05, graded=3.0, **opts)
+        _assert_walls_continue_the_fluid(sc, size, graded=False)  # uniform along the patch, graded above it
+    with pytest.raises(ValueError, match="dx: the graded model's uniform rise-path patch spans the box"):
+        jsph.make_scene("bubble_3d", dx=0.08, graded=3.0, path_width=2.1)
+
+
+def _assert_walls_continue_the_fluid(sc, hi, graded: bool = True):
+    """Every fluid cell of the first layer along a face of the tank [0, hi] has its wall column (the same
+    tangential position and spacing); walls graded, outside the tank at most ``layers`` of their own spacing
+    beyond a face; fluid + walls closer nowhere than 0.95 of the smaller spacing (the cells tile)."""
+    from scipy.spatial import cKDTree
+
+    from jsph.scenes._walls import FIRST_LAYER, wall_layers_needed
+
+    layers = wall_layers_needed(2.0, 1.23)  # the cubic spline's support 2 h, h = 1.23 dx: 3
     nf = sc.scheme.n_fluid
     x, s = np.asarray(sc.particles.position, np.float64), np.asarray(sc.particles.spacing, np.float64)
     xf, sf, xw, sw = x[:nf], s[:nf], x[nf:], s[nf:]
-    lo, hi = np.zeros(3), np.array([1.0, 1.0, 2.0])
-    assert np.ptp(sw) > 0.5 * sw.min(), "graded walls"
+    lo = np.zeros(3)
+    assert np.ptp(sw) > (0.5 * sw.min() if graded else 0.0), "graded walls"
     out = np.maximum(lo - xw, xw - hi)  # [M, 3]: > 0 beyond a face
-    assert np.all(out.max(axis=1) > 0) and np.all(out < 3 * sw[:, None] + 1e-6)
+    assert np.all(out.max(axis=1) > 0) and np.all(out < layers * sw[:, None] + 1e-6)
     tree = cKDTree(xw)
     for a in range(3):
         for sign, face in ((-1.0, lo[a]), (1.0, hi[a])):
             gap = sign * (face - xf[:, a])
-            first = gap < 0.9 * sf
+            first = gap < FIRST_LAYER * sf
             mirror = xf[first].copy()
             mirror[:, a] = face + sign * gap[first]  # the first wall cell of the column
             d, j = tree.query(mirror)

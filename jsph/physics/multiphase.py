@@ -53,6 +53,7 @@ VOLUMES = ("squares", "product")
 
 def pair_volumes(vi, vj, volumes: str = "product"):
     """The pair's volume weight: V_i^2 + V_j^2 ("squares", Hu & Adams 2006) or 2 V_i V_j ("product")."""
+    check_volumes(volumes)
     return 2.0 * vi * vj if volumes == "product" else vi * vi + vj * vj
 
 

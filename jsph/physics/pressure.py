@@ -23,8 +23,8 @@ from .walls import push_axes
 
 
 def pressure_acceleration(pi, pj, g):
-    """One pair's pressure acceleration on i, shape [d] (free-slip side walls j: their normal part only,
-    ``physics.walls.push_axes``)."""
+    """One pair's pressure acceleration on i, shape [d] (free-slip side walls j: the uniform-pressure part,
+    p_j = p_i, along their normal only, ``physics.walls.push_axes``)."""
     return push_axes(pj, -pj.m * (pi.p + pj.p) / (pi.rho * pj.rho) * g.grad_w,
                      -pj.m * (2.0 * pi.p) / (pi.rho * pj.rho) * g.grad_w)
 

@@ -66,15 +66,16 @@ def riemann_density_rate(pi, pj, g, gravity):
 
 
 def riemann_pressure_acceleration(pi, pj, g, eta=LIMITER_ETA):
-    """One pair's -m_j 2 P* / (rho_i rho_j) grad_i W_ij, shape [d] (free-slip side walls j: the uniform-pressure
-    part along their normal only, ``physics.walls.push_axes``)."""
+    """One pair's -m_j 2 P* / (rho_i rho_j) grad_i W_ij, shape [d] (free-slip side walls j: the part with
+    p_j = p_i, the dissipation included, along their normal only: no friction; ``physics.walls.push_axes``)."""
     rho_bar = 0.5 * (pi.rho + pj.rho)
     c_bar = 0.5 * (pi.c + pj.c)
     closing = _along(g, pi.v - pj.v)  # U_L - U_R: > 0 approaching
     beta = jnp.minimum(eta * jnp.maximum(closing, 0.0), c_bar)
-    p_star2 = pi.p + pj.p + rho_bar * beta * closing
-    return push_axes(pj, -pj.m * p_star2 / (pi.rho * pj.rho) * g.grad_w,
-                     -pj.m * (2.0 * pi.p) / (pi.rho * pj.rho) * g.grad_w)
+    dissipation = rho_bar * beta * closing
+    p_star2 = pi.p + pj.p + dissipation
+    return push_axes(pj, -pj.m * p_star2 / (pi.rho * pj.rho) * g.grad_w,  # uniform: the same with p_j = p_i
+                     -pj.m * (2.0 * pi.p + dissipation) / (pi.rho * pj.rho) * g.grad_w)
 
 
 class RiemannContinuity(AbstractTerm):

@@ -121,6 +121,24 @@ def _boundaries(b, case: BubbleCase, opts: dict, lo, hi, centres, dx: float, roi
     return tuple((a, 0.0, float(size[a])) for a in case.free_slip_axes)
 
 
+def rise_path_patch(p_lo, p_hi, size, dx: float):
+    """The uniform patch [p_lo, p_hi] of a graded bubble box [0, size] made tileable by its lattice: an edge
+    closer than dx to a face of the box is moved onto it (no slab thinner than a cell between patch and wall),
+    then each side is widened to a whole number of dx, upwards where there is room, else downwards (the
+    lattice would leave the remainder empty: a gap in the fluid, and in the walls that continue it)."""
+    p_lo = np.where(p_lo < dx, 0.0, p_lo)
+    p_hi = np.where(size - p_hi < dx, size, p_hi)
+    extra = np.ceil((p_hi - p_lo) / dx - 1e-6) * dx - (p_hi - p_lo)
+    up = p_hi + extra <= size + 1e-9 * size
+    p_hi, p_lo = np.where(up, p_hi + extra, p_hi), np.where(up, p_lo, np.maximum(p_lo - extra, 0.0))
+    cells = (p_hi - p_lo) / dx
+    for a in np.flatnonzero(np.abs(cells - np.round(cells)) > 1e-6):
+        raise ValueError(f"dx: the graded model's uniform rise-path patch spans the box along axis {a} "
+                         f"({size[a]:g} m), not a whole number of dx = {dx:g}: give dx = {size[a]:g}/n, or a "
+                         f"narrower path_width / lower path_top")
+    return p_lo, p_hi
+
+
 def check_symmetric_sides(case: BubbleCase, size, centres, dx: float, graded: float) -> tuple:
     """The side axes of ``sides="symmetric"`` after checking that periodic side axes are the free-slip walls'
     exact equivalent: every bubble centred between the side walls (then x = 0 and x = W are planes of
@@ -180,11 +198,12 @@ def build_bubble(case: BubbleCase, given: dict):
     b.material(rho0=rho2, c0=c2, gamma=GAMMA_LIGHT, nu=opts["mu_light"] / rho2, background_pressure=p_b)
     centres = np.asarray(case.centres, float).reshape(-1, dim)
     lo, hi = np.zeros(dim), size
-    liquid_p = lambda x: rho1 * g * (H - x[:, -1])  # noqa: E731
+    liquid_p = lambda x: rho1 * g * (H - x[:, -1])
     if b.graded > 1.0:  # a uniform patch over the rise path, graded outside it
         half = opts["path_width"] * r0
         p_lo = np.maximum(np.append(centres.min(axis=0)[:-1] - half, centres[:, -1].min() - 1.4 * r0), 0.0)
         p_hi = np.minimum(np.append(centres.max(axis=0)[:-1] + half, opts["path_top"]), size)
+        p_lo, p_hi = rise_path_patch(p_lo, p_hi, size, dx)
         b.fluid(p_lo, p_hi, uniform=True, pressure=liquid_p)
         roi = BoxSurface(lo=tuple(p_lo), hi=tuple(p_hi), fill="outside")
         b.fluid(lo, hi, roi=roi, pressure=liquid_p)

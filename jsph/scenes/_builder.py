@@ -198,7 +198,8 @@ class SceneBuilder(BodyMixin, PhaseMixin):
 
         open_top   no lid (the last axis is open upwards); open_axes: axes without walls (periodic).
         fine       graded models (graded > 1): walls graded along their faces by the distance from these
-                   regions of interest (``_parts.graded_walls``; 3D: the fluid's own roi); None: uniform at dx.
+                   regions of interest (``_parts.graded_walls``; 3D: continuing the fluid added before, cell
+                   for cell, any ``fine``); None: uniform at dx.
         spacing    uniform walls at this spacing instead of dx: a graded model whose fluid is coarse along
                    every wall (3D; e.g. ``coarse_wall_spacing``): coarse fluid next to fine walls would list
                    (h_ij / dx)^3 times the wall neighbours and set the list width of every particle.
@@ -211,7 +212,7 @@ class SceneBuilder(BodyMixin, PhaseMixin):
         if fine is not None and self.graded > 1.0:
             if open_axes:
                 raise ValueError("fine: graded tank walls need open_axes=(); use fine=None (uniform walls)")
-            g = graded_walls(lo, hi, self.dx, self.layers, fine, self.law, open_top=open_top)
+            g = graded_walls(lo, hi, self.dx, self.layers, fine, self.law, open_top=open_top, fluids=self.fluids)
             x, s = g.position, g.spacing
         else:
             w = self.dx if spacing is None else float(spacing)

@@ -12,7 +12,6 @@ import math
 import numpy as np
 
 from ..geometry import (
-    AbstractROI,
     BoxSurface,
     GradedSet,
     graded_fill,
@@ -139,17 +138,17 @@ def fit_tank_walls(lo, hi, dx: float, layers: int, *, open_top: bool, open_axes=
     return walls
 
 
-def graded_walls(lo, hi, dx: float, layers: int, fine, law: dict, *, open_top: bool) -> GradedSet:
+def graded_walls(lo, hi, dx: float, layers: int, fine, law: dict, *, open_top: bool, fluids=()) -> GradedSet:
     """Graded tank walls. 2D: their spacing follows the layer law of the distance from ``fine`` (a list of
     regions of interest: spacing = min over them of graded_spacing) or a callable spacing field
-    ``fine(position [M, 2]) -> [M]``. 3D: ``fine`` is one region of interest (or a list of one), and the walls
-    continue the cells of the tank's graded fill with it (``_walls.continued_tank_walls``): cell for cell the
-    fluid's own where the fluid fills the tank with that region."""
+    ``fine(position [M, 2]) -> [M]``. 3D: the walls continue the cells of the fluid parts ``fluids`` (added
+    before the tank; they must tile the tank up to its closed faces) cell for cell
+    (``_walls.continued_tank_walls``); ``fine`` only asks for graded walls."""
     if len(lo) == 3:
-        rois = list(fine) if isinstance(fine, (list, tuple)) else [fine]
-        if len(rois) != 1 or not isinstance(rois[0], AbstractROI):
-            raise ValueError(f"fine: 3D graded tank walls take one region of interest (the fluid's roi), got {fine!r}")
-        cells = graded_fill(lo, hi, roi=rois[0], **law)
+        if not fluids:
+            raise ValueError("tank: 3D graded walls continue the fluid's cells; add the fluid before the tank")
+        cells = GradedSet(np.concatenate([f.position for f in fluids]),
+                          np.concatenate([f.spacing for f in fluids]))
         return continued_tank_walls(cells, lo, hi, layers, open_top=open_top)
     if callable(fine) and not isinstance(fine, (list, tuple)):
         spacing = fine

@@ -109,6 +109,7 @@ def continued_tank_walls(cells: GradedSet, lo, hi, layers: int, *, open_top: boo
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     d = lo.size
     x, s = np.asarray(cells.position, float), np.asarray(cells.spacing, float)
+    check_faces_tiled(x, s, lo, hi, open_top=open_top)
     k = np.arange(layers) + 0.5
     wx, ws = [], []
     for a in range(d):
@@ -125,3 +126,25 @@ def continued_tank_walls(cells: GradedSet, lo, hi, layers: int, *, open_top: boo
             wx.append(pos)
             ws.append(np.repeat(base_s[first], layers))
     return GradedSet(np.concatenate(wx), np.concatenate(ws))
+
+
+def check_faces_tiled(x, s, lo, hi, *, open_top: bool, rtol: float = 1e-6):
+    """Raise unless the cells (centres ``x`` [N, d], spacing = volume^(1/d) ``s``) tile every closed face of
+    the tank [lo, hi] with their first layer: the face areas of its cells, volume / normal width = s^d /
+    (2 gap), add up to the face's. A face with a gap (the fluid short of the wall, e.g. a lattice whose edge
+    is not a multiple of dx) would get a hole in the walls that continue the cells."""
+    d = lo.size
+    for a in range(d):
+        want = float(np.prod(np.delete(hi - lo, a)))
+        for sign, face in ((-1.0, lo[a]), (1.0, hi[a])):
+            if sign > 0 and open_top and a == d - 1:
+                continue
+            gap = sign * (face - x[:, a])
+            first = (gap > 0) & (gap < FIRST_LAYER * s)
+            area = float(np.sum(s[first] ** d / (2.0 * gap[first])))
+            if abs(area - want) > rtol * want:
+                name = ("-" if sign < 0 else "+") + "xyz"[a]
+                raise ValueError(f"tank: graded walls continue the fluid's cells, but its first layer "
+                                 f"covers {area / want:.4g} of face {name} (need 1): fill the tank with fluid "
+                                 f"up to its faces (a uniform patch's edges multiples of dx), or give "
+                                 f"uniform walls")

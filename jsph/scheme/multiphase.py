@@ -41,7 +41,8 @@ class SurfaceForce(AbstractStage):
 def multiphase_stages(terms, *, walls: bool = True, surface_tension: bool = True, free_slip=(), inner=(),
                       eps: float = 0.01, per_phase_walls: bool = False) -> tuple:
     """The stages above for ``terms`` (density-rate terms first, the rest in the force stage); ``free_slip`` and
-    ``inner`` (the tank's inner box: free-slip side walls push along their normal only) for ``WallBoundary``;
+    ``inner`` (the tank's inner box: free-slip side walls push their uniform-pressure part along their normal
+    only, ``physics.walls.push_axes``) for ``WallBoundary``;
     ``per_phase_walls``: the wall state per neighbouring phase (``physics/walls.py``: for interfaces that meet
     a wall; ~1.15x per step; False, the default: one state from all fluid neighbours, the same as per phase
     where only one phase meets a wall)."""

@@ -178,6 +178,29 @@ def test_graded_3d_bubble_walls_have_no_hole_where_the_rise_path_reaches_a_face(
         jsph.make_scene("bubble_3d", dx=0.08, graded=3.0, path_width=2.1)
 
 
+def test_rise_path_patch_is_whole_cells_with_edges_on_a_face_or_a_cell_away():
+    """``_bubble.rise_path_patch`` over random patches: the result contains the asked patch, is a whole number
+    of dx wide on every axis, and each edge lies on a face of the box or at least dx inside it; the cases by
+    hand: an edge within dx of a face moves onto it, a patch that would end within dx of the top grows down
+    from the top face, and an axis that cannot be tiled (1 m at dx 0.3) is refused by name."""
+    from jsph.scenes._bubble import rise_path_patch
+
+    size, dx, tol = np.array([1.0, 2.0]), 0.1, 1e-9
+    np.testing.assert_allclose(rise_path_patch([0.05, 0.33], [0.5, 0.82], size, dx), [[0.0, 0.33], [0.5, 0.83]])
+    np.testing.assert_allclose(rise_path_patch([0.33, 0.5], [0.88, 1.95], size, dx), [[0.3, 0.5], [1.0, 2.0]])
+    with pytest.raises(ValueError, match="dx: the graded model's uniform rise-path patch spans the box along axis 0"):
+        rise_path_patch([0.0, 0.0], [1.0, 0.9], size, 0.3)
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        a, b = np.sort(rng.uniform(0, 1, (2, 2)), axis=0) * size
+        lo, hi = rise_path_patch(a, b, size, dx)
+        cells = (hi - lo) / dx
+        assert np.all(lo <= a + tol) and np.all(hi >= b - tol)
+        np.testing.assert_allclose(cells, np.round(cells), atol=1e-6)
+        assert np.all((np.abs(lo) < tol) | (lo >= dx - tol))
+        assert np.all((np.abs(hi - size) < tol) | (hi <= size - dx + tol))
+
+
 def _assert_walls_continue_the_fluid(sc, hi, graded: bool = True):
     """Every fluid cell of the first layer along a face of the tank [0, hi] has its wall column (the same
     tangential position and spacing); walls graded, outside the tank at most ``layers`` of their own spacing

@@ -122,20 +122,25 @@ def _boundaries(b, case: BubbleCase, opts: dict, lo, hi, centres, dx: float, roi
 
 
 def rise_path_patch(p_lo, p_hi, size, dx: float):
-    """The uniform patch [p_lo, p_hi] of a graded bubble box [0, size] made tileable by its lattice: an edge
-    closer than dx to a face of the box is moved onto it (no slab thinner than a cell between patch and wall),
-    then each side is widened to a whole number of dx, upwards where there is room, else downwards (the
-    lattice would leave the remainder empty: a gap in the fluid, and in the walls that continue it)."""
-    p_lo = np.where(p_lo < dx, 0.0, p_lo)
-    p_hi = np.where(size - p_hi < dx, size, p_hi)
-    extra = np.ceil((p_hi - p_lo) / dx - 1e-6) * dx - (p_hi - p_lo)
-    up = p_hi + extra <= size + 1e-9 * size
-    p_hi, p_lo = np.where(up, p_hi + extra, p_hi), np.where(up, p_lo, np.maximum(p_lo - extra, 0.0))
-    cells = (p_hi - p_lo) / dx
-    for a in np.flatnonzero(np.abs(cells - np.round(cells)) > 1e-6):
-        raise ValueError(f"dx: the graded model's uniform rise-path patch spans the box along axis {a} "
-                         f"({size[a]:g} m), not a whole number of dx = {dx:g}: give dx = {size[a]:g}/n, or a "
-                         f"narrower path_width / lower path_top")
+    """The uniform patch [p_lo, p_hi] of a graded bubble box [0, size] made tileable by its lattice, axis by
+    axis: a whole number of dx wide (the lattice would leave the remainder empty: a gap in the fluid, and in
+    the walls that continue it), and each edge on a face of the box or at least dx from it (no slab thinner
+    than a cell between patch and wall). An edge closer than dx to a face moves onto it; the patch then grows
+    upwards to whole cells, or, where that would end within dx of the top face, from that face down."""
+    p_lo, p_hi = np.asarray(p_lo, float).copy(), np.asarray(p_hi, float).copy()
+    tol = 1e-9 * float(np.max(size))
+    for a in range(len(size)):
+        lo, hi = (0.0 if p_lo[a] < dx else p_lo[a]), (size[a] if size[a] - p_hi[a] < dx else p_hi[a])
+        top = lo + np.ceil((hi - lo) / dx - 1e-6) * dx
+        if top > size[a] - dx + tol and abs(top - size[a]) > tol:  # grow down from the top face instead
+            hi = size[a]
+            lo = hi - np.ceil((hi - lo) / dx - 1e-6) * dx
+            if lo < dx - tol and abs(lo) > tol:
+                raise ValueError(f"dx: the graded model's uniform rise-path patch spans the box along axis {a} "
+                                 f"({size[a]:g} m), not a whole number of dx = {dx:g}: give dx = {size[a]:g}/n, "
+                                 f"or a narrower path_width / lower path_top")
+            top = hi
+        p_lo[a], p_hi[a] = max(lo, 0.0), top
     return p_lo, p_hi
 
 

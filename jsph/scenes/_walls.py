@@ -115,11 +115,8 @@ def continued_tank_walls(cells: GradedSet, lo, hi, layers: int, *, open_top: boo
     for a in range(d):
         base_x = np.concatenate([x, *wx]) if wx else x
         base_s = np.concatenate([s, *ws]) if ws else s
-        for sign, face in ((-1.0, lo[a]), (1.0, hi[a])):
-            if sign > 0 and open_top and a == d - 1:
-                continue
-            gap = sign * (face - base_x[:, a])  # > 0 inside the tank
-            first = (gap > 0) & (gap < FIRST_LAYER * base_s)
+        for sign, face in closed_faces(lo, hi, a, open_top):
+            gap, first = first_layer(base_x, base_s, a, sign, face)
             c, w = base_x[first], 2.0 * gap[first]
             pos = np.repeat(c, layers, axis=0)
             pos[:, a] = (face + sign * k[None, :] * w[:, None]).ravel()
@@ -136,11 +133,8 @@ def check_faces_tiled(x, s, lo, hi, *, open_top: bool, rtol: float = 1e-6):
     d = lo.size
     for a in range(d):
         want = float(np.prod(np.delete(hi - lo, a)))
-        for sign, face in ((-1.0, lo[a]), (1.0, hi[a])):
-            if sign > 0 and open_top and a == d - 1:
-                continue
-            gap = sign * (face - x[:, a])
-            first = (gap > 0) & (gap < FIRST_LAYER * s)
+        for sign, face in closed_faces(lo, hi, a, open_top):
+            gap, first = first_layer(x, s, a, sign, face)
             area = float(np.sum(s[first] ** d / (2.0 * gap[first])))
             if abs(area - want) > rtol * want:
                 name = ("-" if sign < 0 else "+") + "xyz"[a]
@@ -148,3 +142,14 @@ def check_faces_tiled(x, s, lo, hi, *, open_top: bool, rtol: float = 1e-6):
                                  f"covers {area / want:.4g} of face {name} (need 1): fill the tank with fluid "
                                  f"up to its faces (a uniform patch's edges multiples of dx), or give "
                                  f"uniform walls")
+
+
+def closed_faces(lo, hi, a: int, open_top: bool):
+    """(sign, position) of the tank's faces normal to axis a: -1 at lo[a], +1 at hi[a] (no lid: open_top)."""
+    return [(-1.0, lo[a])] + ([] if open_top and a == lo.size - 1 else [(1.0, hi[a])])
+
+
+def first_layer(x, s, a: int, sign: float, face: float):
+    """(gap [N]: distance inside the tank from the face, mask [N]: the cells of its first layer, ``FIRST_LAYER``)."""
+    gap = sign * (face - x[:, a])
+    return gap, (gap > 0) & (gap < FIRST_LAYER * s)

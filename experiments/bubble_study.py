@@ -60,6 +60,7 @@ def _write(name, text, command):
 
 def speed_accuracy(a):
     import matplotlib
+    from validate_bubble import parse_tag
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -68,10 +69,13 @@ def speed_accuracy(a):
     for path in sorted(glob.glob(os.path.join(RUNS, "bubble", "hysing_tc1_r*", "*.h5"))):
         tag = os.path.basename(os.path.dirname(path))
         d, info = _run_info(path)
-        if d["time"][-1] < 2.999:
-            continue
-        model = "uniform" if "_g" not in tag else ("graded + variable h" if tag.endswith("fixed") else
-                                                   "graded + constant h")
+        variant = parse_tag(tag)[2]
+        graded = variant.startswith("_g")
+        formulation = variant.split("_", 3)[3] if graded and variant.count("_") >= 3 else ("" if graded else variant[1:])
+        if d["time"][-1] < 2.999 or ("_" + formulation if formulation else "") != a.variant:
+            continue  # one formulation per chart (``--variant``: the tag's suffix, "" = the scene's defaults)
+        model = "uniform" if not graded else ("graded + variable h" if "_fixed" in variant else
+                                              "graded + constant h")
         y3 = float(np.interp(3.0, d["time"], d["bubble_centroid"][:, 1]))
         cmin = float(np.nanmin(d["bubble_circularity"]))
         e_y, e_c = abs(y3 - Y3) / Y3 * 100, abs(cmin - CMIN) / CMIN * 100
@@ -81,7 +85,7 @@ def speed_accuracy(a):
     ref_rows = []
     for model in ("graded + variable h", "graded + constant h"):
         for cpu, e_y, e_c, tag in pts.get(model, []):
-            same = [u for u in uni if u[3].split("_r")[1] == tag.split("_r")[1].split("_")[0]]
+            same = [u for u in uni if parse_tag(u[3])[1] == parse_tag(tag)[1]]
             if same:
                 ref_rows.append([tag, model, cpu / same[0][0], e_y, same[0][1]])
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
@@ -101,7 +105,10 @@ def speed_accuracy(a):
     text = md_table(["run", "model", "fluid", "steps", "CPU s", "y_c(3)", "y_c(3) err %", "c_min", "c_min err %"], rows)
     text += "\n\nGraded runs against the uniform run at the same dx(_min):\n\n" + md_table(
         ["run", "model", "CPU / uniform CPU", "y_c(3) err %", "uniform y_c(3) err %"], ref_rows)
-    _write("bubble_speed_accuracy", text, "python experiments/bubble_study.py speed_accuracy")
+    command = "python experiments/bubble_study.py speed_accuracy" + (f" --variant {a.variant}" if a.variant else "")
+    text = (f"Runs of formulation variant {a.variant or 'the scene defaults'} (tag suffix; "
+            "`validate_bubble.py run --set ... --suffix`).\n\n" + text)
+    _write("bubble_speed_accuracy", text, command)
     speed_accuracy_3d()
 
 
@@ -328,6 +335,8 @@ def main(argv=None):
     ap.add_argument("mode", choices=("speed_accuracy", "stability", "laplace3d", "performance"))
     ap.add_argument("--t-end", type=float, default=0.6)
     ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--variant", default="", help="speed_accuracy: the TC1 runs' formulation (tag suffix, e.g. "
+                    "_laplacian_top; default: the scene's defaults, no suffix)")
     ap.add_argument("--skip-3d", action="store_true")
     ap.add_argument("--dx-3d", type=float, default=0.02)
     ap.add_argument("--steps-3d", type=int, default=10)

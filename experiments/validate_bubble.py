@@ -2,6 +2,7 @@
 
     taskset -c 1 python experiments/validate_bubble.py run --scene hysing_tc1 --res 10 [--graded 2 --h-mode fixed]
         [--growth 1.15]   (graded models: the layers' spacing growth; tag ..._g2x1.15_fixed)
+        [--set KEY=VALUE ... --suffix _name]   (any scene option; the tag gets the suffix)
     python experiments/validate_bubble.py report
 
 ``run`` simulates one case (r0/dx = res) into results/validation/bubble/<tag>/ and records its CPU time
@@ -42,6 +43,9 @@ TC2_SPLIT = 1.3
 #: 2026, "largest rise velocity 0.355 near t = 0.9"; found with the search corpus' find_string). The paper's series
 #: (DROPS / NaSt3D / OpenFOAM) were not found; this one number is what the 3D rows are compared with.
 BUBBLE_3D_QUOTE = {"v_max": 0.355, "t_v_max": 0.9}
+#: the TC1 runs drawn in the figure: the scene's defaults ("") and the formulation before session 24 (tag suffix
+#: _laplacian_top: viscous_stress=laplacian, datum=top, shifting=0)
+FIGURE_VARIANTS = ("", "_laplacian_top")
 
 
 def tag_of(a) -> str:
@@ -50,7 +54,28 @@ def tag_of(a) -> str:
         t += f"_g{a.graded:g}" + (f"x{a.growth:g}" if getattr(a, "growth", 0) else "") + f"_{a.h_mode}"
     if a.sides != "walls":
         t += f"_{a.sides}"
-    return t
+    return t + getattr(a, "suffix", "")
+
+
+def parse_tag(tag: str):
+    """(scene, r0/dx, variant) of a run's tag: "hysing_tc1_r20_g2_fixed" -> ("hysing_tc1", 20.0, "_g2_fixed")."""
+    scene, rest = tag.split("_r", 1)
+    res, _, variant = rest.partition("_")
+    return scene, float(res), ("_" + variant if variant else "")
+
+
+def scene_sets(a) -> dict:
+    """``--set KEY=VALUE`` pairs as scene options (numbers as floats)."""
+    out = {}
+    for kv in getattr(a, "set", None) or []:
+        if "=" not in kv:
+            raise SystemExit(f"--set: expected KEY=VALUE, got {kv!r}")
+        k, v = kv.split("=", 1)
+        try:
+            out[k] = float(v)
+        except ValueError:
+            out[k] = v
+    return out
 
 
 def do_run(a):
@@ -68,6 +93,7 @@ def do_run(a):
         opts["t_end"] = a.t_end
     if a.sides != "walls":
         opts["sides"] = a.sides
+    opts.update(scene_sets(a))
     scene = jsph.make_scene(a.scene, **opts)
     t0 = time.process_time()
     s = run(scene, "bubble", tag_of(a), n_frames=a.frames)
@@ -261,8 +287,7 @@ def report(a):
         d, info = quantities(path)
         period = acoustic_period(path)
         q = benchmark_values(d, period)
-        scene = tag.split("_r")[0]
-        res = float(tag.split("_r")[1].split("_")[0])
+        scene, res, variant = parse_tag(tag)
         if scene == "hysing_tc2":
             tc2_rows.append(tc2_row(tag, d, info, period))
         if scene == "bubble_3d":
@@ -278,9 +303,9 @@ def report(a):
                      err.get("c_min", "-"), err.get("v_max", "-"), err.get("v_max_avg", "-"), err.get("y_c3", "-"),
                      float(d["bubble_volume"][-1] / d["bubble_volume"][0] - 1) * 100,
                      float(np.max(np.abs(d["material_mass"] - d["material_mass"][0])))])
-        if err and "_g" not in tag:
-            conv.setdefault(scene, []).append((0.25 / res, err))
-        if scene == "hysing_tc1":
+        if err and not variant.startswith("_g"):  # one convergence series per formulation variant
+            conv.setdefault(scene + variant, []).append((0.25 / res, err))
+        if scene == "hysing_tc1" and variant in FIGURE_VARIANTS:  # the defaults and the previous formulation
             lab = tag.replace("hysing_tc1_", "")
             ax[0].plot(d["time"], d["bubble_centroid"][:, -1], label=lab)
             ax[1].plot(d["time"], d["bubble_rise_velocity"])
@@ -318,12 +343,10 @@ def report(a):
                                                                                    "y_c3"))
     text += tc2_text(tc2_rows) + bubble_3d_text(rows_3d)
     write_table("bubble", text, "python experiments/validate_bubble.py report")
-    uniform = [p for p in runs if "_g" not in os.path.basename(os.path.dirname(p))]
     finest = {}
-    for p in [q for q in uniform if "hysing" in q]:  # the finest uniform 2D run of each scene
-        tag = os.path.basename(os.path.dirname(p))
-        sc, res = tag.split("_r")[0], float(tag.split("_r")[1])
-        if res > finest.get(sc, (0, None))[0]:
+    for p in [q for q in runs if "hysing" in q]:  # the finest uniform 2D run of each scene at its defaults
+        sc, res, variant = parse_tag(os.path.basename(os.path.dirname(p)))
+        if not variant and res > finest.get(sc, (0, None))[0]:
             finest[sc] = (res, p)
     if finest:
         shapes_figure([finest[k][1] for k in sorted(finest)])
@@ -347,6 +370,9 @@ def main(argv=None):
                    "scene's 1.1; a larger one reaches the stretching ratio in a smaller box)")
     r.add_argument("--sides", default="walls", help="the bubble scenes' side walls: walls (free slip) | symmetric | "
                    "no_slip")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="a scene option (repeatable), e.g. --set viscous_stress=full; name the run with --suffix")
+    r.add_argument("--suffix", default="", help="appended to the run's tag (e.g. _fs)")
     sub.add_parser("report")
     a = ap.parse_args(argv)
     do_run(a) if a.cmd == "run" else report(a)

@@ -256,11 +256,18 @@ def test_background_pressure_default_is_rho_g_h_at_1000_to_1_and_a_tenth_of_it_a
     """The documented defaults (docs/multiphase.md, Test case 2): rho_liquid g H for the 1000:1 scenes (hysing_tc2
     reached t = 3 at r0/dx = 10 only with it; 0.1 / 0.5 rho g H stopped at t = 2.76 / 2.97), 0.1 rho g H for the
     10:1 ones (TC1: a larger level slows the rise, the absolute-pressure error), sigma / r0 without gravity;
-    ``--set background=`` overrides it."""
+    ``--set background=`` overrides it. hysing_tc1 defaults to ``datum="bubble"`` since session 24: the
+    liquid's pressure is zero at the bubble's starting height (0.5), i.e. a background of -rho g (H - 0.5)
+    (plus a given background); ``datum=top`` restores 0.1 rho g H."""
     rho_g_h = 1000.0 * 0.98 * 2.0
-    for name, frac in (("hysing_tc2", 1.0), ("bubble_2d", 1.0), ("hysing_tc1", 0.1)):
-        scene = jsph.make_scene(name, dx=0.05)
+    for name, frac, opts in (("hysing_tc2", 1.0, {}), ("bubble_2d", 1.0, {}), ("hysing_tc1", 0.1, {"datum": "top"})):
+        scene = jsph.make_scene(name, dx=0.05, **opts)
         np.testing.assert_allclose(np.asarray(scene.params.background_pressure), frac * rho_g_h, rtol=1e-6)
+    for given, expected in ((None, 0.0), (100.0, 100.0)):
+        opts = {} if given is None else {"background": given}
+        scene = jsph.make_scene("hysing_tc1", dx=0.05, **opts)
+        np.testing.assert_allclose(np.asarray(scene.params.background_pressure), expected - 1000.0 * 0.98 * 1.5,
+                                   rtol=1e-6)
     np.testing.assert_allclose(np.asarray(jsph.make_scene("droplet_2d", dx=0.05).params.background_pressure), 4.0,
                                rtol=1e-6)
     given = jsph.make_scene("hysing_tc2", dx=0.05, background=196.0).params.background_pressure

@@ -50,6 +50,12 @@ class BubbleCase:
     periodic: bool = False
     #: the default background pressure of both phases, as a fraction of rho_liquid g H (module docstring)
     background: float = 0.1
+    #: the defaults of the options viscous_stress, datum and shifting (docs/multiphase.md, "Viscous stress and
+    #: pressure datum": hysing_tc1 is validated with rotation_free / bubble / 0.05; the others keep the
+    #: Laplacian form with the datum at the top, as validated before)
+    viscous_stress: str = "laplacian"
+    datum: str = "top"
+    shifting: float = 0.0
 
 
 def _fraction(f: float) -> str:
@@ -73,6 +79,14 @@ def options_for(case: BubbleCase) -> dict:
                            lambda v: v >= 0, ">= 0"),
         "background": Option(-1.0, float, f"background pressure of both phases (-1: {_fraction(case.background)}"
                              "rho_liquid g H, or sigma/r0 without gravity)", lambda v: v >= 0 or v == -1, ">= 0 or -1"),
+        "datum": Option(case.datum, str, "where the liquid's pressure is the background pressure: top (the box's top, "
+                        "p > 0 everywhere) | bubble (the bubbles' mean starting height, with background 0 unless "
+                        "given: the pair form's error from the absolute pressure, ~p / (rho h), is smallest at "
+                        "the interface; tension above it, so use it with shifting > 0; docs/multiphase.md)",
+                        lambda v: v in ("top", "bubble"), "top | bubble"),
+        "shifting": Option(float(case.shifting), float, "delta+-SPH particle shifting Ma (Sun et al. 2017, physics/shifting.py; "
+                           "0 = off): keeps the particles regular where the pressure is low or negative",
+                           lambda v: 0 <= v <= 0.5, "0..0.5"),
         "quiet_start": Option(True, bool, "start the bubble at its Laplace pressure (False: at the liquid's, so the "
                               "jump must develop)"),
         "formulation": Option("multiphase", str, "multiphase (Hu & Adams 2006 pressure and viscosity, same-phase "
@@ -85,6 +99,13 @@ def options_for(case: BubbleCase) -> dict:
                               "per step)", lambda v: v in ("per_phase", "together"), "together | per_phase"),
         "viscosity_mean": Option("harmonic", str, "pair viscosity across the interface: harmonic (Hu & Adams 2006) "
                                  "| arithmetic", lambda v: v in ("harmonic", "arithmetic"), "harmonic | arithmetic"),
+        "viscous_stress": Option(case.viscous_stress, str, "viscous stress of the multiphase terms: laplacian "
+                                 "(div(mu grad v), Hu & Adams 2006) | full (div(mu (grad v + grad v^T)) as the "
+                                 "Laplacian form plus its transposed part, two passes) | rotation_free (the same "
+                                 "stress in one pass: exact for a rigid rotation and, with the harmonic mean, for "
+                                 "layered shear; physics/viscous_stress.py; the velocity gradient shares the "
+                                 "colour stage)", lambda v: v in ("laplacian", "full", "rotation_free"),
+                                 "laplacian | full | rotation_free"),
         "volumes": Option("product", str, "pair volume weights of the multiphase pressure and viscosity: product "
                           "(2 V_i V_j) | squares (V_i^2 + V_j^2, Hu & Adams 2006): the same where neighbours have "
                           "one volume (uniform models); on graded models the squares weigh a coarser neighbour "
@@ -209,11 +230,13 @@ def build_bubble(case: BubbleCase, given: dict):
     c1 = liquid_sound_speed(opts, case)
     c2 = opts["c0_light"] or c1 * math.sqrt(rho1 * GAMMA_LIGHT / (rho2 * GAMMA_LIQUID))
     p_b = opts["background"]
-    if p_b < 0:
+    centres = np.asarray(case.centres, float).reshape(-1, dim)
+    if opts["datum"] == "bubble" and g > 0:  # the pressure's zero at the bubbles' mean starting height
+        p_b = max(p_b, 0.0) - rho1 * g * (H - float(np.mean(centres[:, -1])))
+    elif p_b < 0:
         p_b = case.background * rho1 * g * H if g > 0 else sigma / r0
     b.material(rho0=rho1, c0=c1, gamma=GAMMA_LIQUID, nu=opts["mu_liquid"] / rho1, background_pressure=p_b)
     b.material(rho0=rho2, c0=c2, gamma=GAMMA_LIGHT, nu=opts["mu_light"] / rho2, background_pressure=p_b)
-    centres = np.asarray(case.centres, float).reshape(-1, dim)
     lo, hi = np.zeros(dim), size
     liquid_p = lambda x: rho1 * g * (H - x[:, -1])
     if b.graded > 1.0:  # a uniform patch over the rise path, graded outside it
@@ -252,7 +275,7 @@ def build_bubble(case: BubbleCase, given: dict):
 
     u_ref = math.sqrt(g * 2 * r0) if g > 0 else math.sqrt(sigma / (rho1 * r0))
     scene = b.build(t_end=case.t_end, u_ref=u_ref, alpha=opts["alpha"], delta=opts["delta"], surface_tension=sigma,
-                    terms=terms, stages=stages, diagnostics=diagnostics, validate=validate)
+                    shifting=opts["shifting"], terms=terms, stages=stages, diagnostics=diagnostics, validate=validate)
     if g <= 0:  # a droplet at rest keeps its lattice
         return scene
     from ._scene import DISORDER_SLACK  # a rising bubble disorders the lattice: hysing_tc1's largest count grew
@@ -266,13 +289,16 @@ def scene_terms(opts: dict) -> tuple:
     viscosity) or single (the single-phase terms across the interface: the stability map's naive form)."""
     from ..scheme import default_multiphase_terms
 
-    if opts["formulation"] == "multiphase":
-        return default_multiphase_terms(delta=opts["delta"] > 0, artificial=opts["alpha"] > 0,
-                                        viscosity_mean=opts["viscosity_mean"], volumes=opts["volumes"])
-    from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, LaminarViscosity, PressureGradient
+    from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, LaminarViscosity, ParticleShifting
+    from ..physics import PressureGradient
 
+    shift = (ParticleShifting(),) if opts.get("shifting", 0.0) > 0 else ()
+    if opts["formulation"] == "multiphase":
+        return (*default_multiphase_terms(delta=opts["delta"] > 0, artificial=opts["alpha"] > 0,
+                                          viscosity_mean=opts["viscosity_mean"], volumes=opts["volumes"],
+                                          viscous_stress=opts["viscous_stress"]), *shift)
     return (Continuity(), *([DensityDiffusion()] if opts["delta"] > 0 else []), PressureGradient(),
-            LaminarViscosity(), *([ArtificialViscosity()] if opts["alpha"] > 0 else []))
+            LaminarViscosity(), *([ArtificialViscosity()] if opts["alpha"] > 0 else []), *shift)
 
 
 #: Hysing et al. (2009) Table XII finest-grid values of test case 1 (TP2D; ``../shared/reference/

@@ -37,7 +37,9 @@ class Material:
     rho0 [kg/m^3] reference density (> 0); c0 [m/s] reference sound speed (> 0; ~10x the largest
     expected speed keeps density variations ~1 %); gamma Tait exponent (>= 1; 7 for water);
     nu [m^2/s] kinematic viscosity of the laminar term (Morris et al. 1997; >= 0, the dynamic
-    viscosity rho0 nu goes into ``Params.viscosity``); background_pressure (>= 0) added to the EOS.
+    viscosity rho0 nu goes into ``Params.viscosity``); background_pressure added to the EOS (any finite value:
+    a negative one moves the pressure's zero into the fluid, as the bubble scenes' ``datum="bubble"``; the
+    fluid is then in tension where p < 0, which needs particle shifting to stay regular).
     """
 
     rho0: float = 1000.0
@@ -51,8 +53,8 @@ class Material:
         _finite("material c0", self.c0, lambda v: v > 0, "c0 > 0")
         _finite("material gamma", self.gamma, lambda v: v >= 1, "gamma >= 1")
         _finite("material nu", self.nu, lambda v: v >= 0, "nu >= 0")
-        _finite("material background_pressure", self.background_pressure, lambda v: v >= 0,
-                "background_pressure >= 0")
+        _finite("material background_pressure", self.background_pressure, lambda v: True,
+                "a finite number [Pa]")
 
 
 def check_corners(name: str, lo, hi, dim: int) -> tuple[np.ndarray, np.ndarray]:

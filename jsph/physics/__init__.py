@@ -15,11 +15,13 @@ from .surface_tension import ColourGradient, CurvatureSums
 from .term import AbstractTerm
 from .viscosity import ArtificialViscosity, LaminarViscosity
 from .viscous_correction import CorrectedLaminarViscosity, LaplacianMoment
+from .viscous_stress import PhaseMoment, PhaseVelocityGradientSums, RotationFreeViscosity, TransposedViscousStress
 
 __all__ = ["ALEDensity", "ALEVelocity", "AbstractTerm", "ArtificialViscosity", "ColourGradient", "Continuity",
            "CorrectedLaminarViscosity", "CorrectedPressureGradient", "DifferencePressureGradient",
            "CurvatureSums", "DensityDiffusion", "EnergyEquation", "HAverage", "HMode", "KernelGradient", "LaminarViscosity",
            "LaplacianMoment",
            "MultiphasePressure", "MultiphaseViscosity", "ParticleShifting", "PhaseArtificialViscosity",
-           "PhaseDensityDiffusion", "PositionMoment", "PressureGradient", "RiemannContinuity",
-           "RiemannPressureGradient", "ShiftingVelocity", "Tait", "WallBC"]
+           "PhaseDensityDiffusion", "PhaseMoment", "PhaseVelocityGradientSums", "PositionMoment", "PressureGradient", "RiemannContinuity",
+           "RiemannPressureGradient", "RotationFreeViscosity", "ShiftingVelocity", "Tait",
+           "TransposedViscousStress", "WallBC"]

@@ -57,6 +57,11 @@ def pair_volumes(vi, vj, volumes: str = "product"):
     return 2.0 * vi * vj if volumes == "product" else vi * vi + vj * vj
 
 
+def check_mean(mean: str) -> None:
+    if mean not in ("harmonic", "arithmetic"):
+        raise ValueError(f"mean: must be 'harmonic' or 'arithmetic', got {mean!r}")
+
+
 def check_volumes(volumes: str) -> None:
     if volumes not in VOLUMES:
         raise ValueError(f"volumes: must be one of {', '.join(VOLUMES)}, got {volumes!r}")
@@ -70,18 +75,23 @@ def multiphase_pressure(pi, pj, g, volumes: str = "product"):
     return push_axes(pj, interface_pressure(pi, pj) * f, pi.p * f)
 
 
-def multiphase_viscosity(pi, pj, g, mean: str = "harmonic", volumes: str = "product"):
-    """One pair's Hu & Adams (2006) viscous acceleration on i, shape [d] (``mean``: the pair viscosity,
-    harmonic 2 mu_i mu_j / (mu_i + mu_j) as Hu & Adams, or arithmetic (mu_i + mu_j) / 2; ``volumes``:
-    ``pair_volumes``)."""
+def viscous_pair_factor(pi, pj, g, mean: str = "harmonic", volumes: str = "product"):
+    """The scalar of the Hu & Adams (2006) viscous pair, eta_ij w_ij (x_ij . grad_i W_ij) / (m_i (r_ij^2 + 0.01
+    h_ij^2)) with the pair volumes w_ij (``pair_volumes``) and the pair viscosity eta_ij (``mean``: harmonic
+    2 mu_i mu_j / (mu_i + mu_j) as Hu & Adams, or arithmetic (mu_i + mu_j) / 2); symmetric in i, j but 1 / m_i."""
     vi, vj = pi.m / pi.rho, pj.m / pj.rho
     mu_sum = pi.mu + pj.mu
     if mean == "arithmetic":
         eta = 0.5 * mu_sum
     else:
         eta = jnp.where(mu_sum > 0, 2.0 * pi.mu * pj.mu / jnp.where(mu_sum > 0, mu_sum, 1.0), 0.0)
-    factor = eta * pair_volumes(vi, vj, volumes) * dot(g.dx, g.grad_w) / (pi.m * (g.r**2 + 0.01 * g.h**2))
-    return factor * (pi.v_visc - pj.v_visc)
+    return eta * pair_volumes(vi, vj, volumes) * dot(g.dx, g.grad_w) / (pi.m * (g.r**2 + 0.01 * g.h**2))
+
+
+def multiphase_viscosity(pi, pj, g, mean: str = "harmonic", volumes: str = "product"):
+    """One pair's Hu & Adams (2006) viscous acceleration on i, shape [d] (``mean``, ``volumes``:
+    ``viscous_pair_factor``)."""
+    return viscous_pair_factor(pi, pj, g, mean, volumes) * (pi.v_visc - pj.v_visc)
 
 
 class MultiphasePressure(AbstractTerm):
@@ -109,8 +119,7 @@ class MultiphaseViscosity(AbstractTerm):
     volumes: str = eqx.field(static=True, default="product")
 
     def __check_init__(self):
-        if self.mean not in ("harmonic", "arithmetic"):
-            raise ValueError(f"mean: must be 'harmonic' or 'arithmetic', got {self.mean!r}")
+        check_mean(self.mean)
         check_volumes(self.volumes)
 
     def pair(self, pi, pj, g, params):

@@ -24,7 +24,7 @@ not mixed in); a row whose M is near singular keeps S_i (``MOMENT_FLOOR``).
 
 **Two-pass form** (``viscous_stress="full"``): the Laplacian pair plus ``TransposedViscousStress``,
     m_i dv_i/dt += sum_j 2 V_i V_j (T_i + T_j) / 2 . grad_i W_ij,   T = mu G^T, (T)_ca = mu d_c v_a,
-a symmetric divergence (Monaghan 2005, eq. 2.14, in volume form); walls carry T = 0 (their traction of this
+a symmetric divergence (the SPH form of Monaghan 2005, Rep. Prog. Phys. 68, in volume form); walls carry T = 0 (their traction of this
 part, mu d_t v_n and mu d_n v_n = -mu d_t v_t, vanishes at a no-slip wall). Its interface jump is the
 arithmetic one, so it cancels the Laplacian part's rigid-rotation torque only with the arithmetic pair mean,
 which overstates the coupling of a layered shear by (mu_1 + mu_2)^2 / (4 mu_1 mu_2) (3x at 10 / 1).
@@ -52,7 +52,7 @@ from typing import ClassVar
 import equinox as eqx
 import jax.numpy as jnp
 
-from .multiphase import check_volumes, pair_volumes
+from .multiphase import MultiphaseViscosity, check_volumes, pair_volumes, viscous_pair_factor
 from .term import AbstractTerm, dot
 
 #: aux of the gradient stage: G_i = grad v_i [N, d, d], G[a, b] = d_a v_b
@@ -112,13 +112,7 @@ def rotation_free_viscosity(pi, pj, g, mean: str = "harmonic", volumes: str = "p
     """One pair's acceleration on i from div(mu (grad v + grad v^T)) in one pass: twice the Hu & Adams pair
     (``multiphase_viscosity``) on the velocity difference less the pair's mean rotation, shape [d] (module
     docstring, "rotation-free form"). Wall neighbours (no gradient of their own) take the fluid row's."""
-    vi, vj = pi.m / pi.rho, pj.m / pj.rho
-    mu_sum = pi.mu + pj.mu
-    if mean == "arithmetic":
-        eta = 0.5 * mu_sum
-    else:
-        eta = jnp.where(mu_sum > 0, 2.0 * pi.mu * pj.mu / jnp.where(mu_sum > 0, mu_sum, 1.0), 0.0)
-    factor = eta * pair_volumes(vi, vj, volumes) * dot(g.dx, g.grad_w) / (pi.m * (g.r**2 + 0.01 * g.h**2))
+    factor = viscous_pair_factor(pi, pj, g, mean, volumes)
     gi = pi.aux[VELOCITY_GRADIENT]
     gj = jnp.where(pj.fluid > 0, pj.aux[VELOCITY_GRADIENT], gi)
     g_mean = 0.5 * (gi + gj)  # G[a, b] = d_a v_b; the rotation A = (G^T - G) / 2, A x = (G^T x - G x) / 2
@@ -143,21 +137,12 @@ class TransposedViscousStress(AbstractTerm):
         return transposed_viscous_stress(pi, pj, g, self.volumes)
 
 
-class RotationFreeViscosity(AbstractTerm):
+class RotationFreeViscosity(MultiphaseViscosity):
     """div(mu (grad v + grad v^T)) / rho in one pass: twice the Hu & Adams (2006) viscous pair on the velocity
     difference less the pair's mean rotation (module docstring); every neighbour (walls: ghost velocity, the
     fluid row's gradient); reads ``VELOCITY_GRADIENT``. ``mean``, ``volumes`` as ``MultiphaseViscosity``."""
 
-    produces: ClassVar[str] = "acceleration"
-    neighbours: ClassVar[str] = "all"
     reads: ClassVar[tuple[str, ...]] = (VELOCITY_GRADIENT,)
-    mean: str = eqx.field(static=True, default="harmonic")
-    volumes: str = eqx.field(static=True, default="product")
-
-    def __check_init__(self):
-        if self.mean not in ("harmonic", "arithmetic"):
-            raise ValueError(f"mean: must be 'harmonic' or 'arithmetic', got {self.mean!r}")
-        check_volumes(self.volumes)
 
     def pair(self, pi, pj, g, params):
         return rotation_free_viscosity(pi, pj, g, self.mean, self.volumes)

@@ -15,6 +15,8 @@ rise velocity at 0.10 by t = 0.5 against the reference 0.20; with 0.1 rho g H, 0
 top of the box is at p ~ 0 and open to the tensile instability); 1.0 at 1000:1 (hysing_tc2, bubble_2d,
 double_bubble_3d: with 0.1 the sparse light phase thins out and mixes with the liquid from t ~ 1 and TC2 stops
 on the density check at t = 2.76; with rho g H it stays compact longer and TC2 reaches t = 3, docs/multiphase.md).
+``datum="bubble"`` (hysing_tc1's default since session 24, with the shift and the rotation-free viscous stress,
+``BubbleCase.viscous_stress / datum / shifting``) moves the pressure's zero to the bubbles' starting height.
 """
 
 from __future__ import annotations

@@ -137,7 +137,8 @@ def test_closed_forms_match_lapack():
     """lambda (smallest eigenvalue of the symmetric part) and the 2 x 2 / 3 x 3 inverse of
     ``physics/free_surface.py`` are closed forms (a batched LAPACK call per small matrix is slower than the pair
     sums on a CPU); they equal numpy.linalg to round-off, degenerate (isotropic) matrices included."""
-    from jsph.physics.free_surface import _inverse, surface_lambda
+    from jsph.physics.free_surface import surface_lambda
+    from jsph.physics.small_matrix import inverse
 
     rng = np.random.default_rng(3)
     for d in (2, 3):
@@ -146,4 +147,4 @@ def test_closed_forms_match_lapack():
         lam = np.asarray(surface_lambda(jnp.asarray(m)))
         ref = np.linalg.eigvalsh(0.5 * (m + np.swapaxes(m, 1, 2)))[:, 0]
         np.testing.assert_allclose(lam, ref, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(np.asarray(_inverse(jnp.asarray(m))), np.linalg.inv(m), rtol=1e-9, atol=1e-11)
+        np.testing.assert_allclose(np.asarray(inverse(jnp.asarray(m))), np.linalg.inv(m), rtol=1e-9, atol=1e-11)

@@ -53,6 +53,7 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from .multiphase import MultiphaseViscosity, check_volumes, pair_volumes, viscous_pair_factor
+from .small_matrix import inverse, smallest_eigenvalue
 from .term import AbstractTerm, dot
 
 #: aux of the gradient stage: G_i = grad v_i [N, d, d], G[a, b] = d_a v_b
@@ -84,11 +85,9 @@ def corrected_gradient(sums, moment):
     """G_i = M_i^-1 S_i [n, d, d] (the kernel-gradient correction of Bonet & Lok 1999 on one phase's truncated
     support: exact for a linear velocity on each side of an interface); rows whose moment is near singular
     (smallest eigenvalue of its symmetric part <= ``MOMENT_FLOOR``) keep S_i."""
-    from .free_surface import _inverse, surface_lambda
-
     eye = jnp.eye(moment.shape[-1], dtype=moment.dtype)
-    ok = (surface_lambda(moment) > MOMENT_FLOOR)[:, None, None]
-    inv = _inverse(jnp.where(ok, moment, eye))
+    ok = (smallest_eigenvalue(moment) > MOMENT_FLOOR)[:, None, None]
+    inv = inverse(jnp.where(ok, moment, eye))
     return jnp.where(ok, jnp.einsum("nac,ncb->nab", inv, sums), sums)
 
 

@@ -294,7 +294,7 @@ def scene_terms(opts: dict) -> tuple:
     from ..physics import ArtificialViscosity, Continuity, DensityDiffusion, LaminarViscosity, ParticleShifting
     from ..physics import PressureGradient
 
-    shift = (ParticleShifting(),) if opts.get("shifting", 0.0) > 0 else ()
+    shift = (ParticleShifting(),) if opts["shifting"] > 0 else ()
     if opts["formulation"] == "multiphase":
         return (*default_multiphase_terms(delta=opts["delta"] > 0, artificial=opts["alpha"] > 0,
                                           viscosity_mean=opts["viscosity_mean"], volumes=opts["volumes"],

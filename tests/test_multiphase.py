@@ -256,19 +256,40 @@ def test_background_pressure_default_is_rho_g_h_at_1000_to_1_and_a_tenth_of_it_a
     """The documented defaults (docs/multiphase.md, Test case 2): rho_liquid g H for the 1000:1 scenes (hysing_tc2
     reached t = 3 at r0/dx = 10 only with it; 0.1 / 0.5 rho g H stopped at t = 2.76 / 2.97), 0.1 rho g H for the
     10:1 ones (TC1: a larger level slows the rise, the absolute-pressure error), sigma / r0 without gravity;
-    ``--set background=`` overrides it. hysing_tc1 defaults to ``datum="bubble"`` since session 24: the
-    liquid's pressure is zero at the bubble's starting height (0.5), i.e. a background of -rho g (H - 0.5)
-    (plus a given background); ``datum=top`` restores 0.1 rho g H."""
+    ``--set background=`` overrides it. hysing_tc1 (session 24) and hysing_tc2 (session 25) default to
+    ``datum="bubble"``: the liquid's pressure is zero at the bubble's starting height (0.5), i.e. a background of
+    -rho g (H - 0.5) (plus a given background); ``datum=top`` restores 0.1 / 1 rho g H."""
     rho_g_h = 1000.0 * 0.98 * 2.0
-    for name, frac, opts in (("hysing_tc2", 1.0, {}), ("bubble_2d", 1.0, {}), ("hysing_tc1", 0.1, {"datum": "top"})):
+    for name, frac, opts in (("hysing_tc2", 1.0, {"datum": "top"}), ("bubble_2d", 1.0, {}),
+                             ("hysing_tc1", 0.1, {"datum": "top"})):
         scene = jsph.make_scene(name, dx=0.05, **opts)
         np.testing.assert_allclose(np.asarray(scene.params.background_pressure), frac * rho_g_h, rtol=1e-6)
-    for given, expected in ((None, 0.0), (100.0, 100.0)):
+    for name, given, expected in (("hysing_tc1", None, 0.0), ("hysing_tc1", 100.0, 100.0), ("hysing_tc2", None, 0.0)):
         opts = {} if given is None else {"background": given}
-        scene = jsph.make_scene("hysing_tc1", dx=0.05, **opts)
+        scene = jsph.make_scene(name, dx=0.05, **opts)
         np.testing.assert_allclose(np.asarray(scene.params.background_pressure), expected - 1000.0 * 0.98 * 1.5,
                                    rtol=1e-6)
     np.testing.assert_allclose(np.asarray(jsph.make_scene("droplet_2d", dx=0.05).params.background_pressure), 4.0,
                                rtol=1e-6)
-    given = jsph.make_scene("hysing_tc2", dx=0.05, background=196.0).params.background_pressure
+    given = jsph.make_scene("hysing_tc2", dx=0.05, background=196.0, datum="top").params.background_pressure
     np.testing.assert_allclose(np.asarray(given), 196.0, rtol=1e-6)
+
+
+def test_shift_scale_is_the_liquids_in_every_phase():
+    """The delta+-SPH shift's scale Ma c0 (2h)^2 / h is U_ref 4 h (physics/shifting.py): c0 is the first
+    material's for every particle. A light phase given the liquid's Tait stiffness has 14x the liquid's sound
+    speed at 1000:1; with its own c0 it was shifted 14x more (hysing_tc2 blew up at t = 2.6 at r0/dx = 10)."""
+    from types import SimpleNamespace
+
+    from jsph.physics import ParticleShifting
+    from jsph.physics.ale import ShiftingVelocity
+
+    params = jsph.make_scene("hysing_tc2", dx=0.05).params
+    c = np.asarray(params.c0)
+    assert c[1] > 10 * c[0]  # the case this guards: a much faster light phase
+    h, dt = 0.0615, 1e-4
+    for term, per_step in ((ParticleShifting(), dt), (ShiftingVelocity(), 1.0)):
+        rows = [float(term.row_scale(SimpleNamespace(material=jnp.asarray(m), h=jnp.asarray(h)), params, dt))
+                for m in (0, 1)]
+        expected = -0.05 * c[0] * per_step * 4.0 * h  # Ma c0 (dt) (2h)^2 / h, Ma 0.05 the scene's
+        np.testing.assert_allclose(rows, [expected, expected], rtol=1e-6)

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from .shifting import shifting_sum
+from .shifting import reference_sound_speed, shifting_sum
 from .term import AbstractTerm, dot
 
 #: the auxiliary field [N, d] holding du_i (zero on wall and body rows)
@@ -32,7 +32,8 @@ SHIFT_VELOCITY = "shift_velocity"
 
 class ShiftingVelocity(AbstractTerm):
     """du_i = -Ma c0 (2 h_i)^2 / h_i sum_j [1 + R (W_ij/W(dx_i))^n] grad_i W_ij V_j (Sun et al. 2017),
-    Ma = ``params.shifting``; an auxiliary field read by the ALE corrections and the position update."""
+    Ma = ``params.shifting``, c0 the first material's (``shifting.reference_sound_speed``); an auxiliary field
+    read by the ALE corrections and the position update."""
 
     produces: ClassVar[str] = SHIFT_VELOCITY
     neighbours: ClassVar[str] = "all"
@@ -41,8 +42,7 @@ class ShiftingVelocity(AbstractTerm):
         return shifting_sum(pi, pj, g, pi.w_dx)
 
     def row_scale(self, pi, params, dt):
-        c0 = params.c0[pi.material]
-        return -params.shifting * c0 * (2.0 * pi.h) ** 2 / pi.h
+        return -params.shifting * reference_sound_speed(params) * (2.0 * pi.h) ** 2 / pi.h
 
 
 class ALEDensity(AbstractTerm):

@@ -9,6 +9,13 @@ particle's own h (= its spacing for FIXED h; finite for CONSTANT/ADAPTIVE h on g
 where W(dx_i, h) could otherwise be 0). It keeps the particle distribution regular where
 standard SPH degrades (the Taylor-Green vortex started from a lattice loses accuracy after
 t ~ 0.1 without it). It needs a full kernel support, so it is for scenes without a free surface.
+
+C (2 h)^2 = Ma c0 dt (2 h)^2 / h = U_ref dt 4 h: the sound speed cancels, the shift's scale is the flow's
+velocity U_ref = Ma c0. With several materials c0 is the first material's (``reference_sound_speed``: the
+liquid, on which a scene's Ma is defined), not each particle's own: a light phase given the liquid's Tait
+stiffness has c_light = c0 sqrt(rho_l gamma_light / (rho_light gamma_l)) (14 c0 at 1000:1), and its own c0
+would shift it 14x more per unit time than the liquid around it (measured on Hysing test case 2 at
+r0/dx = 10: the bubble's particles spread apart from t ~ 2 and the run blows up at t = 2.6; docs/multiphase.md).
 """
 
 from __future__ import annotations
@@ -16,6 +23,11 @@ from __future__ import annotations
 from typing import ClassVar
 
 from .term import AbstractTerm
+
+
+def reference_sound_speed(params):
+    """c0 of material 0 (the liquid: a scene's shifting Ma is U_ref / c0 of it); the same for every particle."""
+    return params.c0[0]
 
 
 def shifting_sum(pi, pj, g, w_dx):
@@ -33,5 +45,4 @@ class ParticleShifting(AbstractTerm):
         return shifting_sum(pi, pj, g, pi.w_dx)
 
     def row_scale(self, pi, params, dt):
-        c0 = params.c0[pi.material]
-        return -params.shifting * c0 * dt / pi.h * (2.0 * pi.h) ** 2
+        return -params.shifting * reference_sound_speed(params) * dt / pi.h * (2.0 * pi.h) ** 2

@@ -256,15 +256,16 @@ def test_background_pressure_default_is_rho_g_h_at_1000_to_1_and_a_tenth_of_it_a
     """The documented defaults (docs/multiphase.md, Test case 2): rho_liquid g H for the 1000:1 scenes (hysing_tc2
     reached t = 3 at r0/dx = 10 only with it; 0.1 / 0.5 rho g H stopped at t = 2.76 / 2.97), 0.1 rho g H for the
     10:1 ones (TC1: a larger level slows the rise, the absolute-pressure error), sigma / r0 without gravity;
-    ``--set background=`` overrides it. hysing_tc1 (session 24) and hysing_tc2 (session 25) default to
+    ``--set background=`` overrides it. hysing_tc1 (session 24), hysing_tc2 and bubble_2d (session 25) default to
     ``datum="bubble"``: the liquid's pressure is zero at the bubble's starting height (0.5), i.e. a background of
     -rho g (H - 0.5) (plus a given background); ``datum=top`` restores 0.1 / 1 rho g H."""
     rho_g_h = 1000.0 * 0.98 * 2.0
-    for name, frac, opts in (("hysing_tc2", 1.0, {"datum": "top"}), ("bubble_2d", 1.0, {}),
+    for name, frac, opts in (("hysing_tc2", 1.0, {"datum": "top"}), ("bubble_2d", 1.0, {"datum": "top"}),
                              ("hysing_tc1", 0.1, {"datum": "top"})):
         scene = jsph.make_scene(name, dx=0.05, **opts)
         np.testing.assert_allclose(np.asarray(scene.params.background_pressure), frac * rho_g_h, rtol=1e-6)
-    for name, given, expected in (("hysing_tc1", None, 0.0), ("hysing_tc1", 100.0, 100.0), ("hysing_tc2", None, 0.0)):
+    for name, given, expected in (("hysing_tc1", None, 0.0), ("hysing_tc1", 100.0, 100.0), ("hysing_tc2", None, 0.0),
+                                  ("bubble_2d", None, 0.0)):
         opts = {} if given is None else {"background": given}
         scene = jsph.make_scene(name, dx=0.05, **opts)
         np.testing.assert_allclose(np.asarray(scene.params.background_pressure), expected - 1000.0 * 0.98 * 1.5,

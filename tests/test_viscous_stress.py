@@ -211,7 +211,7 @@ def test_full_stress_adds_the_gradient_to_the_colour_stage_and_is_refused_by_nam
         assert stages["colour"] == ["ColourGradient", "PhaseVelocityGradientSums", "PhaseMoment"]
         assert names.index("VelocityGradientCorrection") == names.index("colour") + 1
         assert stages["forces"] == ["MultiphasePressure", *viscous, "ParticleShifting"]  # tc1: shifting 0.05
-    plain = jsph.make_scene("bubble_2d", dx=0.05)  # the Laplacian form, no shift
+    plain = jsph.make_scene("droplet_2d", dx=0.05)  # the Laplacian form, no shift
     assert not any(isinstance(s, VelocityGradientCorrection) for s in plain.scheme.stages)
     assert [t.name for t in plain.scheme.stages[-2].terms] == ["MultiphasePressure", "MultiphaseViscosity"]
     with pytest.raises(ValueError, match="viscous_stress: must be one of laplacian, full, rotation_free"):

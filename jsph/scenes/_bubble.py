@@ -53,8 +53,8 @@ class BubbleCase:
     #: the default background pressure of both phases, as a fraction of rho_liquid g H (module docstring)
     background: float = 0.1
     #: the defaults of the options viscous_stress, datum and shifting (docs/multiphase.md, "Viscous stress and
-    #: pressure datum": hysing_tc1 and hysing_tc2 are validated with rotation_free / bubble / 0.05; the others
-    #: keep the Laplacian form with the datum at the top, as validated before)
+    #: pressure datum": hysing_tc1 and hysing_tc2 are validated with rotation_free / bubble / 0.05, bubble_2d
+    #: is hysing_tc2's set-up; the others keep the Laplacian form with the datum at the top, as validated before)
     viscous_stress: str = "laplacian"
     datum: str = "top"
     shifting: float = 0.0

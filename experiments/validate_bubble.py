@@ -201,6 +201,36 @@ def final_contour(path):
     return contourpy.contour_generator(gx, gy, field).lines(0.5)
 
 
+def tc2_figure(paths, name="validation_bubble_tc2.png"):
+    """y_c(t), v(t) and c(t) of the test-case-2 runs at the scene's defaults and with the formulation before
+    session 25 (``FIGURE_VARIANTS``), with TP2D's Table XVI values marked (no series is shipped for TC2): the first
+    maximum at its time, the second maximum (t > ``TC2_SPLIT``) as a level, y_c(3)."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 3, figsize=(13, 4))
+    for path in paths:
+        tag = os.path.basename(os.path.dirname(path))
+        if parse_tag(tag)[2] not in FIGURE_VARIANTS:
+            continue
+        d, _ = quantities(path)
+        lab = tag.replace("hysing_tc2_", "")
+        ax[0].plot(d["time"], d["bubble_centroid"][:, -1], label=lab)
+        ax[1].plot(d["time"], d["bubble_rise_velocity"], lw=1)
+        ax[2].plot(d["time"], d["bubble_circularity"])
+    ax[0].plot([3.0], [TC2_TABLE["y_c3"][0]], "k*", ms=10, label="TP2D (Hysing et al. 2009, Table XVI)")
+    ax[1].plot([TC2_TABLE["t_v_max1"][0]], [TC2_TABLE["v_max1"][0]], "k*", ms=10)
+    ax[1].hlines(TC2_TABLE["v_max2"][0], TC2_SPLIT, 3.0, colors="k", linestyles="--", lw=1)
+    for k, (title, yl) in enumerate([("centroid y_c", "y_c"), ("rise velocity (dashed: TP2D's second maximum)",
+                                                                "v"), ("circularity", "c")]):
+        ax[k].set_title(title, fontsize=9)
+        ax[k].set_xlabel("t")
+        ax[k].set_ylabel(yl)
+    ax[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(FIGURES, name), dpi=110)
+    plt.close(fig)
+
+
 def tc2_values(d, period: float) -> dict:
     """Test case 2's benchmark quantities of one run (raw and acoustic-period averaged maxima of v on both sides
     of ``TC2_SPLIT``, y_c(3) where the run got there, c_min)."""
@@ -342,6 +372,7 @@ def report(a):
                 f"{k} {fitted_order(h, [abs(p[1][k]) for p in pts]):.2f}" for k in ("c_min", "v_max", "v_max_avg",
                                                                                    "y_c3"))
     text += tc2_text(tc2_rows) + bubble_3d_text(rows_3d)
+    tc2_figure([p for p in runs if parse_tag(os.path.basename(os.path.dirname(p)))[0] == "hysing_tc2"])
     write_table("bubble", text, "python experiments/validate_bubble.py report")
     finest = {}
     for p in [q for q in runs if "hysing" in q]:  # the finest uniform 2D run of each scene at its defaults

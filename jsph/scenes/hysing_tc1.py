@@ -7,9 +7,9 @@ values (c_min 0.9013, v_max 0.2417, y_c(3) 1.0813). Default dx = r0/10; ``--grad
 (x in [0.175, 0.825], y in [0.15, 1.4]: the bubble at t = 3 reaches 1.29) and grades the rest.
 Formulation defaults (session 24, docs/multiphase.md): the rotation-free viscous stress (the full stress
 div(mu (grad v + grad v^T)) of a fluid with a viscosity jump), the pressure's zero at the bubble's starting
-height (``datum="bubble"``) and delta+-SPH shifting Ma 0.05: y_c(3) -1.1 / -0.24 % at r0/dx = 10 / 20 against
--2.1 / -1.8 % with the Laplacian form and the datum at the top (``--set viscous_stress=laplacian --set
-datum=top --set shifting=0``).
+height (``datum="bubble"``) and delta+-SPH shifting Ma 0.05 (on the liquid's sound speed, session 25): y_c(3)
+-0.75 / +0.09 / -0.12 % at r0/dx = 10 / 20 / 40 against -2.1 / -1.8 / -1.7 % with the Laplacian form and the
+datum at the top (``--set viscous_stress=laplacian --set datum=top --set shifting=0``).
 """
 
 from __future__ import annotations

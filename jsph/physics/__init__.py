@@ -15,13 +15,15 @@ from .surface_tension import ColourGradient, CurvatureSums
 from .term import AbstractTerm
 from .viscosity import ArtificialViscosity, LaminarViscosity
 from .viscous_correction import CorrectedLaminarViscosity, LaplacianMoment
-from .viscous_stress import PhaseMoment, PhaseVelocityGradientSums, RotationFreeViscosity, TransposedViscousStress
+from .viscous_stress import (PhaseMoment, PhaseVelocityGradientSums, RotationFreeViscosity,
+                             TransposedViscousStress)
 
 __all__ = ["ALEDensity", "ALEVelocity", "AbstractTerm", "ArtificialViscosity", "ColourGradient", "Continuity",
            "CorrectedLaminarViscosity", "CorrectedPressureGradient", "DifferencePressureGradient",
            "CurvatureSums", "DensityDiffusion", "EnergyEquation", "HAverage", "HMode", "KernelGradient", "LaminarViscosity",
            "LaplacianMoment",
            "MultiphasePressure", "MultiphaseViscosity", "ParticleShifting", "PhaseArtificialViscosity",
-           "PhaseDensityDiffusion", "PhaseMoment", "PhaseVelocityGradientSums", "PositionMoment", "PressureGradient", "RiemannContinuity",
+           "PhaseDensityDiffusion", "PhaseMoment", "PhaseVelocityGradientSums", "PositionMoment",
+           "PressureGradient", "RiemannContinuity",
            "RiemannPressureGradient", "RotationFreeViscosity", "ShiftingVelocity", "Tait",
            "TransposedViscousStress", "WallBC"]

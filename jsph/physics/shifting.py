@@ -15,7 +15,8 @@ velocity U_ref = Ma c0. With several materials c0 is the first material's (``ref
 liquid, on which a scene's Ma is defined), not each particle's own: a light phase given the liquid's Tait
 stiffness has c_light = c0 sqrt(rho_l gamma_light / (rho_light gamma_l)) (14 c0 at 1000:1), and its own c0
 would shift it 14x more per unit time than the liquid around it (measured on Hysing test case 2 at
-r0/dx = 10: the bubble's particles spread apart from t ~ 2 and the run blows up at t = 2.6; docs/multiphase.md).
+r0/dx = 10: the bubble's particles spread apart from t ~ 2 and the run blows up at t = 2.6;
+docs/multiphase.md).
 """
 
 from __future__ import annotations

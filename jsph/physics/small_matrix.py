@@ -1,8 +1,8 @@
-"""Closed forms for the small (d x d, d <= 3) matrices of the per-particle corrections: the smallest eigenvalue
-of a symmetric part and the inverse, batched over particles. A batched LAPACK call per 2 x 2 or 3 x 3 matrix is
-slower than a whole pair sum on a CPU; these are a few fused element-wise operations. Used by the free-surface
-indicator and the kernel-gradient corrections (``free_surface.py``, ``viscous_correction.py``,
-``viscous_stress.py``)."""
+"""Closed forms for the small (d x d, d <= 3) matrices of the per-particle corrections: the smallest
+eigenvalue of a symmetric part and the inverse, batched over particles. A batched LAPACK call per 2 x 2 or
+3 x 3 matrix is slower than a whole pair sum on a CPU; these are a few fused element-wise operations. Used
+by the free-surface indicator and the kernel-gradient corrections (``free_surface.py``,
+``viscous_correction.py``, ``viscous_stress.py``)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import jax.numpy as jnp
 
 
 def smallest_eigenvalue(moment):
-    """[n] the smallest eigenvalue of the symmetric part of M_i [n, d, d] (no gradient), in closed form
-    (a batched LAPACK call per 2 x 2 matrix is slower than the whole pair sum on a CPU)."""
+    """[n] the smallest eigenvalue of the symmetric part of M_i [n, d, d], in closed form; no gradient flows
+    through it (it only enters comparisons)."""
     m = jax.lax.stop_gradient(moment)
     a = 0.5 * (m + jnp.swapaxes(m, -1, -2))
     d = a.shape[-1]

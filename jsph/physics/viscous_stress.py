@@ -24,10 +24,11 @@ not mixed in); a row whose M is near singular keeps S_i (``MOMENT_FLOOR``).
 
 **Two-pass form** (``viscous_stress="full"``): the Laplacian pair plus ``TransposedViscousStress``,
     m_i dv_i/dt += sum_j 2 V_i V_j (T_i + T_j) / 2 . grad_i W_ij,   T = mu G^T, (T)_ca = mu d_c v_a,
-a symmetric divergence (the SPH form of Monaghan 2005, Rep. Prog. Phys. 68, in volume form); walls carry T = 0 (their traction of this
-part, mu d_t v_n and mu d_n v_n = -mu d_t v_t, vanishes at a no-slip wall). Its interface jump is the
-arithmetic one, so it cancels the Laplacian part's rigid-rotation torque only with the arithmetic pair mean,
-which overstates the coupling of a layered shear by (mu_1 + mu_2)^2 / (4 mu_1 mu_2) (3x at 10 / 1).
+a symmetric divergence (the SPH form of Monaghan 2005, Rep. Prog. Phys. 68, in volume form); walls carry
+T = 0 (their traction of this part, mu d_t v_n and mu d_n v_n = -mu d_t v_t, vanishes at a no-slip wall).
+Its interface jump is the arithmetic one, so it cancels the Laplacian part's rigid-rotation torque only with
+the arithmetic pair mean, which overstates the coupling of a layered shear by (mu_1 + mu_2)^2 / (4 mu_1 mu_2)
+(3x at 10 / 1).
 
 **Rotation-free form** (``viscous_stress="rotation_free"``, ``RotationFreeViscosity``): one pass, twice the Hu
 & Adams pair on the velocity difference less the pair's mean rotation,
